@@ -1,0 +1,77 @@
+"""The area the cleaning unit passes over between two poses (thesis Sec. 7.2.1, Figure 7.3).
+
+The unit is a rectangle of `width_m` across the direction of travel and `depth_m` along it, centred at
+`offset_m` ahead of the robot centre. Moving from pose a to pose b it sweeps the union of the rectangles
+along the straight segment; each cell's covered fraction F_i is estimated by unweighted area sampling.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cleanbot_dirt.grid import GridGeometry
+
+
+@dataclass(frozen=True)
+class CleaningUnit:
+    width_m: float = 0.30
+    depth_m: float = 0.05
+    offset_m: float = 0.0
+
+    def __post_init__(self):
+        if self.width_m <= 0 or self.depth_m <= 0:
+            raise ValueError(f"cleaning unit must have positive width and depth, got {self.width_m} x {self.depth_m}")
+
+
+def covered_fraction(grid: GridGeometry, unit: CleaningUnit, poses, samples_per_axis: int = 4):
+    """F_i(x_{t-1}, x_t) of Eq. 7.4 for every cell: the fraction of the cell the unit passed over.
+
+    poses is a sequence of (x, y, yaw), at least two: the unit sweeps each straight segment between
+    consecutive poses, and a point counts once however many segments pass it.
+    Returns (rows, cols, fractions) of the cells with a non-zero fraction.
+    """
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    if len(poses) < 2:
+        raise ValueError("covered_fraction needs at least two poses")
+    if not np.isfinite(poses).all():
+        raise ValueError("covered_fraction got a non-finite pose")
+    # Centre of the unit at every pose.
+    centres = poses[:, :2] + unit.offset_m * np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], axis=1)
+
+    # Cells that can be touched: the bounding box of all rectangles.
+    half_diag = 0.5 * np.hypot(unit.width_m, unit.depth_m)
+    lo = centres.min(axis=0) - half_diag
+    hi = centres.max(axis=0) + half_diag
+    r0, c0 = grid.cell_of(lo[0], lo[1])
+    r1, c1 = grid.cell_of(hi[0], hi[1])
+    r0, c0 = max(int(r0), 0), max(int(c0), 0)
+    r1, c1 = min(int(r1), grid.height - 1), min(int(c1), grid.width - 1)
+    if r1 < r0 or c1 < c0:
+        return np.empty(0, int), np.empty(0, int), np.empty(0)
+
+    rows, cols = np.mgrid[r0:r1 + 1, c0:c1 + 1]
+    offsets = (np.arange(samples_per_axis) + 0.5) / samples_per_axis
+    # Sample points of every candidate cell: shape (cells, samples^2, 2).
+    sx = grid.origin_x_m + (cols.reshape(-1, 1, 1) + offsets.reshape(1, 1, -1)) * grid.resolution_m
+    sy = grid.origin_y_m + (rows.reshape(-1, 1, 1) + offsets.reshape(1, -1, 1)) * grid.resolution_m
+    points = np.stack(np.broadcast_arrays(sx, sy), axis=-1).reshape(rows.size, -1, 2)
+
+    inside = np.zeros(points.shape[:2], dtype=bool)
+    for k in range(len(poses) - 1):
+        yaw0, yaw1 = poses[k, 2], poses[k + 1, 2]
+        # Over one short step the unit keeps the mean heading of its two end poses.
+        yaw = np.arctan2(np.sin(yaw0) + np.sin(yaw1), np.cos(yaw0) + np.cos(yaw1))
+        heading = np.array([np.cos(yaw), np.sin(yaw)])
+        across = np.array([-heading[1], heading[0]])
+        rel = points - centres[k]
+        along = rel @ heading
+        lateral = rel @ across
+        travel = float((centres[k + 1] - centres[k]) @ heading)
+        # Swept: within half the width across the travel direction, and along it between the start
+        # rectangle's back edge and the end rectangle's front edge.
+        inside |= (np.abs(lateral) <= 0.5 * unit.width_m) & (along >= min(0.0, travel) - 0.5 * unit.depth_m) & (
+            along <= max(0.0, travel) + 0.5 * unit.depth_m)
+    fractions = inside.mean(axis=1)
+    keep = fractions > 0
+    return rows.ravel()[keep], cols.ravel()[keep], fractions[keep]

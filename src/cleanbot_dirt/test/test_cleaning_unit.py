@@ -1,0 +1,43 @@
+import numpy as np
+import pytest
+
+from cleanbot_dirt.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_dirt.grid import GridGeometry
+
+GRID = GridGeometry(0.10, 40, 30)
+
+
+def test_swept_area_of_a_straight_pass_equals_width_times_length():
+    unit = CleaningUnit(width_m=0.30, depth_m=0.05)
+    rows, cols, fractions = covered_fraction(GRID, unit, [(0.5, 1.5, 0.0), (2.5, 1.5, 0.0)], samples_per_axis=10)
+    area = fractions.sum() * GRID.resolution_m**2
+    assert area == pytest.approx(0.30 * (2.0 + 0.05), rel=0.02)
+    # Cells in the middle of the swath are covered entirely, cells beside it not at all.
+    middle = fractions[(rows == 15) & (cols == 15)]
+    assert middle.size == 1 and middle[0] == 1.0
+    assert not np.any(rows >= 17) and not np.any(rows <= 12)
+
+
+def test_a_polyline_counts_overlapping_segments_once():
+    unit = CleaningUnit(width_m=0.30, depth_m=0.05)
+    there_and_back = [(1.0, 1.5, 0.0), (2.0, 1.5, 0.0), (1.0, 1.5, np.pi)]
+    _, _, once = covered_fraction(GRID, unit, there_and_back[:2])
+    _, _, twice = covered_fraction(GRID, unit, there_and_back)
+    assert twice.max() <= 1.0
+    assert twice.sum() == pytest.approx(once.sum(), rel=0.05)
+
+
+def test_a_pass_outside_the_grid_touches_nothing():
+    rows, _, _ = covered_fraction(GRID, CleaningUnit(), [(-5.0, -5.0, 0.0), (-4.0, -5.0, 0.0)])
+    assert rows.size == 0
+
+
+@pytest.mark.parametrize("poses", [[(0, 0, 0)], [(0, 0, 0), (np.nan, 0, 0)]])
+def test_bad_poses_are_rejected(poses):
+    with pytest.raises(ValueError):
+        covered_fraction(GRID, CleaningUnit(), poses)
+
+
+def test_grid_rejects_non_positive_resolution():
+    with pytest.raises(ValueError):
+        GridGeometry(0.0, 10, 10)

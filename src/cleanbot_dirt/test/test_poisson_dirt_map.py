@@ -1,0 +1,78 @@
+import numpy as np
+import pytest
+
+from cleanbot_dirt.grid import GridGeometry
+from cleanbot_dirt.poisson_dirt_map import PoissonDirtMap
+
+
+def _traverse(dirt_map, rng, true_rate, stamp):
+    """Clean every cell once at `stamp`, with a sensor count drawn for each cell's dirt since its last cleaning."""
+    rows, cols = np.indices(dirt_map.grid.shape)
+    since = np.where(np.isfinite(dirt_map.last_cleaned_s), dirt_map.last_cleaned_s, stamp - 50.0)
+    counts = rng.poisson(true_rate * (stamp - since))
+    for r, c, z in zip(rows.ravel(), cols.ravel(), counts.ravel()):
+        dirt_map.observe([r], [c], [1.0], float(z), stamp)
+    return dirt_map.end_traversal()
+
+
+def test_eq_6_6_recovers_the_rates_with_irregular_intervals():
+    rng = np.random.default_rng(3)
+    grid = GridGeometry(0.5, 6, 4)
+    true_rate = rng.uniform(0.05, 2.0, grid.shape)
+    dirt_map = PoissonDirtMap(grid)
+    stamp = 0.0
+    for _ in range(200):
+        stamp += rng.uniform(5.0, 30.0)
+        _traverse(dirt_map, rng, true_rate, stamp)
+    estimate = dirt_map.rate_per_s()
+    assert np.allclose(estimate, true_rate, rtol=0.1)
+
+
+def test_the_first_cleaning_only_starts_the_clock():
+    dirt_map = PoissonDirtMap(GridGeometry(1.0, 2, 1))
+    dirt_map.observe([0], [0], [1.0], 500.0, 10.0)  # dirt of unknown history
+    assert dirt_map.end_traversal() == 0
+    assert dirt_map.rate_per_s()[0, 0] == dirt_map.epsilon_rate_per_s
+    dirt_map.observe([0], [0], [1.0], 6.0, 13.0)
+    assert dirt_map.end_traversal() == 1
+    assert dirt_map.rate_per_s()[0, 0] == pytest.approx(2.0)
+    assert dirt_map.expected_dirt(now_s=18.0)[0, 0] == pytest.approx(10.0)  # Eq. 6.3: 2 * (18 - 13)
+
+
+def test_a_count_over_several_cells_is_shared_by_covered_fraction():
+    dirt_map = PoissonDirtMap(GridGeometry(1.0, 2, 1))
+    dirt_map.observe([0, 0], [0, 1], [1.0, 1.0], 0.0, 0.0)
+    dirt_map.end_traversal()
+    dirt_map.observe([0, 0], [0, 1], [1.0, 0.5], 30.0, 10.0)
+    dirt_map.end_traversal(min_coverage=0.5)
+    assert dirt_map.dirt_sum[0].tolist() == pytest.approx([20.0, 10.0])
+
+
+def test_cells_covered_too_little_are_not_cleaned():
+    dirt_map = PoissonDirtMap(GridGeometry(1.0, 1, 1))
+    dirt_map.observe([0], [0], [0.2], 3.0, 1.0)
+    dirt_map.end_traversal(min_coverage=0.5)
+    assert np.isnan(dirt_map.last_cleaned_s[0, 0])
+
+
+@pytest.mark.parametrize("count", [-1.0, np.nan])
+def test_bad_counts_are_rejected(count):
+    with pytest.raises(ValueError):
+        PoissonDirtMap(GridGeometry(1.0, 1, 1)).observe([0], [0], [1.0], count, 0.0)
+
+
+def test_saved_map_loads_back_identically(tmp_path):
+    rng = np.random.default_rng(0)
+    dirt_map = PoissonDirtMap(GridGeometry(0.25, 3, 2, -1.0, 2.0))
+    for stamp in (10.0, 25.0, 40.0):
+        _traverse(dirt_map, rng, 0.3, stamp)
+    dirt_map.save(tmp_path / "map.npz")
+    loaded = PoissonDirtMap.load(tmp_path / "map.npz")
+    assert loaded.grid == dirt_map.grid
+    assert np.array_equal(loaded.rate_per_s(), dirt_map.rate_per_s())
+
+
+def test_an_unreadable_map_file_is_a_clear_error(tmp_path):
+    (tmp_path / "broken.npz").write_bytes(b"not a map")
+    with pytest.raises(ValueError, match="cannot be read"):
+        PoissonDirtMap.load(tmp_path / "broken.npz")

@@ -1,0 +1,9 @@
+# One vertex of the SLAM pose graph (thesis Sec. 3.1.2): a camera pose at the time of one frame.
+# id is unique and increasing within one run of the frontend.
+uint64 id
+# Stamp of the RGB image the vertex belongs to.
+builtin_interfaces/Time stamp
+# Initial guess of the camera pose in the map frame (optical frame, REP-103).
+geometry_msgs/Pose pose
+# True when the frontend selected this frame as a keyframe.
+bool is_keyframe

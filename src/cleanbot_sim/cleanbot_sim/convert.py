@@ -1,0 +1,50 @@
+"""Core types -> messages for cleanbot_sim (the only module of the package that builds messages)."""
+from __future__ import annotations
+
+import math
+
+from geometry_msgs.msg import PoseStamped, Quaternion, TransformStamped
+from nav_msgs.msg import Odometry
+
+from cleanbot_tools.stamps import s_to_stamp
+
+
+def yaw_to_quaternion(yaw: float) -> Quaternion:
+    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
+def pose_stamped(pose, stamp_s: float, frame_id: str) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.stamp = s_to_stamp(stamp_s)
+    msg.header.frame_id = frame_id
+    msg.pose.position.x, msg.pose.position.y = float(pose[0]), float(pose[1])
+    msg.pose.orientation = yaw_to_quaternion(pose[2])
+    return msg
+
+
+def odometry(pose, velocity, stamp_s: float, odom_frame: str, base_frame: str, pose_variance) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = s_to_stamp(stamp_s)
+    msg.header.frame_id = odom_frame
+    msg.child_frame_id = base_frame
+    msg.pose.pose.position.x, msg.pose.pose.position.y = float(pose[0]), float(pose[1])
+    msg.pose.pose.orientation = yaw_to_quaternion(pose[2])
+    var_xy, var_yaw = pose_variance
+    covariance = [0.0] * 36
+    covariance[0] = covariance[7] = float(var_xy)
+    covariance[35] = float(var_yaw)
+    covariance[14] = covariance[21] = covariance[28] = 1e6  # z, roll, pitch: not measured by a floor robot
+    msg.pose.covariance = covariance
+    msg.twist.twist.linear.x = float(velocity[0])
+    msg.twist.twist.angular.z = float(velocity[1])
+    return msg
+
+
+def transform(pose, stamp_s: float, parent: str, child: str) -> TransformStamped:
+    msg = TransformStamped()
+    msg.header.stamp = s_to_stamp(stamp_s)
+    msg.header.frame_id = parent
+    msg.child_frame_id = child
+    msg.transform.translation.x, msg.transform.translation.y = float(pose[0]), float(pose[1])
+    msg.transform.rotation = yaw_to_quaternion(pose[2])
+    return msg

@@ -1,0 +1,53 @@
+"""Noisy wheel odometry: the odometry motion model of Probabilistic Robotics (Thrun et al., ch. 5.4).
+
+The true motion between two poses is split into rotation, translation, rotation; each part is perturbed with
+zero-mean Gaussian noise whose variance grows with the motion (alpha1..alpha4), and the odometry pose is
+advanced by the perturbed motion. With all alphas zero the odometry equals the true motion exactly.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class OdometryNoise:
+    alpha1: float = 0.0  # rotation noise from rotation
+    alpha2: float = 0.0  # rotation noise from translation
+    alpha3: float = 0.0  # translation noise from translation
+    alpha4: float = 0.0  # translation noise from rotation
+
+    def __post_init__(self):
+        if min(self.alpha1, self.alpha2, self.alpha3, self.alpha4) < 0:
+            raise ValueError("odometry noise alphas must be non-negative")
+
+
+def _wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def noisy_odometry_step(odom_pose, true_from, true_to, noise: OdometryNoise, rng: np.random.Generator):
+    """Advance the odometry pose by the true motion true_from -> true_to, perturbed by the motion model."""
+    dx, dy = true_to[0] - true_from[0], true_to[1] - true_from[1]
+    translation = math.hypot(dx, dy)
+    rot1 = _wrap(math.atan2(dy, dx) - true_from[2]) if translation > 1e-9 else 0.0
+    rot2 = _wrap(true_to[2] - true_from[2] - rot1)
+    # Backwards motion: measure rot1 against the reversed heading so rotations stay small.
+    if abs(rot1) > math.pi / 2:
+        rot1 = _wrap(rot1 - math.pi)
+        rot2 = _wrap(true_to[2] - true_from[2] - rot1)
+        translation = -translation
+
+    def sample(variance: float) -> float:
+        return float(rng.normal(0.0, math.sqrt(variance))) if variance > 0 else 0.0
+
+    a1, a2, a3, a4 = noise.alpha1, noise.alpha2, noise.alpha3, noise.alpha4
+    rot1_hat = rot1 - sample(a1 * rot1**2 + a2 * translation**2)
+    trans_hat = translation - sample(a3 * translation**2 + a4 * (rot1**2 + rot2**2))
+    rot2_hat = rot2 - sample(a1 * rot2**2 + a2 * translation**2)
+    x, y, theta = odom_pose
+    x += trans_hat * math.cos(theta + rot1_hat)
+    y += trans_hat * math.sin(theta + rot1_hat)
+    return x, y, _wrap(theta + rot1_hat + rot2_hat)

@@ -1,0 +1,29 @@
+"""Following a list of waypoints with a differential-drive robot: turn towards the next one, then drive."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class FollowerGains:
+    linear_speed_m_s: float = 0.3
+    angular_gain: float = 2.5
+    max_angular_rad_s: float = 1.5
+    turn_in_place_rad: float = 0.5   # heading error above which the robot turns without driving
+    tolerance_m: float = 0.05
+
+
+def follow_command(pose, waypoint, gains: FollowerGains) -> tuple[float, float, bool]:
+    """(v, w, reached) that steer the robot at pose (x, y, yaw) towards waypoint (x, y)."""
+    dx, dy = waypoint[0] - pose[0], waypoint[1] - pose[1]
+    distance = math.hypot(dx, dy)
+    if distance <= gains.tolerance_m:
+        return 0.0, 0.0, True
+    error = math.atan2(math.sin(math.atan2(dy, dx) - pose[2]), math.cos(math.atan2(dy, dx) - pose[2]))
+    w = max(-gains.max_angular_rad_s, min(gains.max_angular_rad_s, gains.angular_gain * error))
+    if abs(error) > gains.turn_in_place_rad:
+        return 0.0, w, False
+    # Slow down on the last few centimetres so the tolerance is not overshot.
+    v = min(gains.linear_speed_m_s, 1.5 * distance) * math.cos(error)
+    return v, w, False

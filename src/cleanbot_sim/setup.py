@@ -1,0 +1,28 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "cleanbot_sim"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        # The scenarios of config/scenarios, installed so the node finds them from any working directory.
+        (f"share/{PACKAGE}/scenarios", sorted(glob("../../config/scenarios/*.yaml"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="cleanbot developers",
+    description="pybullet simulator for the vacuum robot and the PR2",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+            "sim = cleanbot_sim.nodes.sim:main",
+            "drive_path = cleanbot_sim.nodes.drive_path:main",
+        ],
+    },
+)

@@ -1,0 +1,47 @@
+"""Dirt on the simulated floor behaves as Eq. 6.1, 7.4 and 7.6 say (statistical checks with stated tolerances)."""
+import numpy as np
+import pytest
+
+from cleanbot_dirt.cleaning_unit import CleaningUnit
+from cleanbot_dirt.grid import GridGeometry
+from cleanbot_sim.dirt_world import DirtWorld
+
+GRID = GridGeometry(0.10, 30, 10)
+UNIT = CleaningUnit(width_m=0.30, depth_m=0.05)
+PASS = [(0.3, 0.5, 0.0), (2.7, 0.5, 0.0)]   # fully covers rows 4..5 of columns 3..26
+
+
+def test_pollution_has_the_poisson_mean_of_each_cell():
+    rate = np.zeros(GRID.shape)
+    rate[:, :15] = 0.5
+    world = DirtWorld(GRID, rate, 0.8, np.random.default_rng(0))
+    world.pollute(200.0)
+    assert world.dirt[:, 15:].sum() == 0
+    # 150 cells with mean 100: the sample mean is within 4 standard errors (sd 10 / sqrt(150)).
+    assert abs(world.dirt[:, :15].mean() - 100.0) < 4 * 10 / np.sqrt(150)
+
+
+def test_fully_covered_cells_lose_p_clean_of_their_dirt_and_the_sensor_counts_it():
+    p_clean = 0.7
+    fractions, counts, removed_all = [], [], []
+    for seed in range(40):
+        world = DirtWorld(GRID, np.zeros(GRID.shape), p_clean, np.random.default_rng(seed))
+        world.dirt[:] = 50
+        removed = world.clean(PASS, UNIT)
+        covered = world.dirt[4:6, 5:25]   # entirely inside the swath
+        fractions.append(1.0 - covered.mean() / 50.0)
+        removed_all.append(removed)
+        counts.append(world.sense(removed))
+        # Cells never driven over keep their dirt.
+        assert (world.dirt[:2] == 50).all() and (world.dirt[8:] == 50).all()
+    # Removed fraction: binomial with n = 2000 specks per run, sd sqrt(p(1-p)/2000) ~ 0.01; 40 runs.
+    assert np.mean(fractions) == pytest.approx(p_clean, abs=4 * np.sqrt(p_clean * (1 - p_clean) / 2000 / 40))
+    # Sensor: Poisson with mean = removed, so the mean difference is within 4 sd of sqrt(mean removed / runs).
+    diff = np.mean(np.array(counts) - np.array(removed_all))
+    assert abs(diff) < 4 * np.sqrt(np.mean(removed_all) / 40)
+
+
+def test_adding_dirt_outside_the_map_is_rejected():
+    world = DirtWorld(GRID, np.zeros(GRID.shape), 0.8, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="outside"):
+        world.add([0], [GRID.width], [3])

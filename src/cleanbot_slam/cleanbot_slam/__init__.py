@@ -1,0 +1,1 @@
+"""cleanbot_slam: RGB-D SLAM after thesis ch. 3. Pure core; nodes in nodes/."""

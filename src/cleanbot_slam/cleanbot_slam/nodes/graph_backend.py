@@ -1,0 +1,99 @@
+"""graph_backend node: collects pose-graph updates and optimises them with gtsam (thesis Sec. 3.1.2).
+
+Subscribes: pose_graph/updates (cleanbot_msgs/PoseGraphUpdate). Publishes: trajectory (nav_msgs/Path,
+latched). Services: ~/optimize (std_srvs/Trigger), ~/save_trajectory (cleanbot_msgs/SaveTrajectory).
+Offline mode (optimize_every_n_updates = 0) optimises only when asked, as the thesis evaluates.
+"""
+from __future__ import annotations
+
+import numpy as np
+from cleanbot_msgs.msg import PoseGraphUpdate
+from cleanbot_msgs.srv import SaveTrajectory
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
+
+from cleanbot_slam import convert
+from cleanbot_slam.pose_graph import ROBUST_KERNELS, PoseGraph
+from cleanbot_slam.tum import write_tum_trajectory
+from cleanbot_tools.errors import UserError
+from cleanbot_tools.node_main import run_node
+from cleanbot_tools.parameters import declare
+
+
+class GraphBackendNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("graph_backend", **node_options)
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self._kernel = p("robust_kernel", "none", f"robust kernel of every edge: {', '.join(ROBUST_KERNELS)}")
+        if self._kernel not in ROBUST_KERNELS:
+            raise UserError(f"parameter 'robust_kernel' must be one of {ROBUST_KERNELS}, got '{self._kernel}'")
+        self._kernel_parameter = p("kernel_parameter", 10.0, "Huber threshold or DCS phi", (1e-6, 1e6))
+        self._every_n = p("optimize_every_n_updates", 0, "optimise after this many updates (0: only on request)",
+                          (0, 1000000))
+        self._max_iterations = p("max_iterations", 100, "Levenberg-Marquardt iteration cap", (1, 100000))
+        self._frame_id = p("map_frame", "map", "frame of the optimised trajectory")
+        self._graph = PoseGraph()
+        self._optimised: dict[int, np.ndarray] = {}
+        self._updates = 0
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+        self._path_pub = self.create_publisher(Path, "trajectory", latched)
+        self.create_subscription(PoseGraphUpdate, "pose_graph/updates", self._on_update, 100)
+        self.create_service(Trigger, "~/optimize", self._on_optimize)
+        self.create_service(SaveTrajectory, "~/save_trajectory", self._on_save)
+
+    def _on_update(self, msg: PoseGraphUpdate) -> None:
+        try:
+            for node in msg.nodes:
+                self._graph.add_vertex(int(node.id), convert.stamp_to_s(node.stamp), convert.pose_to_matrix(node.pose))
+            for edge in msg.edges:
+                self._graph.add_edge(convert.edge_from_msg(edge))
+        except ValueError as exc:
+            self.get_logger().error(f"rejected part of a pose-graph update: {exc}")
+            return
+        self._updates += 1
+        if self._every_n and self._updates % self._every_n == 0:
+            self._optimise()
+
+    def _optimise(self) -> str:
+        result = self._graph.optimise(self._kernel, self._kernel_parameter, self._max_iterations)
+        self._optimised = result.poses
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        self._path_pub.publish(convert.path_msg(self._graph.stamps, self._optimised, self._frame_id, now_s))
+        summary = (f"optimised {len(self._graph.initial)} poses, {len(self._graph.edges)} edges in "
+                   f"{result.seconds * 1000:.1f} ms ({result.iterations} iterations, error "
+                   f"{result.initial_error:.4g} -> {result.final_error:.4g})")
+        self.get_logger().info(summary)
+        return summary
+
+    def _on_optimize(self, _request, response):
+        if not self._graph.initial:
+            response.success, response.message = False, "the pose graph is empty"
+            return response
+        response.success, response.message = True, self._optimise()
+        return response
+
+    def _on_save(self, request: SaveTrajectory.Request, response: SaveTrajectory.Response):
+        if not request.path:
+            response.success, response.message = False, "no path given"
+            return response
+        poses = self._optimised or self._graph.initial
+        vertices = sorted(poses, key=lambda v: self._graph.stamps[v])
+        try:
+            write_tum_trajectory(request.path, [self._graph.stamps[v] for v in vertices], [poses[v] for v in vertices])
+        except OSError as exc:
+            response.success, response.message = False, f"cannot write '{request.path}': {exc}"
+            return response
+        which = "optimised" if self._optimised else "initial (not optimised yet)"
+        response.success, response.pose_count = True, len(vertices)
+        response.message = f"wrote {len(vertices)} {which} poses to {request.path}"
+        return response
+
+
+def main(args=None):
+    return run_node(GraphBackendNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

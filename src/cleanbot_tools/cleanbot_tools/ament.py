@@ -1,0 +1,37 @@
+"""Find node executables through the ament index, as `ros2 run` does: <prefix>/lib/<package>/<executable>."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix, get_packages_with_prefixes
+
+from cleanbot_tools.errors import UserError
+
+
+def list_executables(package: str) -> list[str]:
+    """Names of the executables a package installs under <prefix>/lib/<package>."""
+    lib_dir = Path(_package_prefix(package)) / "lib" / package
+    if not lib_dir.is_dir():
+        return []
+    return sorted(p.name for p in lib_dir.iterdir() if p.is_file() and os.access(p, os.X_OK))
+
+
+def find_executable(package: str, executable: str) -> Path:
+    """Path of one executable of a package; a UserError names what is available when it is not found."""
+    path = Path(_package_prefix(package)) / "lib" / package / executable
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        available = ", ".join(list_executables(package)) or "none"
+        raise UserError(f"package '{package}' has no executable '{executable}' (it has: {available})")
+    return path
+
+
+def _package_prefix(package: str) -> str:
+    try:
+        return get_package_prefix(package)
+    except (PackageNotFoundError, KeyError, ValueError):
+        known = sorted(get_packages_with_prefixes())
+        cleanbot = [name for name in known if name.startswith("cleanbot")]
+        hint = f" (cleanbot packages: {', '.join(cleanbot)})" if cleanbot else ""
+        prefix_path = os.environ.get("AMENT_PREFIX_PATH", "")
+        raise UserError(f"package '{package}' not found in the ament index (AMENT_PREFIX_PATH={prefix_path}){hint}") from None

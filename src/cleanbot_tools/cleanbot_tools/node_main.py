@@ -1,0 +1,68 @@
+"""The one entry-point helper every cleanbot node's main() uses: init, build, spin, clean shutdown.
+
+A bad command line or parameters file, or a node whose parameters fail validation, ends with one line
+on stderr and status 2 instead of a traceback. A node that finishes its own work (it sets a `finished`
+future) ends the process with its `exit_code`. SIGINT and SIGTERM stop the node cleanly: it is destroyed
+(and can log its summary and save its files) before the ROS context shuts down.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from cleanbot_tools.errors import UserError
+
+
+class _StopRequested(Exception):
+    pass
+
+
+def _raise_stop(signum, _frame):
+    raise _StopRequested(signal.Signals(signum).name)
+
+
+def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threads: int = 1) -> int:
+    name = getattr(make_node, "__name__", "node")
+    try:
+        # Our own signal handling: rclpy's would shut the context down before the node is destroyed.
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # rcl reports bad --ros-args or parameter files as RCLError
+        print(f"{name}: error: bad ROS arguments: {_first_line(exc)}", file=sys.stderr)
+        return 2
+    previous = {sig: signal.signal(sig, _raise_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    try:
+        try:
+            node = make_node()
+        except (UserError, ValueError, TypeError) as exc:
+            print(f"{name}: error: {_first_line(exc)}", file=sys.stderr)
+            return 2
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
+        executor.add_node(node)
+        finished = getattr(node, "finished", None)
+        # Short waits: a Python signal handler runs only when the wait returns to the interpreter, and a
+        # node on simulated time may have nothing to wake it once the clock stops.
+        while rclpy.ok() and not (finished is not None and finished.done()):
+            executor.spin_once(timeout_sec=0.2)
+        return int(getattr(node, "exit_code", 0)) if finished is not None else 0
+    except (_StopRequested, KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        # A second signal during clean-up should not interrupt the files being saved.
+        for sig in previous:
+            signal.signal(sig, signal.SIG_IGN)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[0] if lines else text
