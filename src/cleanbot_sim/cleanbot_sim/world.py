@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-import pybullet as p
+from cleanbot_sim.bullet import pybullet as p
 
 from cleanbot_sim.scenario import Scenario
 

@@ -2,11 +2,22 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix, get_packages_with_prefixes
 
 from cleanbot_tools.errors import UserError
+
+
+def ensure_ament_prefix() -> None:
+    """Put this environment's prefix on AMENT_PREFIX_PATH, so its packages are found without sourcing a setup file.
+
+    The venv is the install prefix of every cleanbot package; a real ROS installation already on the path stays.
+    """
+    paths = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if sys.prefix not in paths:
+        os.environ["AMENT_PREFIX_PATH"] = os.pathsep.join([sys.prefix, *paths])
 
 
 def list_executables(package: str) -> list[str]:

@@ -98,16 +98,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _ensure_ament_prefix() -> None:
-    """Put this environment's prefix on AMENT_PREFIX_PATH, so its packages are found without sourcing."""
-    paths = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
-    if sys.prefix not in paths:
-        os.environ["AMENT_PREFIX_PATH"] = os.pathsep.join([sys.prefix, *paths])
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    _ensure_ament_prefix()
+    from cleanbot_tools.ament import ensure_ament_prefix
+    ensure_ament_prefix()
     try:
         return args.func(args)
     except UserError as exc:

@@ -7,6 +7,7 @@ future) ends the process with its `exit_code`. SIGINT and SIGTERM stop the node 
 """
 from __future__ import annotations
 
+import re
 import signal
 import sys
 from typing import Callable
@@ -16,6 +17,7 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, Si
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from cleanbot_tools.ament import ensure_ament_prefix
 from cleanbot_tools.errors import UserError
 
 
@@ -28,7 +30,8 @@ def _raise_stop(signum, _frame):
 
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threads: int = 1) -> int:
-    name = getattr(make_node, "__name__", "node")
+    name = _executable_name(make_node)
+    ensure_ament_prefix()
     try:
         # Our own signal handling: rclpy's would shut the context down before the node is destroyed.
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -60,6 +63,12 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threa
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _executable_name(make_node) -> str:
+    """GraphBackendNode -> graph_backend: the name a user typed to start it."""
+    name = getattr(make_node, "__name__", "node").removesuffix("Node") or "node"
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
 
 
 def _first_line(exc: BaseException) -> str:

@@ -103,12 +103,11 @@ class RosTestContext:
 class NodeProcess:
     def __init__(self, name: str, command: list[str], env: dict, log_path: Path):
         self.name, self.command, self.log_path = name, command, log_path
-        self._log = open(log_path, "w")
-        self.process = subprocess.Popen(command, stdout=self._log, stderr=subprocess.STDOUT, env=env,
-                                        stdin=subprocess.DEVNULL, start_new_session=True)
+        with open(log_path, "w") as log:  # the child keeps its own descriptor
+            self.process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                            stdin=subprocess.DEVNULL, start_new_session=True)
 
     def output(self) -> str:
-        self._log.flush()
         return self.log_path.read_text(errors="replace")
 
     def is_running(self) -> bool:
@@ -131,7 +130,6 @@ class NodeProcess:
                 self.process.wait(timeout=grace)
             except subprocess.TimeoutExpired:
                 pass
-        self._log.close()
         return self.process.returncode
 
 
@@ -206,6 +204,8 @@ def project_root(config) -> Path:
 
 
 def pytest_configure(config) -> None:
+    from cleanbot_tools.ament import ensure_ament_prefix
+    ensure_ament_prefix()
     # ROS 2 writes log files under ~/.ros unless told otherwise; keep them out of the user's home.
     if "ROS_LOG_DIR" not in os.environ:
         os.environ["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="cleanbot-ros-log-")
