@@ -32,3 +32,8 @@ dirt:
     - {name: kitchen, min: [5.05, 0.65], max: [8.0, 2.95], rate_per_h: 20.0}
     - {name: entrance, min: [5.05, 3.05], max: [7.4, 6.0], rate_per_h: 30.0}
   initial_pollution_h: 2.0
+appearance:
+  # Feature-rich: posters on the walls, textured furniture, tiled floor.
+  floor: {texture: tiles, color: [180, 170, 150]}
+  walls: {texture: posters, color: [210, 205, 195]}
+  boxes: {texture: noise, color: [120, 90, 60]}

@@ -12,6 +12,11 @@
       base_rate_per_h: 2.0                          # polluting events per cell and hour everywhere
       regions: [{name: kitchen, min: [x, y], max: [x, y], rate_per_h: 40.0}]
       initial_pollution_h: 1.0                      # hours of pollution spread at start
+    appearance:                                     # what the RGB camera sees (see textures.py)
+      floor: {texture: tiles, color: [180, 170, 150]}
+      walls: {texture: posters, color: [210, 205, 195]}
+      boxes: {texture: noise, color: [120, 90, 60]}
+    base: other_scenario                            # optional: start from that scenario, override the keys given
 """
 from __future__ import annotations
 
@@ -49,6 +54,19 @@ class DirtRegion:
 
 
 @dataclass(frozen=True)
+class SurfaceLook:
+    texture: str = "plain"
+    color: tuple[int, int, int] = (200, 200, 200)
+
+
+@dataclass(frozen=True)
+class Appearance:
+    floor: SurfaceLook = SurfaceLook("tiles", (180, 170, 150))
+    walls: SurfaceLook = SurfaceLook("posters", (210, 205, 195))
+    boxes: SurfaceLook = SurfaceLook("noise", (120, 90, 60))
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -61,6 +79,21 @@ class Scenario:
     dirt_base_rate_per_h: float
     dirt_regions: tuple[DirtRegion, ...]
     initial_pollution_h: float
+    appearance: Appearance = Appearance()
+
+
+def obstacle_boxes(scenario: Scenario) -> list[tuple[tuple[float, float], tuple[float, float, float], float]]:
+    """(centre xy, size xyz, yaw) of every wall and piece of furniture: the one description of the solid scene."""
+    boxes = []
+    for wall in scenario.walls:
+        (x0, y0), (x1, y1) = wall.start, wall.end
+        # Walls overlap by half their thickness at each end, so corners are closed.
+        length = float(np.hypot(x1 - x0, y1 - y0)) + wall.thickness_m
+        boxes.append((((x0 + x1) / 2, (y0 + y1) / 2), (length, wall.thickness_m, wall.height_m),
+                      float(np.arctan2(y1 - y0, x1 - x0))))
+    for box in scenario.boxes:
+        boxes.append((box.center, box.size, box.yaw))
+    return boxes
 
 
 def available_scenarios(search_dirs: list[Path]) -> list[str]:
@@ -79,12 +112,41 @@ def load_scenario(name_or_path: str, search_dirs: list[Path]) -> Scenario:
     if not path.is_file():
         raise UserError(f"scenario file '{path}' does not exist")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = _read_with_base(path, search_dirs, seen=())
         return _parse(path.stem, data)
     except yaml.YAMLError as exc:
         raise UserError(f"scenario file '{path}': invalid YAML: {getattr(exc, 'problem', exc)}") from None
     except (KeyError, TypeError, ValueError) as exc:
         raise UserError(f"scenario file '{path}': {type(exc).__name__}: {exc}") from None
+
+
+def _read_with_base(path: Path, search_dirs: list[Path], seen: tuple) -> dict:
+    """The file's mapping on top of its `base` scenario's (recursively); top-level keys replace the base's."""
+    data = yaml.safe_load(path.read_text())
+    if not isinstance(data, dict):
+        raise ValueError("expected a mapping at the top level")
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if base in seen:
+        raise ValueError(f"scenario base chain loops through '{base}'")
+    base_path = next((d / f"{base}.yaml" for d in search_dirs if (d / f"{base}.yaml").is_file()), None)
+    if base_path is None:
+        raise ValueError(f"base scenario '{base}' not found")
+    return {**_read_with_base(base_path, search_dirs, (*seen, base)), **data}
+
+
+def _look(value, default: SurfaceLook) -> SurfaceLook:
+    from cleanbot_sim.textures import KINDS
+    if value is None:
+        return default
+    texture = str(value.get("texture", default.texture))
+    if texture not in KINDS:
+        raise ValueError(f"unknown texture '{texture}' (known: {', '.join(KINDS)})")
+    color = tuple(int(v) for v in value.get("color", default.color))
+    if len(color) != 3 or not all(0 <= v <= 255 for v in color):
+        raise ValueError(f"a colour is [r, g, b] in 0..255, got {value.get('color')}")
+    return SurfaceLook(texture, color)
 
 
 def _pair(value, what: str) -> tuple[float, float]:
@@ -95,8 +157,6 @@ def _pair(value, what: str) -> tuple[float, float]:
 
 
 def _parse(name: str, data: dict) -> Scenario:
-    if not isinstance(data, dict):
-        raise ValueError("expected a mapping at the top level")
     floor = data["floor"]
     walls = tuple(Wall(_pair(w["from"], "wall from"), _pair(w["to"], "wall to"), float(w.get("thickness_m", 0.1)),
                        float(w.get("height_m", 1.0))) for w in data.get("walls") or ())
@@ -119,4 +179,11 @@ def _parse(name: str, data: dict) -> Scenario:
     return Scenario(name=name, description=str(data.get("description", "")), floor_min=_pair(floor["min"], "floor min"),
                     floor_max=_pair(floor["max"], "floor max"), walls=walls, boxes=boxes, robot_start=start,
                     dirt_cell_size_m=cell, dirt_base_rate_per_h=float(dirt.get("base_rate_per_h", 0.0)),
-                    dirt_regions=regions, initial_pollution_h=float(dirt.get("initial_pollution_h", 0.0)))
+                    dirt_regions=regions, initial_pollution_h=float(dirt.get("initial_pollution_h", 0.0)),
+                    appearance=_appearance(data.get("appearance") or {}))
+
+
+def _appearance(data: dict) -> Appearance:
+    default = Appearance()
+    return Appearance(_look(data.get("floor"), default.floor), _look(data.get("walls"), default.walls),
+                      _look(data.get("boxes"), default.boxes))
