@@ -24,3 +24,20 @@
     dirt_sensor_period_s: 0.1
     odom_frame: odom
     base_frame: base_link
+    camera_x_m: 0.12
+    camera_z_m: 0.30
+    camera_pitch_rad: 0.0
+    laser_z_m: 0.15
+    scan_rate_hz: 10.0
+    scan_beams: 360
+    scan_fov_deg: 360.0
+    scan_min_range_m: 0.2
+    scan_max_range_m: 6.0
+    scan_noise_m: 0.01
+    camera_rate_hz: 0.0
+    camera_width: 640
+    camera_height: 480
+    camera_fov_y_deg: 45.6
+    camera_near_m: 0.3
+    camera_far_m: 8.0
+    map_resolution_m: 0.05

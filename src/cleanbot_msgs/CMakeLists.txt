@@ -20,6 +20,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SaveTrajectory.srv"
   "srv/ExportMap.srv"
   "srv/SolveTour.srv"
+  "srv/SetSeed.srv"
+  "srv/SpreadDirt.srv"
+  "srv/GetDirtMap.srv"
   "action/PlanCoverage.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs sensor_msgs trajectory_msgs
 )

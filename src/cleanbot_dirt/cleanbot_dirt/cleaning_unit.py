@@ -24,11 +24,14 @@ class CleaningUnit:
             raise ValueError(f"cleaning unit must have positive width and depth, got {self.width_m} x {self.depth_m}")
 
 
-def covered_fraction(grid: GridGeometry, unit: CleaningUnit, poses, samples_per_axis: int = 4):
+def covered_fraction(grid: GridGeometry, unit: CleaningUnit, poses, samples_per_axis: int = 4,
+                     newly_covered: bool = False):
     """F_i(x_{t-1}, x_t) of Eq. 7.4 for every cell: the fraction of the cell the unit passed over.
 
     poses is a sequence of (x, y, yaw), at least two: the unit sweeps each straight segment between
-    consecutive poses, and a point counts once however many segments pass it.
+    consecutive poses, and a point counts once however many segments pass it. With newly_covered, the area
+    under the unit at the start of each segment is left out: it was passed over in the step before, and a
+    speck passes under the unit once per pass however finely the motion is sampled (the actuator model).
     Returns (rows, cols, fractions) of the cells with a non-zero fraction.
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
@@ -70,8 +73,20 @@ def covered_fraction(grid: GridGeometry, unit: CleaningUnit, poses, samples_per_
         travel = float((centres[k + 1] - centres[k]) @ heading)
         # Swept: within half the width across the travel direction, and along it between the start
         # rectangle's back edge and the end rectangle's front edge.
-        inside |= (np.abs(lateral) <= 0.5 * unit.width_m) & (along >= min(0.0, travel) - 0.5 * unit.depth_m) & (
+        within_width = np.abs(lateral) <= 0.5 * unit.width_m
+        swept = within_width & (along >= min(0.0, travel) - 0.5 * unit.depth_m) & (
             along <= max(0.0, travel) + 0.5 * unit.depth_m)
+        if newly_covered:
+            swept &= ~_under_unit(points, centres[k], yaw0, unit)
+        inside |= swept
     fractions = inside.mean(axis=1)
     keep = fractions > 0
     return rows.ravel()[keep], cols.ravel()[keep], fractions[keep]
+
+
+def _under_unit(points: np.ndarray, centre: np.ndarray, yaw: float, unit: CleaningUnit) -> np.ndarray:
+    """Which points lie under the unit's rectangle at one pose."""
+    rel = points - centre
+    along = rel @ np.array([np.cos(yaw), np.sin(yaw)])
+    lateral = rel @ np.array([-np.sin(yaw), np.cos(yaw)])
+    return (np.abs(lateral) <= 0.5 * unit.width_m) & (np.abs(along) <= 0.5 * unit.depth_m)

@@ -41,3 +41,16 @@ def test_bad_poses_are_rejected(poses):
 def test_grid_rejects_non_positive_resolution():
     with pytest.raises(ValueError):
         GridGeometry(0.0, 10, 10)
+
+
+def test_newly_covered_area_of_many_small_steps_adds_up_to_one_pass():
+    unit = CleaningUnit(width_m=0.30, depth_m=0.05)
+    xs = np.linspace(0.5, 2.5, 301)
+    total = np.zeros(GRID.shape)
+    for a, b in zip(xs, xs[1:]):
+        rows, cols, fractions = covered_fraction(GRID, unit, [(a, 1.5, 0.0), (b, 1.5, 0.0)], samples_per_axis=10,
+                                                 newly_covered=True)
+        total[rows, cols] += fractions
+    # Every point of the swath passes under the unit's front edge exactly once.
+    assert total[14:16, 7:24].min() == pytest.approx(1.0, abs=0.05)
+    assert total.max() <= 1.05

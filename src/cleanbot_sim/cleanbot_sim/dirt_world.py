@@ -3,6 +3,10 @@
 Pollution arrives in each cell as a Poisson process with the cell's own intensity (Eq. 6.1). The cleaning
 unit removes each speck it passes with probability p_clean, binomially on the covered part of each cell
 (Eq. 7.4), and the dirt sensor reports a Poisson count whose mean is the dirt removed (Eq. 7.5, 7.6).
+
+Eq. 7.4 holds per pass of the unit over a cell: a simulation step covers only a sliver of a cell, and a speck
+the unit has already passed in this pass must not be offered again a few millimetres later. So each cell
+remembers the fraction passed and the specks left behind in this pass, until the unit has left the cell.
 """
 from __future__ import annotations
 
@@ -21,6 +25,9 @@ class DirtWorld:
             raise ValueError(f"p_clean must be in [0, 1], got {p_clean}")
         self.grid, self.rate_per_s, self.p_clean, self.rng = grid, rate_per_s, p_clean, rng
         self.dirt = np.zeros(grid.shape, dtype=np.int64)
+        self.last_cleaned_s = np.full(grid.shape, np.nan)   # ground truth: when the unit last passed over a cell
+        self._passed_fraction = np.zeros(grid.shape)          # of the cell, in the current pass
+        self._passed_specks = np.zeros(grid.shape, dtype=np.int64)  # specks behind the unit, in the current pass
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, p_clean: float, rng: np.random.Generator) -> "DirtWorld":
@@ -48,19 +55,29 @@ class DirtWorld:
             raise ValueError("dirt amounts must be non-negative")
         np.add.at(self.dirt, (rows, cols), amounts)
 
-    def clean(self, poses, unit: CleaningUnit) -> int:
-        """Eq. 7.4: the unit sweeps from pose to pose; returns the specks removed (Delta d of Eq. 7.5)."""
-        rows, cols, fraction = covered_fraction(self.grid, unit, poses)
-        if rows.size == 0:
-            return 0
-        present = self.dirt[rows, cols]
-        # The specks passed over: F * d, rounded stochastically so that its mean is exactly F * d.
-        exposed_real = fraction * present
-        exposed = np.floor(exposed_real).astype(np.int64)
-        exposed += self.rng.random(exposed.shape) < (exposed_real - exposed)
-        removed = self.rng.binomial(exposed, self.p_clean)
-        self.dirt[rows, cols] = present - removed
-        return int(removed.sum())
+    def clean(self, poses, unit: CleaningUnit, stamp_s: float = np.nan) -> int:
+        """Eq. 7.4: the unit moves from pose to pose; returns the specks removed (Delta d of Eq. 7.5)."""
+        rows, cols, fraction = covered_fraction(self.grid, unit, poses, newly_covered=True)
+        removed_total = 0
+        if rows.size:
+            remaining_area = np.clip(1.0 - self._passed_fraction[rows, cols], 1e-9, None)
+            unpassed = self.dirt[rows, cols] - self._passed_specks[rows, cols]
+            # The specks in the newly covered part: the not-yet-passed ones, in proportion of the area left.
+            exposed = self.rng.binomial(unpassed, np.clip(fraction / remaining_area, 0.0, 1.0))
+            removed = self.rng.binomial(exposed, self.p_clean)
+            self.dirt[rows, cols] -= removed
+            self._passed_specks[rows, cols] += exposed - removed
+            self._passed_fraction[rows, cols] = np.clip(self._passed_fraction[rows, cols] + fraction, 0.0, 1.0)
+            self.last_cleaned_s[rows, cols] = stamp_s
+            removed_total = int(removed.sum())
+        # Cells the unit has left: the pass is over, and their dirt may be offered again on the next one.
+        under_rows, under_cols, _ = covered_fraction(self.grid, unit, [poses[-1], poses[-1]])
+        still = np.zeros(self.grid.shape, dtype=bool)
+        still[under_rows, under_cols] = True
+        ended = (self._passed_fraction > 0) & ~still
+        self._passed_fraction[ended] = 0.0
+        self._passed_specks[ended] = 0
+        return removed_total
 
     def sense(self, removed: int) -> int:
         """Eq. 7.6: the dirt sensor's count is Poisson with mean equal to the dirt removed."""

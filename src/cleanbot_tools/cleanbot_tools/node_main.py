@@ -21,14 +21,6 @@ from cleanbot_tools.ament import ensure_ament_prefix
 from cleanbot_tools.errors import UserError
 
 
-class _StopRequested(Exception):
-    pass
-
-
-def _raise_stop(signum, _frame):
-    raise _StopRequested(signal.Signals(signum).name)
-
-
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threads: int = 1) -> int:
     name = _executable_name(make_node)
     ensure_ament_prefix()
@@ -38,7 +30,9 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threa
     except Exception as exc:  # rcl reports bad --ros-args or parameter files as RCLError
         print(f"{name}: error: bad ROS arguments: {_first_line(exc)}", file=sys.stderr)
         return 2
-    previous = {sig: signal.signal(sig, _raise_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stop = []
+    # The handler only takes note: raising from it could interrupt a callback half-way.
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         try:
@@ -51,10 +45,10 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threa
         finished = getattr(node, "finished", None)
         # Short waits: a Python signal handler runs only when the wait returns to the interpreter, and a
         # node on simulated time may have nothing to wake it once the clock stops.
-        while rclpy.ok() and not (finished is not None and finished.done()):
+        while rclpy.ok() and not stop and not (finished is not None and finished.done()):
             executor.spin_once(timeout_sec=0.2)
-        return int(getattr(node, "exit_code", 0)) if finished is not None else 0
-    except (_StopRequested, KeyboardInterrupt, ExternalShutdownException):
+        return int(getattr(node, "exit_code", 0)) if finished is not None and finished.done() else 0
+    except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
         # A second signal during clean-up should not interrupt the files being saved.

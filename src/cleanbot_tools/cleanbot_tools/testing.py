@@ -71,6 +71,7 @@ class RosTestContext:
         rclpy.init(context=self.context, domain_id=domain_id)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self._nodes = []
+        self._clients = {}
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
@@ -91,6 +92,17 @@ class RosTestContext:
         self.executor.add_node(node)
         return node
 
+    def call(self, node, service_type, name: str, request, timeout_s: float = 10.0):
+        """Call a service from `node` and return the response; fail with a clear message on time-out."""
+        key = (node.get_name(), name)
+        if key not in self._clients:
+            self._clients[key] = node.create_client(service_type, name)
+        client = self._clients[key]
+        wait_for(lambda: client.wait_for_service(timeout_sec=0.05), timeout_s, f"service {name}")
+        future = client.call_async(request)
+        wait_for(future.done, timeout_s, f"the answer of {name}")
+        return future.result()
+
     def shutdown(self) -> None:
         import rclpy
         self.executor.shutdown(timeout_sec=2.0)
@@ -103,6 +115,7 @@ class RosTestContext:
 class NodeProcess:
     def __init__(self, name: str, command: list[str], env: dict, log_path: Path):
         self.name, self.command, self.log_path = name, command, log_path
+        self.stopped = False
         with open(log_path, "w") as log:  # the child keeps its own descriptor
             self.process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
                                             stdin=subprocess.DEVNULL, start_new_session=True)
@@ -119,6 +132,7 @@ class NodeProcess:
         assert text in self.output(), f"{self.name} exited ({self.process.returncode}) before printing '{text}':\n{self.output()}"
 
     def stop(self, timeout_s: float = 5.0) -> int:
+        self.stopped = True
         for sig, grace in ((signal.SIGINT, timeout_s), (signal.SIGKILL, 2.0)):
             if self.process.poll() is not None:
                 break
@@ -182,7 +196,14 @@ class RosGraph:
         return "\n".join(f"----- {p.name} ({' '.join(p.command[:1])}) -----\n{p.output()}" for p in self.processes)
 
     def wait_for(self, predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
-        wait_for(predicate, timeout_s, what, self.logs)
+        """Like wait_for, but fails at once (with the logs) when a started node has died meanwhile."""
+        def check() -> bool:
+            dead = [p for p in self.processes if not p.is_running() and not p.stopped]
+            if dead:
+                raise AssertionError(f"{dead[0].name} exited with status {dead[0].process.returncode} while waiting "
+                                     f"for {what}\n{self.logs()}")
+            return predicate()
+        wait_for(check, timeout_s, what, self.logs)
 
     def shutdown(self) -> None:
         for process in self.processes:
