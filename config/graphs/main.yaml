@@ -6,7 +6,8 @@ nodes:
   - name: sim
     package: cleanbot_sim
     executable: sim
-    parameters: [../sim.yaml, {real_time_factor: 4.0, seed: 1, odom_alpha1: 0.01, odom_alpha3: 0.01}]
+    parameters: [../sim.yaml, {real_time_factor: 4.0, seed: 1, odom_alpha1: 0.01, odom_alpha3: 0.01,
+                                camera_rate_hz: 2.0, camera_width: 320, camera_height: 240}]
   - name: dirt_map
     package: cleanbot_dirt
     executable: dirt_map

@@ -23,6 +23,7 @@ setup(
         "console_scripts": [
             "sim = cleanbot_sim.nodes.sim:main",
             "drive_path = cleanbot_sim.nodes.drive_path:main",
+            "record_tum_bag = cleanbot_sim.record:main",
         ],
     },
 )

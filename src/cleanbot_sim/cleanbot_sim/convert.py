@@ -5,6 +5,7 @@ import math
 
 from geometry_msgs.msg import PoseStamped, Quaternion, TransformStamped
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import LaserScan
 
 from cleanbot_tools.stamps import s_to_stamp
 
@@ -47,4 +48,13 @@ def transform(pose, stamp_s: float, parent: str, child: str) -> TransformStamped
     msg.child_frame_id = child
     msg.transform.translation.x, msg.transform.translation.y = float(pose[0]), float(pose[1])
     msg.transform.rotation = yaw_to_quaternion(pose[2])
+    return msg
+
+
+def laser_scan(ranges, geometry, period_s: float, stamp, frame_id: str) -> LaserScan:
+    msg = LaserScan(angle_min=float(geometry.angle_min), angle_increment=float(geometry.angle_increment),
+                    range_min=float(geometry.min_range_m), range_max=float(geometry.max_range_m),
+                    scan_time=float(period_s), ranges=[float(r) for r in ranges])
+    msg.angle_max = float(geometry.angle_min + geometry.angle_increment * (geometry.beams - 1))
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
     return msg

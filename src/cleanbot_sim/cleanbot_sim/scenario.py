@@ -3,7 +3,7 @@
     description: text
     floor: {min: [x, y], max: [x, y]}              # metres, map frame
     walls:                                          # straight wall segments
-      - {from: [x, y], to: [x, y], thickness_m: 0.1, height_m: 1.0}
+      - {from: [x, y], to: [x, y], thickness_m: 0.1, height_m: 2.5}
     boxes:                                          # furniture, cabinets, legs
       - {name: cabinet, center: [x, y], size: [sx, sy, sz], yaw: 0.0}
     robot: {start: [x, y, yaw]}
@@ -34,7 +34,7 @@ class Wall:
     start: tuple[float, float]
     end: tuple[float, float]
     thickness_m: float = 0.10
-    height_m: float = 1.0
+    height_m: float = 2.5
 
 
 @dataclass(frozen=True)
@@ -159,7 +159,7 @@ def _pair(value, what: str) -> tuple[float, float]:
 def _parse(name: str, data: dict) -> Scenario:
     floor = data["floor"]
     walls = tuple(Wall(_pair(w["from"], "wall from"), _pair(w["to"], "wall to"), float(w.get("thickness_m", 0.1)),
-                       float(w.get("height_m", 1.0))) for w in data.get("walls") or ())
+                       float(w.get("height_m", 2.5))) for w in data.get("walls") or ())
     boxes = tuple(Box(str(b.get("name", f"box{i}")), _pair(b["center"], "box center"),
                       tuple(float(v) for v in b["size"]), float(b.get("yaw", 0.0)))
                   for i, b in enumerate(data.get("boxes") or ()))

@@ -1,6 +1,6 @@
 """Procedural surface textures, so the simulated RGB camera sees real visual features (or, on purpose, few).
 
-  posters  rectangles of many colours over smooth noise: rich in corners (the feature-rich apartment)
+  posters  rectangles and discs of many colours: rich in corners (the feature-rich apartment)
   noise    smooth multi-scale noise: texture without sharp corners
   stripes  one repeated vertical stripe pattern: features that all look alike (ambiguous matches)
   tiles    floor tiles with grout lines: repetitive
@@ -37,12 +37,14 @@ def texture_image(kind: str, seed: int, color=(200, 200, 200)) -> np.ndarray:
         image[:, grout] *= 0.5
         return image.astype(np.uint8)
     image = np.zeros((SIZE, SIZE, 3), dtype=np.float32)
-    for scale in (4, 16, 64):
+    # Posters are flat shapes on a flat ground: their corners are the features, and flat colour keeps the
+    # recorded bags compressible.
+    for scale in (() if kind == "posters" else (4, 16, 64)):
         layer = rng.uniform(-1, 1, (scale, scale, 3)).astype(np.float32)
         image += cv2.resize(layer, (SIZE, SIZE), interpolation=cv2.INTER_CUBIC) * (48.0 / np.sqrt(scale / 4))
     image += base
     if kind == "posters":
-        for _ in range(14):
+        for _ in range(18):
             x0, y0 = rng.integers(0, SIZE - 24, 2)
             w, h = rng.integers(12, 72, 2)
             cv2.rectangle(image, (int(x0), int(y0)), (int(x0 + w), int(y0 + h)), rng.uniform(0, 255, 3).tolist(), -1)
