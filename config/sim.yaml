@@ -41,3 +41,5 @@
     camera_near_m: 0.3
     camera_far_m: 8.0
     map_resolution_m: 0.05
+    joint_states_rate_hz: 50.0
+    sponge_contact_tolerance_m: 0.01

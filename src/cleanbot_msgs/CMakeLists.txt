@@ -24,6 +24,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SpreadDirt.srv"
   "srv/GetDirtMap.srv"
   "action/PlanCoverage.action"
+  "action/ExecuteTrajectory.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs sensor_msgs trajectory_msgs
 )
 

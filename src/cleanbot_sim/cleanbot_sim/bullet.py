@@ -1,25 +1,7 @@
 """pybullet, imported once without its start-up banner (it prints its build time straight to the terminal)."""
 from __future__ import annotations
 
-import os
-import sys
+from cleanbot_sim.quiet import quiet_output
 
-
-def _import_quietly():
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = os.dup(1), os.dup(2)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        os.dup2(devnull, 2)
-        import pybullet
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, devnull):
-            os.close(fd)
-    return pybullet
-
-
-pybullet = _import_quietly()
+with quiet_output():
+    import pybullet

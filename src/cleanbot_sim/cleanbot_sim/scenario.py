@@ -6,7 +6,13 @@
       - {from: [x, y], to: [x, y], thickness_m: 0.1, height_m: 2.5}
     boxes:                                          # furniture, cabinets, legs
       - {name: cabinet, center: [x, y], size: [sx, sy, sz], yaw: 0.0}
-    robot: {start: [x, y, yaw]}
+    robot: {start: [x, y, yaw]}                     # the vacuum robot; or, for the PR2:
+    robot: {type: pr2, base: [x, y, yaw], torso_m: 0.2, head_pan_tilt: [0.0, 0.7], arm_start: [7 joint values]}
+    table: {center: [x, y], size: [sx, sy], height_m: 0.6, cell_size_m: 0.02, cloth_colors: [[r, g, b], ...],
+            paint_color: [r, g, b], paint_spots: 6, spot_radius_m: 0.05, p_remove_paint: 0.93, seed: 0}
+    objects:                                        # solid parts of objects to cover (boxes, upright cylinders)
+      - {name: seat, kind: box, center: [x, y, z], size: [sx, sy, sz], rpy: [0, 0, 0], color: [r, g, b]}
+      - {name: wheel, kind: cylinder, center: [x, y, z], size: [radius, length], rpy: [1.57, 0, 0]}
     dirt:
       cell_size_m: 0.10
       base_rate_per_h: 2.0                          # polluting events per cell and hour everywhere
@@ -54,6 +60,24 @@ class DirtRegion:
 
 
 @dataclass(frozen=True)
+class ObjectPart:
+    name: str
+    kind: str                      # "box" (size: sx, sy, sz) or "cylinder" (size: radius, length)
+    center: tuple[float, float, float]
+    size: tuple[float, ...]
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rgb: tuple[float, float, float] = (0.6, 0.6, 0.6)
+
+
+@dataclass(frozen=True)
+class Pr2Setup:
+    base_xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    torso_m: float = 0.2
+    head_pan_tilt: tuple[float, float] = (0.0, 0.7)
+    arm_start: tuple[float, ...] = (-0.5, 0.3, -0.5, -1.6, 0.0, -1.0, 0.0)
+
+
+@dataclass(frozen=True)
 class SurfaceLook:
     texture: str = "plain"
     color: tuple[int, int, int] = (200, 200, 200)
@@ -80,6 +104,9 @@ class Scenario:
     dirt_regions: tuple[DirtRegion, ...]
     initial_pollution_h: float
     appearance: Appearance = Appearance()
+    objects: tuple[ObjectPart, ...] = ()
+    pr2: Pr2Setup | None = None
+    table: "TableSetup | None" = None
 
 
 def obstacle_boxes(scenario: Scenario) -> list[tuple[tuple[float, float], tuple[float, float, float], float]]:
@@ -170,7 +197,8 @@ def _parse(name: str, data: dict) -> Scenario:
     regions = tuple(DirtRegion(str(r.get("name", f"region{i}")), _pair(r["min"], "region min"),
                                _pair(r["max"], "region max"), float(r["rate_per_h"]))
                     for i, r in enumerate(dirt.get("regions") or ()))
-    start = tuple(float(v) for v in (data.get("robot") or {}).get("start", (0.0, 0.0, 0.0)))
+    robot = data.get("robot") or {}
+    start = tuple(float(v) for v in robot.get("start", (0.0, 0.0, 0.0)))
     if len(start) != 3:
         raise ValueError("robot start must be [x, y, yaw]")
     cell = float(dirt.get("cell_size_m", 0.10))
@@ -180,7 +208,46 @@ def _parse(name: str, data: dict) -> Scenario:
                     floor_max=_pair(floor["max"], "floor max"), walls=walls, boxes=boxes, robot_start=start,
                     dirt_cell_size_m=cell, dirt_base_rate_per_h=float(dirt.get("base_rate_per_h", 0.0)),
                     dirt_regions=regions, initial_pollution_h=float(dirt.get("initial_pollution_h", 0.0)),
-                    appearance=_appearance(data.get("appearance") or {}))
+                    appearance=_appearance(data.get("appearance") or {}),
+                    objects=tuple(_object_part(o, i) for i, o in enumerate(data.get("objects") or ())),
+                    pr2=_pr2(robot) if robot.get("type", "vacuum") == "pr2" else None,
+                    table=_table(data["table"]) if data.get("table") else None)
+
+
+def _object_part(data: dict, index: int) -> ObjectPart:
+    kind = str(data.get("kind", "box"))
+    size = tuple(float(v) for v in data["size"])
+    if kind not in ("box", "cylinder") or len(size) != (3 if kind == "box" else 2) or min(size) <= 0:
+        raise ValueError(f"object part {index}: a box needs size [sx, sy, sz], a cylinder [radius, length], all positive")
+    color = tuple(int(v) / 255.0 for v in data.get("color", (150, 150, 150)))
+    return ObjectPart(str(data.get("name", f"part{index}")), kind, tuple(float(v) for v in data["center"]), size,
+                      tuple(float(v) for v in data.get("rpy", (0.0, 0.0, 0.0))), color)
+
+
+def _pr2(data: dict) -> Pr2Setup:
+    default = Pr2Setup()
+    arm = tuple(float(v) for v in data.get("arm_start", default.arm_start))
+    if len(arm) != 7:
+        raise ValueError("robot arm_start needs the 7 right-arm joint values")
+    return Pr2Setup(tuple(float(v) for v in data.get("base", default.base_xy_yaw)), float(data.get("torso_m", default.torso_m)),
+                    tuple(float(v) for v in data.get("head_pan_tilt", default.head_pan_tilt)), arm)
+
+
+def _table(data: dict):
+    from cleanbot_sim.table_surface import TableSetup
+    default = TableSetup()
+    cloth = tuple(tuple(int(c) for c in color) for color in data.get("cloth_colors", default.cloth_colors))
+    if not 1 <= len(cloth) <= 2:
+        raise ValueError("a table cloth has one or two colours")
+    return TableSetup(center_xy=_pair(data.get("center", default.center_xy), "table center"),
+                      size_xy=_pair(data.get("size", default.size_xy), "table size"),
+                      height_m=float(data.get("height_m", default.height_m)),
+                      cell_size_m=float(data.get("cell_size_m", default.cell_size_m)), cloth_colors=cloth,
+                      paint_color=tuple(int(c) for c in data.get("paint_color", default.paint_color)),
+                      paint_spots=int(data.get("paint_spots", default.paint_spots)),
+                      spot_radius_m=float(data.get("spot_radius_m", default.spot_radius_m)),
+                      p_remove_paint=float(data.get("p_remove_paint", default.p_remove_paint)),
+                      seed=int(data.get("seed", default.seed)))
 
 
 def _appearance(data: dict) -> Appearance:

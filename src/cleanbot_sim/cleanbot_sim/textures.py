@@ -54,12 +54,17 @@ def texture_image(kind: str, seed: int, color=(200, 200, 200)) -> np.ndarray:
     return np.clip(image, 0, 255).astype(np.uint8)
 
 
-def texture_file(kind: str, seed: int, color=(200, 200, 200)) -> Path:
-    """The texture as a PNG in a per-user cache folder (pybullet loads textures from files)."""
-    key = hashlib.sha1(f"{kind}-{seed}-{tuple(color)}".encode()).hexdigest()[:16]
+def texture_folder() -> Path:
+    """Where textures are written for pybullet, which loads them only from files."""
     folder = Path(tempfile.gettempdir()) / "cleanbot-textures"
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{kind}-{key}.png"
+    return folder
+
+
+def texture_file(kind: str, seed: int, color=(200, 200, 200)) -> Path:
+    """The texture as a PNG in the texture folder, made once per kind, seed and colour."""
+    key = hashlib.sha1(f"{kind}-{seed}-{tuple(color)}".encode()).hexdigest()[:16]
+    path = texture_folder() / f"{kind}-{key}.png"
     if not path.exists():
         tmp = path.with_suffix(f".{np.random.default_rng().integers(1 << 30)}.png")
         cv2.imwrite(str(tmp), cv2.cvtColor(texture_image(kind, seed, color), cv2.COLOR_RGB2BGR))

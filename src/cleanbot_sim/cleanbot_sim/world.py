@@ -20,7 +20,7 @@ TILE_M = 1.0            # long surfaces are drawn as tiles of this size, so text
 
 
 class BulletWorld:
-    def __init__(self, scenario: Scenario, visuals: bool = False):
+    def __init__(self, scenario: Scenario, visuals: bool = False, with_vacuum: bool = True):
         self.client = p.connect(p.DIRECT)
         self._textures: dict[tuple, int] = {}
         self.obstacles: list[int] = []
@@ -34,6 +34,11 @@ class BulletWorld:
             (x0, y0), (x1, y1) = scenario.floor_min, scenario.floor_max
             self._add_visual_tiles(((x0 + x1) / 2, (y0 + y1) / 2), (x1 - x0, y1 - y0, 0.002), 0.0, look.floor,
                                    seed=10_000, z_bottom=-0.002)
+        for shape in scenario.objects:
+            self._add_object(shape)
+        if not with_vacuum:
+            self.robot = None
+            return
         shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=ROBOT_RADIUS_M, height=ROBOT_HEIGHT_M,
                                        physicsClientId=self.client)
         visual = p.createVisualShape(p.GEOM_CYLINDER, radius=ROBOT_RADIUS_M, length=ROBOT_HEIGHT_M,
@@ -47,6 +52,22 @@ class BulletWorld:
         self.obstacles.append(p.createMultiBody(
             baseMass=0, baseCollisionShapeIndex=shape, basePosition=(center[0], center[1], half[2]),
             baseOrientation=p.getQuaternionFromEuler((0, 0, yaw)), physicsClientId=self.client))
+
+    def _add_object(self, shape) -> None:
+        """A solid, coloured part of an object to be covered (a box or an upright cylinder)."""
+        client = self.client
+        if shape.kind == "box":
+            half = [v / 2 for v in shape.size]
+            collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
+            visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=(*shape.rgb, 1), physicsClientId=client)
+        else:
+            radius, length = shape.size[0], shape.size[1]
+            collision = p.createCollisionShape(p.GEOM_CYLINDER, radius=radius, height=length, physicsClientId=client)
+            visual = p.createVisualShape(p.GEOM_CYLINDER, radius=radius, length=length, rgbaColor=(*shape.rgb, 1),
+                                         physicsClientId=client)
+        self.obstacles.append(p.createMultiBody(
+            baseMass=0, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual, basePosition=shape.center,
+            baseOrientation=p.getQuaternionFromEuler(shape.rpy), physicsClientId=client))
 
     def _add_visual_tiles(self, center, size, yaw, look: SurfaceLook, seed: int, z_bottom: float = 0.0) -> None:
         """Visual-only boxes of at most TILE_M along x and y, each textured."""

@@ -40,6 +40,8 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threa
         except (UserError, ValueError, TypeError) as exc:
             print(f"{name}: error: {_first_line(exc)}", file=sys.stderr)
             return 2
+        # A node may ask for more threads once it knows what it serves (the sim node for the PR2's action).
+        threads = int(getattr(node, "executor_threads", threads))
         executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
         executor.add_node(node)
         finished = getattr(node, "finished", None)

@@ -1,0 +1,121 @@
+"""The sim node's topics and action for the PR2: /joint_states, the head RGB-D camera, and the right arm's
+trajectory action (arm_controller/execute_trajectory) and topic (arm_controller/command)."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from cleanbot_msgs.action import ExecuteTrajectory
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from cleanbot_sim.manipulation import ManipulationSimulation
+from cleanbot_sim.nodes.sim_common import CameraPublisher, Periodic
+from cleanbot_sim.pr2 import TrajectoryRejected
+from cleanbot_tools.stamps import s_to_stamp
+
+
+def _trajectory_arrays(msg: JointTrajectory):
+    times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+    positions = [list(p.positions) for p in msg.points]
+    widths = {len(q) for q in positions}
+    if len(widths) > 1 or (widths and widths.pop() != len(msg.joint_names)):
+        raise TrajectoryRejected(f"every point needs one position per joint ({len(msg.joint_names)})")
+    return msg.joint_names, times, positions
+
+
+class Pr2Interface:
+    def __init__(self, node, sim: ManipulationSimulation, periods: dict):
+        self.node, self.sim = node, sim
+        self._periodic = Periodic(periods)
+        self._joint_pub = node.create_publisher(JointState, "/joint_states", 20)
+        self._camera = CameraPublisher(node, sim.config.camera, "wide_stereo_optical_frame") if periods.get("camera") else None
+        node.create_subscription(JointTrajectory, "arm_controller/command", self._on_command, 10)
+        self._action = ActionServer(node, ExecuteTrajectory, "arm_controller/execute_trajectory",
+                                    execute_callback=self._execute, goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                                    cancel_callback=lambda _handle: CancelResponse.ACCEPT,
+                                    callback_group=ReentrantCallbackGroup())
+
+    def describe(self) -> str:
+        scenario, table = self.sim.scenario, self.sim.table
+        what = (f"table {table.cols}x{table.rows} cells, {int((table.classes == 0).sum())} with paint" if table
+                else f"{len(scenario.objects)} object parts")
+        k = self.sim.config.camera
+        camera = f"head camera {k.width}x{k.height} at {1 / self._periodic.periods['camera']:g} Hz" if self._camera else "head camera off"
+        return f"scenario '{scenario.name}' (PR2, base fixed): {what}; {camera}"
+
+    # --- trajectories --------------------------------------------------------------------------
+    def _start(self, msg: JointTrajectory):
+        """Validate and start a trajectory; TrajectoryRejected (with the reason) when it is not acceptable."""
+        names, times, positions = _trajectory_arrays(msg)
+        with self.node.lock:
+            if self.sim.pr2.moving:
+                raise TrajectoryRejected("the arm is executing another trajectory")
+            trajectory = self.sim.pr2.validate(names, times, positions)
+            self.sim.pr2.start(trajectory, self.sim.time_s)
+            counts = (self.sim.wiped_cells, self.sim.changed_cells)
+        return trajectory, counts
+
+    def _on_command(self, msg: JointTrajectory) -> None:
+        try:
+            self._start(msg)
+        except TrajectoryRejected as exc:
+            self.node.get_logger().error(f"rejected arm trajectory: {exc}")
+
+    def _execute(self, goal_handle):
+        result = ExecuteTrajectory.Result()
+        try:
+            trajectory, (wiped_before, changed_before) = self._start(goal_handle.request.trajectory)
+        except TrajectoryRejected as exc:
+            result.success, result.message = False, f"rejected: {exc}"
+            self.node.get_logger().error(f"rejected arm trajectory: {exc}")
+            goal_handle.abort()
+            return result
+        feedback = ExecuteTrajectory.Feedback()
+        start_s = self.sim.time_s
+        while True:
+            with self.node.lock:
+                moving = self.sim.pr2.moving
+                elapsed = self.sim.time_s - start_s
+            if not moving:
+                break
+            if goal_handle.is_cancel_requested:
+                with self.node.lock:
+                    self.sim.pr2.cancel()
+                goal_handle.canceled()
+                result.message = f"cancelled after {elapsed:.2f} s"
+                return result
+            feedback.time_from_start_s = elapsed
+            feedback.progress = float(min(1.0, elapsed / trajectory.times_s[-1]))
+            goal_handle.publish_feedback(feedback)
+            time.sleep(0.02)
+        with self.node.lock:
+            reached = self.sim.pr2.arm_positions()
+            wiped, changed = self.sim.wiped_cells - wiped_before, self.sim.changed_cells - changed_before
+        error = np.abs(np.angle(np.exp(1j * (reached - trajectory.positions[-1]))))
+        result.success, result.max_position_error_rad = True, float(error.max())
+        result.cells_wiped, result.cells_changed = wiped, changed
+        result.message = (f"executed {len(trajectory.times_s)} points in {trajectory.times_s[-1]:.2f} s; "
+                          f"sponge came onto {wiped} cells, {changed} changed colour")
+        goal_handle.succeed()
+        return result
+
+    # --- one simulation step -------------------------------------------------------------------
+    def step(self) -> None:
+        sim, send = self.sim, self.node.send
+        sim.step()
+        stamp = s_to_stamp(sim.time_s)
+        if self._periodic.due("joint_states", sim.time_s):
+            names, positions = sim.pr2.joint_states()
+            msg = JointState(name=names, position=positions.tolist())
+            msg.header.stamp = stamp
+            send(self._joint_pub, msg)
+        if self._camera is not None and self._periodic.due("camera", sim.time_s):
+            self._camera.publish(*self._camera.timed_render(sim.render), stamp)
+
+    def summary(self) -> str:
+        camera = self._camera.summary() if self._camera else ""
+        return f"sponge came onto {self.sim.wiped_cells} table cells, {self.sim.changed_cells} changed colour{camera}"
+

@@ -1,0 +1,109 @@
+"""The PR2 stand-in and the ch. 5 table, in-process: limits, execution, IK, wiping, and what the head camera sees."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cleanbot_sim.manipulation import ManipulationSimulation
+from cleanbot_sim.pr2 import RIGHT_ARM_JOINTS, TrajectoryRejected
+from cleanbot_sim.scenario import load_scenario
+from cleanbot_sim.table_surface import PAINT
+
+CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def sim():
+    s = ManipulationSimulation(load_scenario("table", [CONFIG]))
+    yield s
+    s.close()
+
+
+def _pixel_of(sim, xyz):
+    camera = sim.pr2.head_camera_pose()
+    k = sim.config.camera
+    optical = np.linalg.inv(camera) @ np.array([*xyz, 1.0])
+    return k.project(optical[:3])[0]
+
+
+def test_the_head_camera_sees_each_cells_colour_class(sim):
+    rgb, depth = sim.render()
+    xs, ys = sim.table.cell_centres()
+    colors = sim.table.colors.astype(float)
+    seen, agree = np.zeros(sim.table.classes.shape, bool), np.zeros(sim.table.classes.shape, bool)
+    for r in range(sim.table.rows):
+        for c in range(sim.table.cols):
+            u, v = _pixel_of(sim, (xs[r, c], ys[r, c], sim.table.setup.top_z))
+            if not (0 <= u < rgb.shape[1] and 0 <= v < rgb.shape[0]):
+                continue
+            pixel = rgb[int(round(v)), int(round(u))].astype(float)
+            seen[r, c] = True
+            agree[r, c] = np.argmin(np.linalg.norm(colors - pixel, axis=1)) == sim.table.classes[r, c]
+    paint = seen & (sim.table.classes == PAINT)
+    assert seen.sum() > 500 and paint.sum() > 20
+    # Every cell shows its own class at its centre; a mirrored or shifted texture fails the paint cells.
+    assert agree[seen].mean() > 0.98 and agree[paint].mean() > 0.95
+
+
+def test_joint_limit_and_speed_violations_are_rejected_with_the_reason(sim):
+    start = sim.pr2.arm_positions()
+    bad = start.copy()
+    bad[3] = 0.5   # elbow flex must stay in [-2.32, 0]
+    with pytest.raises(TrajectoryRejected, match=r"r_elbow_flex_joint = 0.5000 rad is outside its limits"):
+        sim.pr2.validate(RIGHT_ARM_JOINTS, [2.0], [bad])
+    fast = start.copy()
+    fast[0] += 1.0
+    with pytest.raises(TrajectoryRejected, match=r"r_shoulder_pan_joint would move at 10.000 rad/s, above its limit of 2.088"):
+        sim.pr2.validate(RIGHT_ARM_JOINTS, [0.1], [fast])
+    with pytest.raises(TrajectoryRejected, match="exactly the right-arm joints"):
+        sim.pr2.validate(["l_elbow_flex_joint"] * 7, [1.0], [start])
+    with pytest.raises(TrajectoryRejected, match="strictly increasing"):
+        sim.pr2.validate(RIGHT_ARM_JOINTS, [1.0, 1.0], [start, start])
+
+
+def test_a_valid_trajectory_is_followed_to_its_last_point(sim):
+    start = sim.pr2.arm_positions()
+    goal = start + np.array([0.3, 0.1, -0.2, 0.2, 0.5, 0.2, -0.4])
+    names = list(reversed(RIGHT_ARM_JOINTS))   # any joint order is accepted
+    trajectory = sim.pr2.validate(names, [1.0, 2.0], [((start + goal) / 2)[::-1], goal[::-1]])
+    sim.pr2.start(trajectory, sim.time_s)
+    midway = None
+    while sim.pr2.moving:
+        sim.step()
+        if midway is None and sim.pr2._trajectory is not None and sim.time_s >= sim.pr2._trajectory_start_s + 1.0:
+            midway = sim.pr2.arm_positions()
+    assert np.allclose(sim.pr2.arm_positions(), goal, atol=1e-6)
+    assert np.allclose(midway, (start + goal) / 2, atol=0.05)
+    sim.pr2.start(sim.pr2.validate(RIGHT_ARM_JOINTS, [2.0], [start]), sim.time_s)
+    while sim.pr2.moving:
+        sim.step()
+
+
+def _tool_over(sim, x, y, height):
+    q = sim.pr2.inverse_kinematics(sim.tool_target_over(x, y, height))
+    assert q is not None, (x, y, height)
+    return q
+
+
+def test_wiping_a_painted_cell_changes_its_class_and_the_next_image(sim):
+    xs, ys = sim.table.cell_centres()
+    paint = np.argwhere(sim.table.classes == PAINT)
+    reach = np.hypot(xs[paint[:, 0], paint[:, 1]] - 0.55, ys[paint[:, 0], paint[:, 1]] + 0.2)
+    r, c = paint[np.argmin(reach)]
+    x, y = xs[r, c], ys[r, c]
+    sim.table.p_change[PAINT] = 1.0
+    start = sim.pr2.arm_positions()
+    u, v = _pixel_of(sim, (x, y, sim.table.setup.top_z))
+    before = sim.render()[0][int(round(v)), int(round(u))].astype(int)
+    assert np.linalg.norm(before - sim.table.setup.paint_color) < 40
+    above, down = _tool_over(sim, x, y, 0.05), _tool_over(sim, x, y, 0.0)
+    points = [above, down, above, start]
+    times = np.cumsum([2.0, 1.0, 1.0, 2.0])
+    sim.pr2.start(sim.pr2.validate(RIGHT_ARM_JOINTS, times, points), sim.time_s)
+    while sim.pr2.moving:
+        sim.step()
+    assert sim.table.classes[r, c] == sim.table.cloth[r, c]
+    assert sim.changed_cells >= 1
+    after = sim.render()[0][int(round(v)), int(round(u))].astype(int)
+    cloth = sim.table.colors[sim.table.cloth[r, c]].astype(int)
+    assert np.linalg.norm(after - cloth) < 40, (before, after)
