@@ -20,8 +20,11 @@ from cleanbot_sim.textures import texture_file
 RIGHT_ARM_JOINTS = ("r_shoulder_pan_joint", "r_shoulder_lift_joint", "r_upper_arm_roll_joint", "r_elbow_flex_joint",
                     "r_forearm_roll_joint", "r_wrist_flex_joint", "r_wrist_roll_joint")
 TOOL_LINK = "r_gripper_tool_frame"
-# The thesis's PR2 carried a Kinect on its head; the URDF's wide-stereo camera sits where it was mounted.
+# The thesis's PR2 carried a Kinect on its head. Ours looks along the URDF's wide-stereo optical frame, set
+# HEAD_CAMERA_AHEAD_M in front of it: pybullet's CPU renderer can freeze for good when the camera sits inside
+# a mesh (bullet3 issue 2297), and the wide-stereo frame lies inside the head's (seen here at head tilt 0.95).
 HEAD_CAMERA_LINK = "wide_stereo_optical_frame"
+HEAD_CAMERA_AHEAD_M = 0.10
 
 
 def pr2_urdf() -> Path:
@@ -122,7 +125,9 @@ class Pr2:
 
     def head_camera_pose(self) -> np.ndarray:
         """world_from_optical of the head camera (z forward, x right, y down, as the URDF's optical frame)."""
-        return self.link_pose(HEAD_CAMERA_LINK)
+        pose = self.link_pose(HEAD_CAMERA_LINK)
+        pose[:3, 3] += HEAD_CAMERA_AHEAD_M * pose[:3, 2]
+        return pose
 
     def inverse_kinematics(self, tool_target: np.ndarray, iterations: int = 200, seed=None) -> np.ndarray | None:
         """Right-arm joints that put the tool frame at tool_target (4x4), or None when none within 2 mm / 2 deg.

@@ -49,12 +49,13 @@ class RobotFrames:
         link_from_optical[:3, :3] = LINK_FROM_OPTICAL
         laser = np.eye(4)
         laser[2, 3] = self.laser_z_m
-        return [_transform(self.base_from_camera_link(), stamp, self.base, self.camera_link),
-                _transform(link_from_optical, stamp, self.camera_link, self.optical),
-                _transform(laser, stamp, self.base, self.laser)]
+        return [matrix_transform(self.base_from_camera_link(), stamp, self.base, self.camera_link),
+                matrix_transform(link_from_optical, stamp, self.camera_link, self.optical),
+                matrix_transform(laser, stamp, self.base, self.laser)]
 
 
-def _transform(matrix: np.ndarray, stamp, parent: str, child: str) -> TransformStamped:
+def matrix_transform(matrix: np.ndarray, stamp, parent: str, child: str) -> TransformStamped:
+    """A 4x4 homogeneous transform as TransformStamped (parent -> child)."""
     msg = TransformStamped()
     msg.header.stamp, msg.header.frame_id, msg.child_frame_id = stamp, parent, child
     msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (float(v) for v in matrix[:3, 3])

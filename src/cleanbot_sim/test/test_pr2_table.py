@@ -107,3 +107,22 @@ def test_wiping_a_painted_cell_changes_its_class_and_the_next_image(sim):
     after = sim.render()[0][int(round(v)), int(round(u))].astype(int)
     cloth = sim.table.colors[sim.table.cloth[r, c]].astype(int)
     assert np.linalg.norm(after - cloth) < 40, (before, after)
+
+
+def test_the_objects_scenario_shows_the_chair_and_the_car_where_they_stand():
+    sim = ManipulationSimulation(load_scenario("objects", [CONFIG]))
+    try:
+        assert sim.table is None and {p.name for p in sim.scenario.objects} >= {"chair_seat", "car_body"}
+        rgb, depth = sim.render()
+        camera = sim.pr2.head_camera_pose()
+        k = sim.config.camera
+        for name in ("chair_seat", "car_cabin"):
+            part = next(p for p in sim.scenario.objects if p.name == name)
+            top = np.array([*part.center[:2], part.center[2] + part.size[2] / 2, 1.0])
+            optical = np.linalg.inv(camera) @ top
+            u, v = (int(round(x)) for x in k.project(optical[:3])[0])
+            assert 0 <= u < k.width and 0 <= v < k.height, name
+            assert abs(depth[v, u] - optical[2]) < 0.02, name          # the camera sees that surface there
+            assert np.linalg.norm(rgb[v, u].astype(float) - np.array(part.rgb) * 255) < 60, name
+    finally:
+        sim.close()

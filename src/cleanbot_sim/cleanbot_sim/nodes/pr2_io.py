@@ -9,12 +9,17 @@ from cleanbot_msgs.action import ExecuteTrajectory
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory
 
 from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.nodes.sim_common import CameraPublisher, Periodic
 from cleanbot_sim.pr2 import TrajectoryRejected
+from cleanbot_sim.robot_frames import matrix_transform
 from cleanbot_tools.stamps import s_to_stamp
+
+
+HEAD_CAMERA_FRAME = "head_camera_optical_frame"
 
 
 def _trajectory_arrays(msg: JointTrajectory):
@@ -31,7 +36,8 @@ class Pr2Interface:
         self.node, self.sim = node, sim
         self._periodic = Periodic(periods)
         self._joint_pub = node.create_publisher(JointState, "/joint_states", 20)
-        self._camera = CameraPublisher(node, sim.config.camera, "wide_stereo_optical_frame") if periods.get("camera") else None
+        self._camera = CameraPublisher(node, sim.config.camera, HEAD_CAMERA_FRAME) if periods.get("camera") else None
+        self._tf_pub = node.create_publisher(TFMessage, "/tf", 20)
         node.create_subscription(JointTrajectory, "arm_controller/command", self._on_command, 10)
         self._action = ActionServer(node, ExecuteTrajectory, "arm_controller/execute_trajectory",
                                     execute_callback=self._execute, goal_callback=lambda _goal: GoalResponse.ACCEPT,
@@ -113,6 +119,10 @@ class Pr2Interface:
             msg.header.stamp = stamp
             send(self._joint_pub, msg)
         if self._camera is not None and self._periodic.due("camera", sim.time_s):
+            base = sim.pr2.link_pose("base_link")
+            send(self._tf_pub, TFMessage(transforms=[
+                matrix_transform(base, stamp, "map", "base_link"),
+                matrix_transform(np.linalg.inv(base) @ sim.pr2.head_camera_pose(), stamp, "base_link", HEAD_CAMERA_FRAME)]))
             self._camera.publish(*self._camera.timed_render(sim.render), stamp)
 
     def summary(self) -> str:
