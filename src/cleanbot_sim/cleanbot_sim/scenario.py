@@ -30,9 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
-
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.yaml_file import read_yaml
 
 
 @dataclass(frozen=True)
@@ -136,20 +135,16 @@ def load_scenario(name_or_path: str, search_dirs: list[Path]) -> Scenario:
             known = ", ".join(available_scenarios(search_dirs)) or "none"
             raise UserError(f"unknown scenario '{name_or_path}' (available: {known})")
         path = found[0]
-    if not path.is_file():
-        raise UserError(f"scenario file '{path}' does not exist")
     try:
         data = _read_with_base(path, search_dirs, seen=())
         return _parse(path.stem, data)
-    except yaml.YAMLError as exc:
-        raise UserError(f"scenario file '{path}': invalid YAML: {getattr(exc, 'problem', exc)}") from None
     except (KeyError, TypeError, ValueError) as exc:
         raise UserError(f"scenario file '{path}': {type(exc).__name__}: {exc}") from None
 
 
 def _read_with_base(path: Path, search_dirs: list[Path], seen: tuple) -> dict:
     """The file's mapping on top of its `base` scenario's (recursively); top-level keys replace the base's."""
-    data = yaml.safe_load(path.read_text())
+    data = read_yaml(path, "scenario file")
     if not isinstance(data, dict):
         raise ValueError("expected a mapping at the top level")
     base = data.pop("base", None)

@@ -26,6 +26,7 @@ import yaml
 from cleanbot_tools.ament import find_executable
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.params_file import validate_params_file
+from cleanbot_tools.yaml_file import read_yaml
 
 _NODE_KEYS = {"name", "package", "executable", "parameters", "remappings", "namespace", "environment",
               "arguments", "required"}
@@ -69,14 +70,7 @@ class GraphSpec:
 def load_graph(path: str | Path) -> GraphSpec:
     """Read and check a graph file; every problem is a one-line UserError naming the file and the node."""
     path = Path(path)
-    if not path.is_file():
-        raise UserError(f"graph file '{path}' does not exist")
-    try:
-        content = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise UserError(f"graph file '{path}'{where}: invalid YAML: {getattr(exc, 'problem', exc)}") from None
+    content = read_yaml(path, "graph file")
     if not isinstance(content, dict) or not isinstance(content.get("nodes"), list) or not content["nodes"]:
         raise UserError(f"graph file '{path}': expected a mapping with a non-empty 'nodes' list")
     unknown = set(content) - _GRAPH_KEYS

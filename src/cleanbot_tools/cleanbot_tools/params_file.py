@@ -7,23 +7,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import yaml
-
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.yaml_file import read_yaml
 
 
 def validate_params_file(path: str | Path) -> dict:
     """Load and check a parameters file; raise UserError with the file (and line) on any problem."""
     path = Path(path)
-    if not path.is_file():
-        raise UserError(f"parameters file '{path}' does not exist")
-    try:
-        content = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise UserError(f"parameters file '{path}'{where}: invalid YAML: {problem}") from None
+    content = read_yaml(path, "parameters file")
     if not isinstance(content, dict) or not content:
         raise UserError(f"parameters file '{path}': expected a mapping of node names to {{ros__parameters: ...}}")
     if not _has_ros_parameters(content, path, depth=0):
