@@ -141,11 +141,11 @@ def test_dirt_is_removed_with_p_clean_and_the_sensor_counts_it(ros_graph, config
     sensor's counts have the removed amount as mean (Poisson), cells never driven over keep their dirt."""
     p_clean = 0.6
     ros_graph.start_node("cleanbot_sim", "sim", params_file=config_dir / "sim.yaml",
-                         params={"real_time_factor": 5.0, "p_clean": p_clean, "scan_rate_hz": 0.0, "cmd_vel_timeout_s": 60.0})
+                         params={"real_time_factor": 2.0, "p_clean": p_clean, "scan_rate_hz": 0.0, "cmd_vel_timeout_s": 60.0})
     node = ros_graph.context.node("dirt_probe")
     ctx = ros_graph.context
     readings, truths = [], []
-    node.create_subscription(DirtSensorReading, "/dirt_sensor", readings.append, 100)
+    node.create_subscription(DirtSensorReading, "/dirt_sensor", readings.append, 1000)
     node.create_subscription(PoseStamped, "/ground_truth/pose", truths.append, 100)
     cmd = node.create_publisher(Twist, "/cmd_vel", 10)
     ros_graph.wait_for(lambda: truths and cmd.get_subscription_count(), 30, "ground truth and cmd_vel")
@@ -167,7 +167,9 @@ def test_dirt_is_removed_with_p_clean_and_the_sensor_counts_it(ros_graph, config
         cmd.publish(forward)
         wait_for(lambda: truths[-1].pose.position.x > 3.0, 60, "the robot to pass the dirty strip")
         cmd.publish(Twist())
-        wait_for(lambda: len(readings) > start_count + 3, 10, "the last dirt readings of the pass")
+        stopped_at = _stamp(truths[-1])
+        wait_for(lambda: len(readings) > start_count and _stamp(readings[-1]) > stopped_at + 0.5, 20,
+                 "the dirt readings up to after the stop")
         after = ctx.call(node, GetDirtMap, "/ground_truth/dirt", GetDirtMap.Request()).map
         b = np.array(before.expected_dirt).reshape(60, 80)
         a = np.array(after.expected_dirt).reshape(60, 80)

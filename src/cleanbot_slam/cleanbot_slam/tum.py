@@ -1,7 +1,11 @@
-"""TUM RGB-D trajectory files: 'timestamp tx ty tz qx qy qz qw' per line, '#' comments."""
+"""TUM RGB-D benchmark files: trajectories ('timestamp tx ty tz qx qy qz qw' per line, '#' comments) and
+dataset folders (rgb.txt / depth.txt lists, colour PNGs, 16-bit depth PNGs in units of 1/5000 m)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+
+import cv2
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -58,3 +62,65 @@ def write_tum_trajectory(path: str | Path, stamps, poses) -> None:
             t = poses[i, :3, 3]
             q = quaternions[i]
             handle.write(f"{stamps[i]:.6f} {t[0]:.6f} {t[1]:.6f} {t[2]:.6f} {q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f}\n")
+
+
+# Depth PNGs of the TUM benchmark store metres * 5000; 0 means no reading.
+TUM_DEPTH_SCALE = 5000.0
+
+
+@dataclass(frozen=True)
+class RgbdFrame:
+    stamp_s: float          # of the colour image
+    rgb_path: Path
+    depth_path: Path
+    depth_stamp_s: float
+
+
+def read_file_list(path: str | Path) -> list[tuple[float, str]]:
+    """'timestamp filename' lines of rgb.txt / depth.txt; a malformed line raises TumFormatError with its number."""
+    path = Path(path)
+    entries = []
+    with open(path) as handle:
+        for number, line in enumerate(handle, start=1):
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            fields = text.split()
+            try:
+                stamp = float(fields[0])
+            except (ValueError, IndexError):
+                stamp = float("nan")
+            if len(fields) != 2 or not np.isfinite(stamp):
+                raise TumFormatError(f"{path} line {number}: expected 'timestamp filename', got '{text[:80]}'")
+            entries.append((stamp, fields[1]))
+    return entries
+
+
+def read_tum_folder(folder: str | Path, max_difference: float = 0.02) -> list[RgbdFrame]:
+    """Colour frames of a TUM dataset folder with the depth image nearest in time (within max_difference)."""
+    from cleanbot_slam.evaluation import associate
+
+    folder = Path(folder)
+    for name in ("rgb.txt", "depth.txt"):
+        if not (folder / name).is_file():
+            raise TumFormatError(f"{folder} is no TUM dataset folder: {name} is missing")
+    rgb, depth = read_file_list(folder / "rgb.txt"), read_file_list(folder / "depth.txt")
+    pairs = associate([s for s, _ in rgb], [s for s, _ in depth], max_difference)
+    return [RgbdFrame(rgb[i][0], folder / rgb[i][1], folder / depth[j][1], depth[j][0]) for i, j in pairs]
+
+
+def load_rgb(path: str | Path) -> np.ndarray:
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise TumFormatError(f"{path}: not a readable image")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def load_depth(path: str | Path) -> np.ndarray:
+    """Depth in metres (float32, NaN = no reading) from a TUM 16-bit depth PNG."""
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None or image.dtype != np.uint16 or image.ndim != 2:
+        raise TumFormatError(f"{path}: expected a 16-bit single-channel depth PNG")
+    depth = image.astype(np.float32) / TUM_DEPTH_SCALE
+    depth[image == 0] = np.nan
+    return depth

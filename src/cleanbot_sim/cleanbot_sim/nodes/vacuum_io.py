@@ -28,7 +28,8 @@ class VacuumInterface:
         self._tf_pub = node.create_publisher(TFMessage, "/tf", 50)
         self._truth_pub = node.create_publisher(PoseStamped, "ground_truth/pose", 20)
         self._bumper_pub = node.create_publisher(Bool, "bumper", 10)
-        self._dirt_pub = node.create_publisher(DirtSensorReading, "dirt_sensor", 20)
+        # Every count matters to whoever learns from it: a deep history, so a slow reader loses none.
+        self._dirt_pub = node.create_publisher(DirtSensorReading, "dirt_sensor", 1000)
         self._scan_pub = node.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
         self._camera = CameraPublisher(node, sim.config.camera, sim.config.frames.optical) if sim.config.camera else None
         node.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, 10)

@@ -1,0 +1,101 @@
+"""Trajectory accuracy exactly as the TUM RGB-D benchmark's tools define it (Sturm et al., IROS 2012; Sec. 3.2.1).
+
+ATE: associate estimate and ground-truth stamps (pairs within max_difference, closest first, each stamp used
+once), align the estimated positions rigidly to the ground truth (Horn's closed form; no scale), and take the
+RMSE of the remaining translational differences. RPE: the error of the relative motion over a fixed interval
+(1 s by default), translational and rotational RMSE over all pairs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def associate(first_stamps, second_stamps, max_difference: float = 0.02, offset: float = 0.0) -> np.ndarray:
+    """Index pairs (i, j) with |first[i] - (second[j] + offset)| < max_difference, closest pairs first, each
+    index used once; sorted by the first stamp (evaluate_ate.py's association)."""
+    first = np.asarray(first_stamps, float)
+    second = np.asarray(second_stamps, float) + offset
+    i, j = np.nonzero(np.abs(first[:, None] - second[None, :]) < max_difference)
+    order = np.argsort(np.abs(first[i] - second[j]), kind="stable")
+    used_first, used_second, pairs = set(), set(), []
+    for k in order:
+        a, b = int(i[k]), int(j[k])
+        if a not in used_first and b not in used_second:
+            used_first.add(a)
+            used_second.add(b)
+            pairs.append((a, b))
+    pairs.sort()
+    return np.array(pairs, dtype=int).reshape(-1, 2)
+
+
+def align_rigid(model: np.ndarray, data: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation R and translation t minimising sum |R model_k + t - data_k|^2 (Horn / Umeyama, no scale)."""
+    model, data = np.asarray(model, float), np.asarray(data, float)
+    mu_m, mu_d = model.mean(axis=0), data.mean(axis=0)
+    u, _, vt = np.linalg.svd((data - mu_d).T @ (model - mu_m))
+    s = np.eye(3)
+    if np.linalg.det(u) * np.linalg.det(vt) < 0:
+        s[2, 2] = -1.0   # a reflection is no rigid motion
+    rotation = u @ s @ vt
+    return rotation, mu_d - rotation @ mu_m
+
+
+@dataclass(frozen=True)
+class AteResult:
+    rmse_m: float
+    mean_m: float
+    median_m: float
+    max_m: float
+    pairs: int
+    errors_m: np.ndarray
+    stamps: np.ndarray
+    aligned_positions: np.ndarray     # the estimate after alignment, at the associated stamps
+    ground_truth_positions: np.ndarray
+
+
+def absolute_trajectory_error(gt_stamps, gt_poses, est_stamps, est_poses, max_difference: float = 0.02) -> AteResult:
+    pairs = associate(gt_stamps, est_stamps, max_difference)
+    if len(pairs) < 3:
+        raise ValueError(f"only {len(pairs)} stamps of the estimate match the ground truth within {max_difference} s")
+    gt = np.asarray(gt_poses)[pairs[:, 0], :3, 3]
+    est = np.asarray(est_poses)[pairs[:, 1], :3, 3]
+    rotation, translation = align_rigid(est, gt)
+    aligned = est @ rotation.T + translation
+    errors = np.linalg.norm(aligned - gt, axis=1)
+    return AteResult(float(np.sqrt(np.mean(errors**2))), float(errors.mean()), float(np.median(errors)),
+                     float(errors.max()), len(pairs), errors, np.asarray(gt_stamps)[pairs[:, 0]], aligned, gt)
+
+
+@dataclass(frozen=True)
+class RpeResult:
+    translation_rmse_m: float
+    rotation_rmse_deg: float
+    pairs: int
+    interval_s: float
+
+
+def relative_pose_error(gt_stamps, gt_poses, est_stamps, est_poses, interval_s: float = 1.0,
+                        max_difference: float = 0.02) -> RpeResult:
+    """Error of the motion over interval_s: for each associated pose i, the pose j closest to t_i + interval."""
+    pairs = associate(gt_stamps, est_stamps, max_difference)
+    if len(pairs) < 2:
+        raise ValueError("fewer than two stamps of the estimate match the ground truth")
+    stamps = np.asarray(est_stamps)[pairs[:, 1]]
+    gt = np.asarray(gt_poses)[pairs[:, 0]]
+    est = np.asarray(est_poses)[pairs[:, 1]]
+    # A pair counts when its partner lies within half a sample spacing of the interval (or max_difference).
+    tolerance = max(max_difference, 0.5 * float(np.median(np.diff(stamps)))) if len(stamps) > 1 else max_difference
+    translation, rotation = [], []
+    for i in range(len(stamps)):
+        j = int(np.argmin(np.abs(stamps - (stamps[i] + interval_s))))
+        if j <= i or abs(stamps[j] - stamps[i] - interval_s) > tolerance:
+            continue
+        error = np.linalg.inv(np.linalg.inv(gt[i]) @ gt[j]) @ (np.linalg.inv(est[i]) @ est[j])
+        translation.append(np.linalg.norm(error[:3, 3]))
+        rotation.append(np.degrees(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1.0, 1.0))))
+    if not translation:
+        raise ValueError(f"the trajectory spans less than the RPE interval of {interval_s} s")
+    return RpeResult(float(np.sqrt(np.mean(np.square(translation)))), float(np.sqrt(np.mean(np.square(rotation)))),
+                     len(translation), interval_s)
