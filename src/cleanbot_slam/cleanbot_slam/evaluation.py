@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cleanbot_slam.rigid import align_rigid
+
 
 def associate(first_stamps, second_stamps, max_difference: float = 0.02, offset: float = 0.0) -> np.ndarray:
     """Index pairs (i, j) with |first[i] - (second[j] + offset)| < max_difference, closest pairs first, each
@@ -28,18 +30,6 @@ def associate(first_stamps, second_stamps, max_difference: float = 0.02, offset:
             pairs.append((a, b))
     pairs.sort()
     return np.array(pairs, dtype=int).reshape(-1, 2)
-
-
-def align_rigid(model: np.ndarray, data: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation R and translation t minimising sum |R model_k + t - data_k|^2 (Horn / Umeyama, no scale)."""
-    model, data = np.asarray(model, float), np.asarray(data, float)
-    mu_m, mu_d = model.mean(axis=0), data.mean(axis=0)
-    u, _, vt = np.linalg.svd((data - mu_d).T @ (model - mu_m))
-    s = np.eye(3)
-    if np.linalg.det(u) * np.linalg.det(vt) < 0:
-        s[2, 2] = -1.0   # a reflection is no rigid motion
-    rotation = u @ s @ vt
-    return rotation, mu_d - rotation @ mu_m
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,62 @@
+"""Feature detection, description and matching (thesis Sec. 3.1.1.1): ORB (default), SIFT, AKAZE; FLANN with
+Lowe's ratio test. SURF is patented and missing from every PyPI build of OpenCV, so it is not offered."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+FEATURE_TYPES = ("orb", "sift", "akaze")
+
+
+@dataclass(frozen=True)
+class Features:
+    keypoints_uv: np.ndarray     # (N, 2) float32 pixel coordinates
+    descriptors: np.ndarray      # (N, D) uint8 (binary) or float32
+    binary: bool
+
+
+def make_detector(kind: str = "orb", max_features: int = 1000):
+    if kind == "orb":
+        return cv2.ORB_create(nfeatures=max_features)
+    if kind == "sift":
+        return cv2.SIFT_create(nfeatures=max_features)
+    if kind == "akaze":
+        factory = getattr(cv2, "AKAZE_create", None) or getattr(getattr(cv2, "xfeatures2d", None), "AKAZE_create", None)
+        if factory is None:
+            raise ValueError("AKAZE is not in this OpenCV build (OpenCV 5 moved it to the contrib module)")
+        return factory()
+    raise ValueError(f"feature type must be one of {', '.join(FEATURE_TYPES)}, got '{kind}'")
+
+
+def extract(detector, rgb: np.ndarray, binary: bool) -> Features:
+    gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    keypoints, descriptors = detector.detectAndCompute(gray, None)
+    if descriptors is None or not keypoints:
+        width = 32 if binary else 128
+        return Features(np.empty((0, 2), np.float32), np.empty((0, width), np.uint8 if binary else np.float32), binary)
+    uv = np.array([k.pt for k in keypoints], dtype=np.float32)
+    return Features(uv, descriptors, binary)
+
+
+class Matcher:
+    """FLANN: LSH for binary descriptors, KD-trees for float ones; Lowe's ratio test on the two nearest."""
+
+    def __init__(self, binary: bool, ratio: float = 0.8):
+        if binary:
+            index = dict(algorithm=6, table_number=6, key_size=12, multi_probe_level=1)   # LSH
+        else:
+            index = dict(algorithm=1, trees=4)                                            # KD-tree
+        self._flann = cv2.FlannBasedMatcher(index, dict(checks=32))
+        self.ratio = ratio
+
+    def match(self, query: Features, train: Features) -> np.ndarray:
+        """(M, 2) index pairs (query, train) that pass the ratio test."""
+        if len(query.descriptors) < 2 or len(train.descriptors) < 2:
+            return np.empty((0, 2), int)
+        pairs = []
+        for candidates in self._flann.knnMatch(query.descriptors, train.descriptors, k=2):
+            if len(candidates) == 2 and candidates[0].distance < self.ratio * candidates[1].distance:
+                pairs.append((candidates[0].queryIdx, candidates[0].trainIdx))
+        return np.array(pairs, dtype=int).reshape(-1, 2)

@@ -1,0 +1,136 @@
+"""The RGB-D frontend (thesis Sec. 3.1.1): features with depth, matching against candidate frames, RANSAC
+transforms, and the pose-graph vertices and edges that result (no ROS here; the rgbd_frontend node wraps it)."""
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cleanbot_slam.candidates import CandidatePolicy, select_candidates
+from cleanbot_slam.features import Features, Matcher, extract, make_detector
+from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_VISUAL, Edge
+from cleanbot_slam.rigid import estimate_rigid_transform, information_in_local_frame, point_covariances
+
+
+@dataclass(frozen=True)
+class PinholeIntrinsics:
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+
+@dataclass(frozen=True)
+class FrontendConfig:
+    feature_type: str = "orb"
+    max_features: int = 1000
+    ratio: float = 0.8
+    min_depth_m: float = 0.3
+    max_depth_m: float = 5.0
+    ransac_iterations: int = 200
+    min_inliers: int = 15
+    pixel_sigma: float = 0.5    # keypoint position noise; 0.5 px: ATE 0.0176 m on the 100 real frames, 1 px: 0.0202 m
+    candidates: CandidatePolicy = CandidatePolicy()
+    # With neither a match nor odometry the new frame is tied to its predecessor by an identity edge this weak.
+    identity_information: float = 1e-6
+    workers: int = 2
+    seed: int = 0
+
+
+@dataclass
+class FrameData:
+    index: int
+    stamp_s: float
+    features: Features          # only keypoints with a valid depth
+    points: np.ndarray          # (N, 3) in the optical frame
+    covariances: np.ndarray     # (N, 3, 3)
+
+
+@dataclass
+class FrameResult:
+    index: int
+    stamp_s: float
+    initial_pose: np.ndarray
+    edges: list[Edge]
+    keypoints: int
+    seconds: dict = field(default_factory=dict)
+
+
+class RgbdFrontend:
+    def __init__(self, intrinsics: PinholeIntrinsics, config: FrontendConfig = FrontendConfig()):
+        self.k, self.config = intrinsics, config
+        self._detector = make_detector(config.feature_type, config.max_features)
+        self._binary = config.feature_type in ("orb", "akaze")
+        self._matcher = Matcher(self._binary, config.ratio)
+        self._rng = np.random.default_rng(config.seed)
+        self._pool = ThreadPoolExecutor(max_workers=max(1, config.workers))
+        self.frames: list[FrameData] = []
+        self.poses: list[np.ndarray] = []
+        self.neighbours: dict[int, set[int]] = {}
+
+    def close(self) -> None:
+        self._pool.shutdown()
+
+    def points_from_depth(self, features: Features, depth: np.ndarray) -> tuple[Features, np.ndarray]:
+        """Keep keypoints whose pixel has a valid depth in range; back-project them (Sec. 3.1.1.1)."""
+        if depth.ndim != 2:
+            raise ValueError(f"depth must be a 2D image, got shape {depth.shape}")
+        uv = features.keypoints_uv
+        if len(uv) == 0:
+            return features, np.empty((0, 3))
+        cols = np.clip(np.rint(uv[:, 0]).astype(int), 0, depth.shape[1] - 1)
+        rows = np.clip(np.rint(uv[:, 1]).astype(int), 0, depth.shape[0] - 1)
+        z = depth[rows, cols].astype(float)
+        valid = np.isfinite(z) & (z >= self.config.min_depth_m) & (z <= self.config.max_depth_m)
+        uv, z = uv[valid], z[valid]
+        points = np.stack([(uv[:, 0] - self.k.cx) * z / self.k.fx, (uv[:, 1] - self.k.cy) * z / self.k.fy, z], axis=1)
+        return Features(uv, features.descriptors[valid], features.binary), points
+
+    def add_frame(self, stamp_s: float, rgb: np.ndarray, depth: np.ndarray) -> FrameResult:
+        if rgb.shape[:2] != depth.shape[:2]:
+            raise ValueError(f"colour {rgb.shape[1]}x{rgb.shape[0]} and depth {depth.shape[1]}x{depth.shape[0]} "
+                             "images differ in size")
+        begin = time.perf_counter()
+        features, points = self.points_from_depth(extract(self._detector, rgb, self._binary), depth)
+        frame = FrameData(len(self.frames), float(stamp_s), features, points,
+                          point_covariances(points, self.k.fx, self.config.pixel_sigma))
+        extracted = time.perf_counter()
+        candidates = select_candidates(frame.index, self.neighbours, self.config.candidates, self._rng)
+        seeds = self._rng.integers(0, 2**31, len(candidates))
+        edges = [e for e in self._pool.map(lambda cs: self._match(frame, self.frames[cs[0]], cs[1]),
+                                           zip(candidates, seeds)) if e is not None]
+        matched = time.perf_counter()
+        if frame.index == 0:
+            pose = np.eye(4)
+        else:
+            # Initial guess: through the edge to the most recent matched frame, else the previous pose.
+            visual = [e for e in edges if e.kind == KIND_VISUAL]
+            if visual:
+                best = max(visual, key=lambda e: e.from_id)
+                pose = self.poses[best.from_id] @ best.relative
+            else:
+                pose = self.poses[-1].copy()
+                information = np.eye(6) * self.config.identity_information
+                edges.append(Edge(frame.index - 1, frame.index, np.eye(4), information, KIND_IDENTITY, 0))
+        self.frames.append(frame)
+        self.poses.append(pose)
+        self.neighbours[frame.index] = {e.from_id for e in edges}
+        for e in edges:
+            self.neighbours.setdefault(e.from_id, set()).add(frame.index)
+        return FrameResult(frame.index, frame.stamp_s, pose, edges, len(points),
+                           {"extract": extracted - begin, "match": matched - extracted})
+
+    def _match(self, new: FrameData, old: FrameData, seed: int) -> Edge | None:
+        pairs = self._matcher.match(new.features, old.features)
+        if len(pairs) < self.config.min_inliers:
+            return None
+        estimate = estimate_rigid_transform(new.points[pairs[:, 0]], old.points[pairs[:, 1]],
+                                            new.covariances[pairs[:, 0]], old.covariances[pairs[:, 1]],
+                                            np.random.default_rng(seed), self.config.ransac_iterations,
+                                            self.config.min_inliers)
+        if estimate is None:
+            return None
+        information = information_in_local_frame(estimate.transform, estimate.information)
+        return Edge(old.index, new.index, estimate.transform, information, KIND_VISUAL, len(estimate.inliers))
