@@ -3,6 +3,9 @@ import importlib
 
 import pytest
 import yaml
+from rclpy.parameter import Parameter
+
+from helpers import ROOT
 
 # Parameters every rclpy node declares by itself.
 BUILT_IN = {"use_sim_time", "start_type_description_service"}
@@ -13,17 +16,24 @@ NODES = [
     ("cleanbot_dirt.nodes.dirt_map", "DirtMapNode", "dirt_map.yaml"),
     ("cleanbot_slam.nodes.graph_backend", "GraphBackendNode", "graph_backend.yaml"),
     ("cleanbot_coverage.nodes.tour_solver", "TourSolverNode", "tour_solver.yaml"),
+    ("cleanbot_slam.nodes.rgbd_frontend", "RgbdFrontendNode", "rgbd_frontend.yaml"),
+    ("cleanbot_slam.nodes.bag_player", "BagPlayerNode", "bag_player.yaml"),
 ]
+# Parameters without a usable default get a value here; their config entry is checked for presence only.
+REQUIRED = {"bag_player.yaml": {"source": str(ROOT / "bags" / "sim_apartment" / "sim_apartment.bag")}}
 
 
 @pytest.mark.parametrize("module,cls,config", NODES, ids=[n[2] for n in NODES])
 def test_config_file_matches_the_declared_parameters(ros_context, config_dir, module, cls, config):
     values = yaml.safe_load((config_dir / config).read_text())["/**"]["ros__parameters"]
     node_class = getattr(importlib.import_module(module), cls)
-    node = ros_context.add(node_class(context=ros_context.context))
+    overrides = [Parameter(name, value=value) for name, value in REQUIRED.get(config, {}).items()]
+    node = ros_context.add(node_class(context=ros_context.context, parameter_overrides=overrides))
     declared = set(node._parameters) - BUILT_IN
     assert declared == set(values), f"only in the node: {declared - set(values)}; only in {config}: {set(values) - declared}"
     for name, value in values.items():
+        if name in REQUIRED.get(config, {}):
+            continue
         default = node.get_parameter(name).value
         expected = pytest.approx(value) if isinstance(value, (float, list)) else value
         assert (list(default) if isinstance(value, list) else default) == expected, name

@@ -6,7 +6,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from cleanbot_sim.record import main as record_main
-from cleanbot_sim.tum_bag import ros1_typestore
+from cleanbot_slam.tum import ros1_typestore
 from cleanbot_slam.tum import read_tum_trajectory
 from helpers import ROOT
 

@@ -8,7 +8,7 @@ setup(
     packages=find_packages(exclude=["test"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
-        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}", ["package.xml", "../../config/tum_cameras.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -18,6 +18,8 @@ setup(
     entry_points={
         "console_scripts": [
             "graph_backend = cleanbot_slam.nodes.graph_backend:main",
+            "rgbd_frontend = cleanbot_slam.nodes.rgbd_frontend:main",
+            "bag_player = cleanbot_slam.nodes.bag_player:main",
         ],
     },
 )

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 from rosbags.rosbag1 import Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from scipy.spatial.transform import Rotation
+
+from cleanbot_slam.tum import ros1_typestore
 
 TOPIC_RGB = "/camera/rgb/image_color"
 TOPIC_DEPTH = "/camera/depth/image"
@@ -22,13 +23,6 @@ TOPIC_DEPTH_INFO = "/camera/depth/camera_info"
 TOPIC_TF = "/tf"
 TOPIC_ODOMETRY = "/pose"
 COMPRESSION = {"none": None, "bz2": Writer.CompressionFormat.BZ2, "lz4": Writer.CompressionFormat.LZ4}
-
-
-def ros1_typestore():
-    """The ROS 1 Noetic typestore with tf/tfMessage, which rosbags does not ship."""
-    store = get_typestore(Stores.ROS1_NOETIC)
-    store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf/msg/tfMessage"))
-    return store
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 from cleanbot_tools.stamps import s_to_stamp, stamp_to_s
 from cleanbot_slam.pose_graph import Edge
 
-__all__ = ["stamp_to_s", "s_to_stamp", "pose_to_matrix", "matrix_to_pose", "edge_from_msg", "path_msg"]
+__all__ = ["stamp_to_s", "s_to_stamp", "pose_to_matrix", "matrix_to_pose", "edge_from_msg", "edge_to_msg", "path_msg",
+           "update_msg", "depth_from_msg"]
 
 
 def pose_to_matrix(pose: Pose) -> np.ndarray:
@@ -51,3 +52,41 @@ def path_msg(stamps: dict[int, float], poses: dict[int, np.ndarray], frame_id: s
         entry.pose = matrix_to_pose(poses[vertex])
         msg.poses.append(entry)
     return msg
+
+
+def edge_to_msg(edge: Edge):
+    from cleanbot_msgs.msg import PoseGraphEdge
+    msg = PoseGraphEdge(from_id=int(edge.from_id), to_id=int(edge.to_id), kind=int(edge.kind),
+                        inlier_count=int(edge.inlier_count))
+    msg.relative_pose = matrix_to_pose(edge.relative)
+    msg.information = np.asarray(edge.information, dtype=float).ravel()
+    return msg
+
+
+def update_msg(index: int, stamp_s: float, pose: np.ndarray, edges, frame_id: str):
+    """One frame's PoseGraphUpdate: its vertex and the edges that reach it."""
+    from cleanbot_msgs.msg import PoseGraphNode, PoseGraphUpdate
+    msg = PoseGraphUpdate()
+    msg.header.stamp = s_to_stamp(stamp_s)
+    msg.header.frame_id = frame_id
+    vertex = PoseGraphNode(id=int(index), is_keyframe=True)
+    vertex.stamp = s_to_stamp(stamp_s)
+    vertex.pose = matrix_to_pose(pose)
+    msg.nodes.append(vertex)
+    msg.edges = [edge_to_msg(e) for e in edges]
+    return msg
+
+
+def depth_from_msg(msg) -> np.ndarray:
+    """Depth in metres from a 32FC1 (metres) or 16UC1 (millimetres) image, REP-118; NaN where invalid."""
+    from cleanbot_tools.images import msg_to_image
+    image = msg_to_image(msg)
+    if msg.encoding == "16UC1":
+        depth = image.astype(np.float32) / 1000.0
+        depth[image == 0] = np.nan
+        return depth
+    if msg.encoding == "32FC1":
+        depth = image.astype(np.float32, copy=True)
+        depth[~np.isfinite(depth) | (depth <= 0)] = np.nan
+        return depth
+    raise ValueError(f"depth images must be 32FC1 (m) or 16UC1 (mm), got '{msg.encoding}'")

@@ -124,3 +124,13 @@ def load_depth(path: str | Path) -> np.ndarray:
     depth = image.astype(np.float32) / TUM_DEPTH_SCALE
     depth[image == 0] = np.nan
     return depth
+
+
+def ros1_typestore():
+    """rosbags' ROS 1 Noetic typestore with tf/tfMessage added: TUM bags carry /tf in that type, which rosbags
+    does not ship (its one-line definition is that of tf2_msgs/TFMessage)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf/msg/tfMessage"))
+    return store

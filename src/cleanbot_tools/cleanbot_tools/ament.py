@@ -20,6 +20,23 @@ def ensure_ament_prefix() -> None:
         os.environ["AMENT_PREFIX_PATH"] = os.pathsep.join([sys.prefix, *paths])
 
 
+def use_large_data_transport() -> None:
+    """Point Fast DDS at our shared-memory profile for image streams, unless the user chose a profile already.
+
+    With Fast DDS's default 0.5 MB segment a 640x480 image goes as UDP fragments, and a lost fragment stalls a
+    reliable topic for about a second: a lock-step replay of 95 TUM frames took 63 s with it, 10.6 s with ours.
+    """
+    if "FASTRTPS_DEFAULT_PROFILES_FILE" in os.environ or "FASTDDS_DEFAULT_PROFILES_FILE" in os.environ:
+        return
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        profile = Path(get_package_share_directory("cleanbot_tools")) / "fastdds_large_data.xml"
+    except (LookupError, ValueError, OSError):
+        return
+    if profile.is_file():
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+
+
 def list_executables(package: str) -> list[str]:
     """Names of the executables a package installs under <prefix>/lib/<package>."""
     lib_dir = Path(_package_prefix(package)) / "lib" / package

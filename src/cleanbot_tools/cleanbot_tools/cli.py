@@ -100,8 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from cleanbot_tools.ament import ensure_ament_prefix
+    from cleanbot_tools.ament import ensure_ament_prefix, use_large_data_transport
     ensure_ament_prefix()
+    use_large_data_transport()
     try:
         return args.func(args)
     except UserError as exc:

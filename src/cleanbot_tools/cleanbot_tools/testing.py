@@ -204,11 +204,13 @@ class RosGraph:
     def wait_for(self, predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
         """Like wait_for, but fails at once (with the logs) when a started node has died meanwhile."""
         def check() -> bool:
+            if predicate():
+                return True
             dead = [p for p in self.processes if not p.is_running() and not p.stopped]
             if dead:
                 raise AssertionError(f"{dead[0].name} exited with status {dead[0].process.returncode} while waiting "
                                      f"for {what}\n{self.logs()}")
-            return predicate()
+            return False
         wait_for(check, timeout_s, what, self.logs)
 
     def shutdown(self) -> None:
@@ -231,8 +233,9 @@ def project_root(config) -> Path:
 
 
 def pytest_configure(config) -> None:
-    from cleanbot_tools.ament import ensure_ament_prefix
+    from cleanbot_tools.ament import ensure_ament_prefix, use_large_data_transport
     ensure_ament_prefix()
+    use_large_data_transport()
     # ROS 2 writes log files under ~/.ros unless told otherwise; keep them out of the user's home.
     if "ROS_LOG_DIR" not in os.environ:
         os.environ["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="cleanbot-ros-log-")

@@ -1,0 +1,20 @@
+# Defaults of the rgbd_frontend node (cleanbot_slam).
+/**:
+  ros__parameters:
+    feature_type: orb
+    max_features: 1000
+    ratio: 0.8
+    min_depth_m: 0.3
+    max_depth_m: 5.0
+    ransac_iterations: 200
+    min_inliers: 15
+    pixel_sigma: 0.5
+    candidates_predecessors: 8
+    candidates_geodesic: 2
+    candidates_random: 3
+    geodesic_depth: 3
+    identity_information: 1.0e-06
+    workers: 2
+    seed: 0
+    max_stamp_difference_s: 0.02
+    map_frame: map

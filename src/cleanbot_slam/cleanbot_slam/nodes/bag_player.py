@@ -1,0 +1,169 @@
+"""bag_player node: replays TUM ASCII folders, TUM ROS 1 bags and ROS 2 bags (sqlite3, mcap) on the TUM topic
+names with /clock, at a real-time factor, or in lock-step: the next colour frame only once the frontend has
+published the pose-graph update of the previous one (repeatable offline runs). Exits when the data ends.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ament_index_python.packages import get_package_share_directory
+from cleanbot_msgs.msg import PoseGraphUpdate
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image
+
+from cleanbot_slam.replay import ReplayError, bag_messages, camera_for_folder, folder_frames
+from cleanbot_tools.errors import UserError
+from cleanbot_tools.images import camera_info_msg, image_to_msg
+from cleanbot_tools.node_main import run_node
+from cleanbot_tools.parameters import declare
+from cleanbot_tools.stamps import s_to_stamp
+from cleanbot_tools.yaml_file import read_yaml
+
+RGB_TOPIC = "/camera/rgb/image_color"
+
+
+def _message_class(msgtype: str):
+    from cleanbot_tools.message_types import import_message_type
+    return import_message_type(msgtype)
+
+
+class BagPlayerNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("bag_player", **node_options)
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        source = p("source", "", "TUM folder, ROS 1 .bag, or ROS 2 bag (folder, .db3 or .mcap) to replay")
+        if not source:
+            raise UserError("parameter 'source' is empty: give a TUM folder or a bag")
+        self._source = Path(source)
+        if not self._source.exists():
+            raise UserError(f"source '{source}' does not exist")
+        self._rate = p("rate", 1.0, "real-time factor (ignored in lock-step)", (0.01, 1000.0))
+        self._lock_step = p("lock_step", False, "publish the next colour frame only after the previous one's update")
+        self._lock_timeout_s = p("lock_step_timeout_s", 30.0, "give up waiting for an update after this long", (0.1, 3600.0))
+        self._max_frames = p("max_frames", 0, "stop after this many colour frames (0: all)", (0, 10**9))
+        self._wait_for = p("wait_for_subscribers", 1, "colour-image subscribers to wait for before starting", (0, 100))
+        camera = p("camera", "", "folders: freiburg1/2/3 intrinsics ('' = from the folder's name)")
+        cameras_file = p("cameras_file", "", "camera intrinsics file ('' = the installed config/tum_cameras.yaml)")
+        self._frame_id = p("frame_id", "openni_rgb_optical_frame", "folders: frame of the published images")
+        reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
+        self._topic_publishers = {}
+        self._reliable = reliable
+        self._clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self._updates = 0
+        self.create_subscription(PoseGraphUpdate, "pose_graph/updates", self._on_update, 100)
+        if self._source.is_dir() and (self._source / "rgb.txt").is_file():
+            cameras = read_yaml(cameras_file or Path(get_package_share_directory("cleanbot_slam")) / "tum_cameras.yaml",
+                                "cameras file")
+            try:
+                self._camera = camera_for_folder(self._source, cameras, camera)
+            except ReplayError as exc:
+                raise UserError(str(exc)) from None
+            self._items = self._folder_items()
+        else:
+            self._items = self._bag_items()
+        self.finished = Future()
+        self.exit_code = 0
+        self._frames = 0
+        self._pending = None
+        self._start_wall = None
+        self._first_stamp = None
+        self._waiting_since = None
+        self.create_timer(0.002, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+
+    # --- what to publish -----------------------------------------------------------------------
+    def _publisher(self, topic: str, cls):
+        if topic not in self._topic_publishers:
+            self._topic_publishers[topic] = self.create_publisher(cls, topic, self._reliable)
+        return self._topic_publishers[topic]
+
+    def _folder_items(self):
+        c = self._camera
+        for frame in folder_frames(self._source, self._max_frames):
+            rgb_stamp, depth_stamp = s_to_stamp(frame.rgb_stamp_s), s_to_stamp(frame.depth_stamp_s)
+            info = camera_info_msg(c["width"], c["height"], c["fx"], c["fy"], c["cx"], c["cy"], rgb_stamp, self._frame_id)
+            info.d = [float(v) for v in c.get("distortion", [0.0] * 5)]
+            yield frame.rgb_stamp_s, [
+                ("/camera/rgb/camera_info", CameraInfo, info),
+                ("/camera/depth/image", Image, image_to_msg(frame.depth_m, "32FC1", depth_stamp, self._frame_id)),
+                (RGB_TOPIC, Image, image_to_msg(frame.rgb, "rgb8", rgb_stamp, self._frame_id))]
+
+    def _bag_items(self):
+        frames = 0
+        for message in bag_messages(self._source):
+            if message.topic == RGB_TOPIC:
+                frames += 1
+                if self._max_frames and frames > self._max_frames:
+                    return
+            yield message.stamp_s, [(message.topic, _message_class(message.msgtype), message.cdr)]
+
+    # --- the replay loop -----------------------------------------------------------------------
+    def _on_update(self, _msg) -> None:
+        self._updates += 1
+
+    def _tick(self) -> None:
+        if self.finished.done():
+            return
+        if self._start_wall is None:
+            if self._publisher(RGB_TOPIC, Image).get_subscription_count() < self._wait_for:
+                return
+            self._start_wall = time.monotonic()
+        for _ in range(50):   # publish what is due, a bounded amount per tick
+            if self._pending is None:
+                try:
+                    self._pending = next(self._items)
+                except StopIteration:
+                    if self._lock_step and self._frames > self._updates:
+                        self._pending = None   # wait for the last frame's update, then finish
+                        self._items = iter(())
+                        if self._waiting_since is None:
+                            self._waiting_since = time.monotonic()
+                        if time.monotonic() - self._waiting_since > self._lock_timeout_s:
+                            self._finish(1, f"no pose-graph update for the last frame within {self._lock_timeout_s:g} s")
+                        return
+                    self._finish(0, "replay finished")
+                    return
+                except ReplayError as exc:
+                    self._finish(1, str(exc))
+                    return
+            stamp, messages = self._pending
+            # Lock-step: a new colour frame waits until the previous one's update arrived (the messages that
+            # belong to a frame, its depth and camera_info, may come after its colour image in a bag).
+            if self._lock_step and self._frames > self._updates and any(t == RGB_TOPIC for t, _, _ in messages):
+                if self._waiting_since is None:
+                    self._waiting_since = time.monotonic()
+                if time.monotonic() - self._waiting_since > self._lock_timeout_s:
+                    self._finish(1, f"no pose-graph update for frame {self._frames} within {self._lock_timeout_s:g} s")
+                return
+            self._waiting_since = None
+            if self._first_stamp is None:
+                self._first_stamp = stamp
+            if not self._lock_step and (stamp - self._first_stamp) / self._rate > time.monotonic() - self._start_wall:
+                return
+            self._clock_pub.publish(Clock(clock=s_to_stamp(stamp)))
+            for topic, cls, message in messages:
+                self._publisher(topic, cls).publish(message)
+                if topic == RGB_TOPIC:
+                    self._frames += 1
+            self._pending = None
+
+    def _finish(self, code: int, why: str) -> None:
+        wall = time.monotonic() - (self._start_wall or time.monotonic())
+        log = self.get_logger().info if code == 0 else self.get_logger().error
+        log(f"{why}: {self._frames} colour frames from {self._source} in {wall:.1f} s"
+            + (f", {self._updates} pose-graph updates seen" if self._lock_step else ""))
+        self.exit_code = code
+        self.finished.set_result(code)
+
+
+def main(args=None):
+    return run_node(BagPlayerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

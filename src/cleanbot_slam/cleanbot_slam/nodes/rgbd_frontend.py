@@ -1,0 +1,137 @@
+"""rgbd_frontend node: RGB-D frames in, pose-graph updates out (thesis Sec. 3.1.1).
+
+Subscribes camera/rgb/image_color, camera/depth/image (32FC1 m or 16UC1 mm), camera/rgb/camera_info. Pairs colour
+and depth by stamp (within max_stamp_difference_s) and publishes one cleanbot_msgs/PoseGraphUpdate per pair on
+pose_graph/updates: the new vertex (stamped with the depth image's time) and its visual or identity edges.
+"""
+from __future__ import annotations
+
+import numpy as np
+from cleanbot_msgs.msg import PoseGraphUpdate
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo, Image
+
+from cleanbot_slam.candidates import CandidatePolicy
+from cleanbot_slam.convert import depth_from_msg, stamp_to_s, update_msg
+from cleanbot_slam.features import FEATURE_TYPES
+from cleanbot_slam.frontend import FrontendConfig, PinholeIntrinsics, RgbdFrontend
+from cleanbot_tools.errors import UserError
+from cleanbot_tools.images import msg_to_image
+from cleanbot_tools.node_main import run_node
+from cleanbot_tools.parameters import declare
+
+
+class RgbdFrontendNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("rgbd_frontend", **node_options)
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        feature_type = p("feature_type", "orb", f"feature type: {', '.join(FEATURE_TYPES)}")
+        if feature_type not in FEATURE_TYPES:
+            raise UserError(f"parameter 'feature_type' must be one of {FEATURE_TYPES}, got '{feature_type}'")
+        self._config = FrontendConfig(
+            feature_type=feature_type,
+            max_features=p("max_features", 1000, "features per frame", (10, 100000)),
+            ratio=p("ratio", 0.8, "Lowe's ratio test threshold", (0.1, 1.0)),
+            min_depth_m=p("min_depth_m", 0.3, "nearest valid depth", (0.0, 100.0)),
+            max_depth_m=p("max_depth_m", 5.0, "farthest valid depth", (0.1, 100.0)),
+            ransac_iterations=p("ransac_iterations", 200, "RANSAC hypotheses per candidate", (1, 100000)),
+            min_inliers=p("min_inliers", 15, "inliers an edge needs", (4, 100000)),
+            pixel_sigma=p("pixel_sigma", 0.5, "keypoint position noise in pixels", (0.01, 100.0)),
+            candidates=CandidatePolicy(p("candidates_predecessors", 8, "n: immediate predecessors", (0, 1000)),
+                                       p("candidates_geodesic", 2, "k: from the geodesic neighbourhood", (0, 1000)),
+                                       p("candidates_random", 3, "l: random earlier frames", (0, 1000)),
+                                       p("geodesic_depth", 3, "hops of the geodesic neighbourhood", (1, 100))),
+            identity_information=p("identity_information", 1e-6, "information of the fallback identity edge",
+                                   (1e-12, 1.0)),
+            workers=p("workers", 2, "threads matching against candidates", (1, 64)),
+            seed=p("seed", 0, "seed of the random candidates and RANSAC", (0, 2**31 - 1)))
+        self._max_difference = p("max_stamp_difference_s", 0.02, "colour and depth pair within this", (0.0, 1.0))
+        self._frame_id = p("map_frame", "map", "frame of the vertex poses")
+        reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
+        self._rgb: list[Image] = []
+        self._depth: list[Image] = []
+        self._frontend: RgbdFrontend | None = None
+        self._missing_info_reported = False
+        self._publisher = self.create_publisher(PoseGraphUpdate, "pose_graph/updates", 100)
+        self.create_subscription(Image, "camera/rgb/image_color", self._on_rgb, reliable)
+        self.create_subscription(Image, "camera/depth/image", self._on_depth, reliable)
+        self.create_subscription(CameraInfo, "camera/rgb/camera_info", self._on_info, reliable)
+        self._frames, self._edges, self._seconds = 0, 0, 0.0
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        if self._frontend is None:
+            k = msg.k
+            if k[0] <= 0 or k[4] <= 0:
+                self.get_logger().error("camera_info has no valid intrinsics (fx or fy is zero)")
+                return
+            self._frontend = RgbdFrontend(PinholeIntrinsics(k[0], k[4], k[2], k[5]), self._config)
+            self.get_logger().info(f"camera fx={k[0]:.1f} fy={k[4]:.1f} cx={k[2]:.1f} cy={k[5]:.1f}; "
+                                   f"{self._config.feature_type.upper()} frontend ready")
+            self._pair()
+
+    def _on_rgb(self, msg: Image) -> None:
+        self._rgb.append(msg)
+        self._pair()
+
+    def _on_depth(self, msg: Image) -> None:
+        self._depth.append(msg)
+        self._pair()
+
+    def _pair(self) -> None:
+        if self._frontend is None:
+            if (self._rgb or self._depth) and not self._missing_info_reported:
+                self.get_logger().error("no camera_info received yet on camera/rgb/camera_info: frames wait for it")
+                self._missing_info_reported = True
+            del self._rgb[:-30], self._depth[:-30]
+            return
+        while self._rgb and self._depth:
+            rgb, depth = self._rgb[0], self._depth[0]
+            t_rgb, t_depth = stamp_to_s(rgb.header.stamp), stamp_to_s(depth.header.stamp)
+            if abs(t_rgb - t_depth) <= self._max_difference:
+                self._rgb.pop(0)
+                self._depth.pop(0)
+                self._process(rgb, depth, t_depth)
+            elif t_rgb < t_depth:
+                self._rgb.pop(0)    # no depth for this colour frame
+            else:
+                self._depth.pop(0)
+
+    def _process(self, rgb_msg: Image, depth_msg: Image, stamp_s: float) -> None:
+        try:
+            rgb = msg_to_image(rgb_msg)
+            if rgb_msg.encoding == "bgr8":
+                rgb = rgb[:, :, ::-1]
+            elif rgb_msg.encoding != "rgb8":
+                raise ValueError(f"colour images must be rgb8 or bgr8, got '{rgb_msg.encoding}'")
+            depth = depth_from_msg(depth_msg)
+            result = self._frontend.add_frame(stamp_s, rgb, depth)
+        except ValueError as exc:
+            self.get_logger().error(f"skipped the frame at {stamp_s:.3f} s: {exc}")
+            return
+        self._publisher.publish(update_msg(result.index, result.stamp_s, result.initial_pose, result.edges,
+                                           self._frame_id))
+        self._frames += 1
+        self._edges += len(result.edges)
+        self._seconds += sum(result.seconds.values())
+        if result.index % 10 == 0:
+            inliers = [e.inlier_count for e in result.edges]
+            self.get_logger().info(f"frame {result.index}: {result.keypoints} keypoints with depth, {len(result.edges)} "
+                                   f"edges (best {max(inliers, default=0)} inliers), "
+                                   f"{1000 * sum(result.seconds.values()):.0f} ms")
+
+    def destroy_node(self):
+        if self._frames:
+            self.get_logger().info(f"{self._frames} frames, {self._edges} edges, "
+                                   f"{self._frames / max(self._seconds, 1e-9):.1f} frames/s")
+        if self._frontend is not None:
+            self._frontend.close()
+        super().destroy_node()
+
+
+def main(args=None):
+    return run_node(RgbdFrontendNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,60 @@
+"""SLAM over topics on the 100 real TUM frames: bag_player (folder, and a ROS 1 bag in the TUM layout) ->
+rgbd_frontend -> graph_backend -> a saved TUM trajectory, scored with the benchmark's ATE."""
+import pytest
+from cleanbot_msgs.srv import SaveTrajectory
+from std_srvs.srv import Trigger
+
+from cleanbot_slam.evaluation import absolute_trajectory_error
+from cleanbot_slam.frontend import PinholeIntrinsics
+from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder, read_tum_trajectory
+from cleanbot_tools.testing import wait_for
+from helpers import CONFIG
+
+FR1 = PinholeIntrinsics(517.306408, 516.469215, 318.643040, 255.313989)
+
+
+def _tum_bag_from_folder(folder, path):
+    """A ROS 1 bag with the TUM topics and types, written from the folder's frames."""
+    from cleanbot_sim.tum_bag import TumBagWriter
+    with TumBagWriter(path, "lz4") as bag:
+        for frame in read_tum_folder(folder):
+            bag.write_frame(frame.depth_stamp_s, load_rgb(frame.rgb_path), load_depth(frame.depth_path), FR1,
+                            "openni_rgb_optical_frame")
+    return path
+
+
+@pytest.mark.parametrize("source", ["folder", "ros1_bag"])
+def test_replayed_real_frames_give_a_trajectory_within_3_cm_ate(ros_graph, shared_data_dir, tmp_path, source):
+    folder = shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100"
+    path = folder if source == "folder" else _tum_bag_from_folder(folder, tmp_path / "fr1_xyz_first100.bag")
+    ros_graph.start_node("cleanbot_slam", "graph_backend", params_file=CONFIG / "graph_backend.yaml",
+                         params={"robust_kernel": "huber", "kernel_parameter": 1.0})
+    ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml")
+    player = ros_graph.start_node("cleanbot_slam", "bag_player", params_file=CONFIG / "bag_player.yaml",
+                                  params={"source": str(path), "lock_step": True, "camera": "freiburg1"})
+    frames = len(read_tum_folder(folder))   # the colour frames with a depth image within 0.02 s
+    ros_graph.wait_for(lambda: not player.is_running(), 240, "the replay to finish")
+    assert player.process.returncode == 0, player.output()
+    assert f"replay finished: {frames} colour frames" in player.output()
+    node = ros_graph.context.node("slam_probe")
+    assert ros_graph.context.call(node, Trigger, "/graph_backend/optimize", Trigger.Request(), 60).success
+    target = tmp_path / "trajectory.txt"
+    saved = ros_graph.context.call(node, SaveTrajectory, "/graph_backend/save_trajectory",
+                                   SaveTrajectory.Request(path=str(target)))
+    assert saved.success and saved.pose_count == frames, saved.message
+    ate = absolute_trajectory_error(*read_tum_trajectory(folder / "groundtruth.txt"), *read_tum_trajectory(target))
+    assert ate.pairs >= frames - 2
+    assert ate.rmse_m < 0.03, ate.rmse_m
+
+
+def test_a_truncated_bag_is_a_clear_error(ros_graph, shared_data_dir, tmp_path):
+    folder = shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100"
+    bag = _tum_bag_from_folder(folder, tmp_path / "whole.bag")
+    truncated = tmp_path / "truncated.bag"
+    truncated.write_bytes(bag.read_bytes()[: bag.stat().st_size // 2])
+    player = ros_graph.start_node("cleanbot_slam", "bag_player", params_file=CONFIG / "bag_player.yaml",
+                                  params={"source": str(truncated), "wait_for_subscribers": 0})
+    wait_for(lambda: not player.is_running(), 60, "the player to stop")
+    assert player.process.returncode != 0
+    assert "Traceback" not in player.output()
+    assert "truncated" in player.output() or "cannot read bag" in player.output()
