@@ -6,3 +6,5 @@
     optimize_every_n_updates: 0
     max_iterations: 100
     map_frame: map
+    save_trajectory_on_exit: ""
+    ground_truth: ""

@@ -16,7 +16,8 @@ from std_srvs.srv import Trigger
 
 from cleanbot_slam import convert
 from cleanbot_slam.pose_graph import ROBUST_KERNELS, PoseGraph
-from cleanbot_slam.tum import write_tum_trajectory
+from cleanbot_slam.evaluation import absolute_trajectory_error, relative_pose_error
+from cleanbot_slam.tum import read_tum_trajectory, write_tum_trajectory
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
@@ -34,6 +35,8 @@ class GraphBackendNode(Node):
                           (0, 1000000))
         self._max_iterations = p("max_iterations", 100, "Levenberg-Marquardt iteration cap", (1, 100000))
         self._frame_id = p("map_frame", "map", "frame of the optimised trajectory")
+        self._save_on_exit = p("save_trajectory_on_exit", "", "optimise and write the TUM trajectory here at exit ('' = no)")
+        self._ground_truth = p("ground_truth", "", "TUM ground truth to score the trajectory against at exit ('' = no)")
         self._graph = PoseGraph()
         self._optimised: dict[int, np.ndarray] = {}
         self._updates = 0
@@ -89,6 +92,26 @@ class GraphBackendNode(Node):
         response.success, response.pose_count = True, len(vertices)
         response.message = f"wrote {len(vertices)} {which} poses to {request.path}"
         return response
+
+
+    def destroy_node(self):
+        if self._save_on_exit and self._graph.initial:
+            self._optimise()
+            vertices = sorted(self._optimised, key=lambda v: self._graph.stamps[v])
+            stamps = [self._graph.stamps[v] for v in vertices]
+            poses = [self._optimised[v] for v in vertices]
+            write_tum_trajectory(self._save_on_exit, stamps, poses)
+            self.get_logger().info(f"wrote {len(vertices)} poses to {self._save_on_exit}")
+            if self._ground_truth:
+                try:
+                    ate = absolute_trajectory_error(*read_tum_trajectory(self._ground_truth), stamps, poses)
+                    rpe = relative_pose_error(*read_tum_trajectory(self._ground_truth), stamps, poses)
+                    self.get_logger().info(f"ATE {ate.rmse_m:.4f} m RMSE over {ate.pairs} poses (max {ate.max_m:.4f} m); "
+                                           f"RPE {rpe.translation_rmse_m:.4f} m / {rpe.rotation_rmse_deg:.2f} deg per "
+                                           f"{rpe.interval_s:g} s, against {self._ground_truth}")
+                except (OSError, ValueError) as exc:
+                    self.get_logger().error(f"cannot score against the ground truth: {exc}")
+        super().destroy_node()
 
 
 def main(args=None):
