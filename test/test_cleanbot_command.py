@@ -6,11 +6,10 @@ import subprocess
 import time
 from pathlib import Path
 
-import pytest
 from rosgraph_msgs.msg import Clock
 
 from cleanbot_tools.testing import wait_for
-from helpers import CLEANBOT, CONFIG, ROOT, run_cleanbot
+from helpers import CLEANBOT, CONFIG, run_cleanbot
 
 
 def _one_line_error(result: subprocess.CompletedProcess) -> str:

@@ -5,3 +5,5 @@ from cleanbot_sim.quiet import quiet_output
 
 with quiet_output():
     import pybullet
+
+__all__ = ["pybullet"]

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from cleanbot_sim.table_surface import TableSetup
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.yaml_file import read_yaml
 
@@ -105,7 +106,7 @@ class Scenario:
     appearance: Appearance = Appearance()
     objects: tuple[ObjectPart, ...] = ()
     pr2: Pr2Setup | None = None
-    table: "TableSetup | None" = None
+    table: TableSetup | None = None
 
 
 def obstacle_boxes(scenario: Scenario) -> list[tuple[tuple[float, float], tuple[float, float, float], float]]:
@@ -228,8 +229,7 @@ def _pr2(data: dict) -> Pr2Setup:
                     tuple(float(v) for v in data.get("head_pan_tilt", default.head_pan_tilt)), arm)
 
 
-def _table(data: dict):
-    from cleanbot_sim.table_surface import TableSetup
+def _table(data: dict) -> TableSetup:
     default = TableSetup()
     cloth = tuple(tuple(int(c) for c in color) for color in data.get("cloth_colors", default.cloth_colors))
     if not 1 <= len(cloth) <= 2:

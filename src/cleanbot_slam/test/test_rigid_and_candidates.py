@@ -1,5 +1,4 @@
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
 from cleanbot_slam.candidates import CandidatePolicy, select_candidates

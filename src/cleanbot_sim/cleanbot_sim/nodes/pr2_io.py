@@ -16,6 +16,7 @@ from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.nodes.sim_common import CameraPublisher, Periodic
 from cleanbot_sim.pr2 import TrajectoryRejected
 from cleanbot_sim.robot_frames import matrix_transform
+from cleanbot_sim.table_surface import PAINT
 from cleanbot_tools.stamps import s_to_stamp
 
 
@@ -46,7 +47,7 @@ class Pr2Interface:
 
     def describe(self) -> str:
         scenario, table = self.sim.scenario, self.sim.table
-        what = (f"table {table.cols}x{table.rows} cells, {int((table.classes == 0).sum())} with paint" if table
+        what = (f"table {table.cols}x{table.rows} cells, {int((table.classes == PAINT).sum())} with paint" if table
                 else f"{len(scenario.objects)} object parts")
         k = self.sim.config.camera
         camera = f"head camera {k.width}x{k.height} at {1 / self._periodic.periods['camera']:g} Hz" if self._camera else "head camera off"

@@ -6,7 +6,6 @@ pose_graph/updates: the new vertex (stamped with the depth image's time) and its
 """
 from __future__ import annotations
 
-import numpy as np
 from cleanbot_msgs.msg import PoseGraphUpdate
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
