@@ -17,24 +17,28 @@ class TumFormatError(ValueError):
     pass
 
 
+def _data_lines(path: Path):
+    """(line number, text, fields) of every line that is neither blank nor a '#' comment."""
+    with open(path) as handle:
+        for number, line in enumerate(handle, start=1):
+            text = line.strip()
+            if text and not text.startswith("#"):
+                yield number, text, text.split()
+
+
 def read_tum_trajectory(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """(stamps (N,), poses (N, 4, 4)); a malformed line raises TumFormatError naming file and line."""
     path = Path(path)
     stamps, rows = [], []
-    with open(path) as handle:
-        for number, line in enumerate(handle, start=1):
-            text = line.strip()
-            if not text or text.startswith("#"):
-                continue
-            fields = text.split()
-            try:
-                values = [float(v) for v in fields]
-            except ValueError:
-                values = []
-            if len(values) != 8 or not np.isfinite(values).all():
-                raise TumFormatError(f"{path} line {number}: expected 'timestamp tx ty tz qx qy qz qw', got '{text[:80]}'")
-            stamps.append(values[0])
-            rows.append(values[1:])
+    for number, text, fields in _data_lines(path):
+        try:
+            values = [float(v) for v in fields]
+        except ValueError:
+            values = []
+        if len(values) != 8 or not np.isfinite(values).all():
+            raise TumFormatError(f"{path} line {number}: expected 'timestamp tx ty tz qx qy qz qw', got '{text[:80]}'")
+        stamps.append(values[0])
+        rows.append(values[1:])
     if not rows:
         return np.empty(0), np.empty((0, 4, 4))
     data = np.asarray(rows)
@@ -80,19 +84,14 @@ def read_file_list(path: str | Path) -> list[tuple[float, str]]:
     """'timestamp filename' lines of rgb.txt / depth.txt; a malformed line raises TumFormatError with its number."""
     path = Path(path)
     entries = []
-    with open(path) as handle:
-        for number, line in enumerate(handle, start=1):
-            text = line.strip()
-            if not text or text.startswith("#"):
-                continue
-            fields = text.split()
-            try:
-                stamp = float(fields[0])
-            except (ValueError, IndexError):
-                stamp = float("nan")
-            if len(fields) != 2 or not np.isfinite(stamp):
-                raise TumFormatError(f"{path} line {number}: expected 'timestamp filename', got '{text[:80]}'")
-            entries.append((stamp, fields[1]))
+    for number, text, fields in _data_lines(path):
+        try:
+            stamp = float(fields[0])
+        except ValueError:
+            stamp = float("nan")
+        if len(fields) != 2 or not np.isfinite(stamp):
+            raise TumFormatError(f"{path} line {number}: expected 'timestamp filename', got '{text[:80]}'")
+        entries.append((stamp, fields[1]))
     return entries
 
 
