@@ -64,7 +64,6 @@ def _odometry_error_after_driving(ros_graph, config_dir, alpha: float) -> float:
     wait_for(far_enough, 30, "6 s of simulated driving")
     cmd.publish(Twist())
     odom, truth = _same_instant(odoms, truths)
-    ros_graph.context.remove(node)
     # Both motions expressed in their own start frames: odometry starts at the origin, ground truth at the start pose.
     yaw0 = _yaw(start_truth.pose.orientation)
     dx, dy = truth.pose.position.x - start_truth.pose.position.x, truth.pose.position.y - start_truth.pose.position.y

@@ -92,12 +92,6 @@ class RosTestContext:
         self.executor.add_node(node)
         return node
 
-    def remove(self, node) -> None:
-        """Stop spinning a node and destroy it (its subscriptions stop costing time)."""
-        self.executor.remove_node(node)
-        self._nodes.remove(node)
-        node.destroy_node()
-
     def call(self, node, service_type, name: str, request, timeout_s: float = 10.0):
         """Call a service from `node` and return the response; fail with a clear message on time-out."""
         key = (node.get_name(), name)
