@@ -37,6 +37,8 @@ def _odometry_error_after_driving(ros_graph, config_dir, alpha: float) -> float:
     sim = ros_graph.start_node("cleanbot_sim", "sim", name=f"sim_{len(ros_graph.processes)}",
                                params_file=config_dir / "sim.yaml",
                                params={"real_time_factor": 4.0, "seed": 3, "scan_rate_hz": 0.0,
+                                       # one command keeps the robot going however slowly this process runs
+                                       "cmd_vel_timeout_s": 60.0,
                                        **{f"odom_alpha{i}": alpha for i in range(1, 5)}})
     node = ros_graph.context.node(f"odom_probe_{len(ros_graph.processes)}")
     odoms, truths = [], []
