@@ -1,0 +1,119 @@
+"""Maps from RGB-D frames and their poses (thesis Sec. 3.1.3): a coloured point cloud (voxel-downsampled, PLY), an
+OctoMap with free and occupied space by ray casting (the real OctoMap library, .bt), and a TSDF mesh (Open3D,
+PLY; Open3D 0.20's ScalableTSDFVolume integrates nothing, so the pinned 0.19 is used). Files are written atomically."""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from cleanbot_slam.frontend import PinholeIntrinsics
+
+
+def frame_points(depth_m: np.ndarray, rgb: np.ndarray, k: PinholeIntrinsics, max_depth_m: float = 4.0,
+                 stride: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """3D points (optical frame) and their colours (0..1) of every stride-th pixel with a valid depth."""
+    v, u = np.mgrid[0:depth_m.shape[0]:stride, 0:depth_m.shape[1]:stride]
+    z = depth_m[v, u]
+    valid = np.isfinite(z) & (z > 0) & (z <= max_depth_m)
+    u, v, z = u[valid], v[valid], z[valid]
+    points = np.stack([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z], axis=1)
+    return points, rgb[v, u].astype(np.float64) / 255.0
+
+
+def _transform(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    return points @ pose[:3, :3].T + pose[:3, 3]
+
+
+def _atomic_target(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    return Path(tmp)
+
+
+def point_cloud(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.01, stride: int = 2):
+    """Open3D point cloud in the map frame of all frames (rgb, depth_m), voxel-downsampled."""
+    import open3d as o3d
+    all_points, all_colours = [], []
+    for (rgb, depth), pose in zip(frames, poses):
+        points, colours = frame_points(depth, rgb, k, stride=stride)
+        all_points.append(_transform(points, pose))
+        all_colours.append(colours)
+    cloud = o3d.geometry.PointCloud()
+    cloud.points = o3d.utility.Vector3dVector(np.concatenate(all_points) if all_points else np.empty((0, 3)))
+    cloud.colors = o3d.utility.Vector3dVector(np.concatenate(all_colours) if all_colours else np.empty((0, 3)))
+    return cloud.voxel_down_sample(voxel_m) if len(cloud.points) else cloud
+
+
+def write_point_cloud(cloud, path: str | Path) -> None:
+    import open3d as o3d
+    path = Path(path)
+    tmp = _atomic_target(path)
+    if not o3d.io.write_point_cloud(str(tmp), cloud):
+        tmp.unlink(missing_ok=True)
+        raise OSError(f"cannot write point cloud to {path}")
+    os.replace(tmp, path)
+
+
+def octomap(frames, poses, k: PinholeIntrinsics, resolution_m: float = 0.02, max_range_m: float = 4.0, stride: int = 4):
+    """OcTree with every frame's points inserted by ray casting from the camera (free space along each ray)."""
+    import octomap as om
+    tree = om.OcTree(resolution_m)
+    for (rgb, depth), pose in zip(frames, poses):
+        points, _ = frame_points(depth, rgb, k, max_range_m, stride)
+        if len(points):
+            tree.insertPointCloud(_transform(points, pose).astype(np.float64), pose[:3, 3].astype(np.float64),
+                                  maxrange=max_range_m)
+    tree.updateInnerOccupancy()
+    return tree
+
+
+def occupancy_at(tree, point) -> str:
+    """'occupied', 'free' or 'unknown' at a point of the map."""
+    node = tree.search(np.asarray(point, dtype=np.float64))
+    try:
+        return "occupied" if tree.isNodeOccupied(node) else "free"
+    except Exception:   # the bindings raise for points never observed
+        return "unknown"
+
+
+def write_octomap(tree, path: str | Path) -> None:
+    path = Path(path)
+    if path.suffix != ".bt":
+        raise ValueError(f"OctoMaps are written as binary .bt files, got '{path.name}'")
+    tmp = _atomic_target(path)
+    if not tree.writeBinary(str(tmp).encode()):
+        tmp.unlink(missing_ok=True)
+        raise OSError(f"cannot write OctoMap to {path}")
+    os.replace(tmp, path)
+
+
+def tsdf_mesh(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.02, truncation_m: float = 0.08,
+              max_depth_m: float = 3.0):
+    """Triangle mesh from a scalable TSDF volume (Open3D 0.19)."""
+    import open3d as o3d
+    volume = o3d.pipelines.integration.ScalableTSDFVolume(
+        voxel_length=voxel_m, sdf_trunc=truncation_m, color_type=o3d.pipelines.integration.TSDFVolumeColorType.RGB8)
+    for (rgb, depth), pose in zip(frames, poses):
+        height, width = depth.shape
+        intrinsic = o3d.camera.PinholeCameraIntrinsic(width, height, k.fx, k.fy, k.cx, k.cy)
+        image = o3d.geometry.RGBDImage.create_from_color_and_depth(
+            o3d.geometry.Image(np.ascontiguousarray(rgb)), o3d.geometry.Image(np.nan_to_num(depth, nan=0.0).astype(np.float32)),
+            depth_scale=1.0, depth_trunc=max_depth_m, convert_rgb_to_intensity=False)
+        volume.integrate(image, intrinsic, np.linalg.inv(pose))
+    mesh = volume.extract_triangle_mesh()
+    mesh.compute_vertex_normals()
+    return mesh
+
+
+def write_mesh(mesh, path: str | Path) -> None:
+    import open3d as o3d
+    path = Path(path)
+    tmp = _atomic_target(path)
+    if not o3d.io.write_triangle_mesh(str(tmp), mesh):
+        tmp.unlink(missing_ok=True)
+        raise OSError(f"cannot write mesh to {path}")
+    os.replace(tmp, path)
