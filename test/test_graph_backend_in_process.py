@@ -7,6 +7,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from cleanbot_slam.nodes.graph_backend import GraphBackendNode
+from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.tum import read_tum_trajectory
 from cleanbot_tools.testing import wait_for
 
@@ -40,7 +41,7 @@ def test_backend_optimises_updates_and_saves_a_tum_trajectory(ros_context, tmp_p
     paths = []
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
     probe.create_subscription(Path, "trajectory", paths.append, latched)
-    publisher = probe.create_publisher(PoseGraphUpdate, "pose_graph/updates", 10)
+    publisher = probe.create_publisher(PoseGraphUpdate, "pose_graph/updates", POSE_GRAPH_QOS)
     wait_for(lambda: publisher.get_subscription_count() > 0, 5, "the backend's subscription")
     # Initial guesses drift (x = 0, 0.9, 1.8); the edges say each step is exactly 1.0 m.
     for k in range(3):
@@ -63,7 +64,7 @@ def test_backend_optimises_updates_and_saves_a_tum_trajectory(ros_context, tmp_p
 def test_backend_rejects_an_edge_to_an_unknown_vertex_and_keeps_running(ros_context):
     backend = ros_context.add(GraphBackendNode(context=ros_context.context))
     probe = ros_context.node("probe")
-    publisher = probe.create_publisher(PoseGraphUpdate, "pose_graph/updates", 10)
+    publisher = probe.create_publisher(PoseGraphUpdate, "pose_graph/updates", POSE_GRAPH_QOS)
     wait_for(lambda: publisher.get_subscription_count() > 0, 5, "the backend's subscription")
     publisher.publish(_update(5, 0.0, 1.0))  # edge 4 -> 5, vertex 4 never sent
     publisher.publish(_update(6, 1.0, None))

@@ -17,6 +17,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
+from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.replay import ReplayError, bag_messages, camera_for_folder, folder_frames
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.images import camera_info_msg, image_to_msg
@@ -56,7 +57,7 @@ class BagPlayerNode(Node):
         self._reliable = reliable
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
         self._updates = 0
-        self.create_subscription(PoseGraphUpdate, "pose_graph/updates", self._on_update, 100)
+        self.create_subscription(PoseGraphUpdate, "pose_graph/updates", self._on_update, POSE_GRAPH_QOS)
         if self._source.is_dir() and (self._source / "rgb.txt").is_file():
             cameras = read_yaml(cameras_file or Path(get_package_share_directory("cleanbot_slam")) / "tum_cameras.yaml",
                                 "cameras file")

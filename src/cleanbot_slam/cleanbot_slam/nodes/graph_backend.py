@@ -15,6 +15,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from cleanbot_slam import convert
+from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.pose_graph import ROBUST_KERNELS, PoseGraph
 from cleanbot_slam.evaluation import absolute_trajectory_error, relative_pose_error
 from cleanbot_slam.tum import read_tum_trajectory, write_tum_trajectory
@@ -42,7 +43,7 @@ class GraphBackendNode(Node):
         self._updates = 0
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
         self._path_pub = self.create_publisher(Path, "trajectory", latched)
-        self.create_subscription(PoseGraphUpdate, "pose_graph/updates", self._on_update, 100)
+        self.create_subscription(PoseGraphUpdate, "pose_graph/updates", self._on_update, POSE_GRAPH_QOS)
         self.create_service(Trigger, "~/optimize", self._on_optimize)
         self.create_service(SaveTrajectory, "~/save_trajectory", self._on_save)
 

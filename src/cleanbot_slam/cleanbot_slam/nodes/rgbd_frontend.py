@@ -15,6 +15,7 @@ from cleanbot_slam.candidates import CandidatePolicy
 from cleanbot_slam.convert import depth_from_msg, stamp_to_s, update_msg
 from cleanbot_slam.features import FEATURE_TYPES
 from cleanbot_slam.frontend import FrontendConfig, PinholeIntrinsics, RgbdFrontend
+from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.images import msg_to_image
 from cleanbot_tools.node_main import run_node
@@ -52,7 +53,7 @@ class RgbdFrontendNode(Node):
         self._depth: list[Image] = []
         self._frontend: RgbdFrontend | None = None
         self._missing_info_reported = False
-        self._publisher = self.create_publisher(PoseGraphUpdate, "pose_graph/updates", 100)
+        self._publisher = self.create_publisher(PoseGraphUpdate, "pose_graph/updates", POSE_GRAPH_QOS)
         self.create_subscription(Image, "camera/rgb/image_color", self._on_rgb, reliable)
         self.create_subscription(Image, "camera/depth/image", self._on_depth, reliable)
         self.create_subscription(CameraInfo, "camera/rgb/camera_info", self._on_info, reliable)
