@@ -90,8 +90,7 @@ def record(args: argparse.Namespace, out=sys.stderr) -> dict:
                 rgb, depth = sim.render()
                 bag.write_transforms(t, [Transform(frames.odom, frames.base, _planar(sim.odom_pose)),
                                          Transform(frames.base, frames.camera_link, frames.base_from_camera_link()),
-                                         Transform(frames.camera_link, frames.optical,
-                                                   np.linalg.inv(frames.base_from_camera_link()) @ frames.base_from_optical())])
+                                         Transform(frames.camera_link, frames.optical, frames.camera_link_from_optical())])
                 bag.write_frame(t, rgb, depth, intrinsics, frames.optical)
                 bar.update(1)
     write_tum_trajectory(output / "groundtruth.txt", stamps, truth)

@@ -31,10 +31,14 @@ class RobotFrames:
         matrix[:3, 3] = (self.camera_x_m, 0.0, self.camera_z_m)
         return matrix
 
+    @staticmethod
+    def camera_link_from_optical() -> np.ndarray:
+        matrix = np.eye(4)
+        matrix[:3, :3] = LINK_FROM_OPTICAL
+        return matrix
+
     def base_from_optical(self) -> np.ndarray:
-        link_from_optical = np.eye(4)
-        link_from_optical[:3, :3] = LINK_FROM_OPTICAL
-        return self.base_from_camera_link() @ link_from_optical
+        return self.base_from_camera_link() @ self.camera_link_from_optical()
 
     def world_from_optical(self, pose) -> np.ndarray:
         """Pose of the camera's optical frame in the map for the robot at (x, y, yaw)."""
@@ -45,12 +49,10 @@ class RobotFrames:
         return world_from_base @ self.base_from_optical()
 
     def static_transforms(self, stamp) -> list[TransformStamped]:
-        link_from_optical = np.eye(4)
-        link_from_optical[:3, :3] = LINK_FROM_OPTICAL
         laser = np.eye(4)
         laser[2, 3] = self.laser_z_m
         return [matrix_transform(self.base_from_camera_link(), stamp, self.base, self.camera_link),
-                matrix_transform(link_from_optical, stamp, self.camera_link, self.optical),
+                matrix_transform(self.camera_link_from_optical(), stamp, self.camera_link, self.optical),
                 matrix_transform(laser, stamp, self.base, self.laser)]
 
 

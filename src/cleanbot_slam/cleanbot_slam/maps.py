@@ -3,13 +3,12 @@ OctoMap with free and occupied space by ray casting (the real OctoMap library, .
 PLY; Open3D 0.20's ScalableTSDFVolume integrates nothing, so the pinned 0.19 is used). Files are written atomically."""
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from cleanbot_slam.frontend import PinholeIntrinsics
+from cleanbot_tools.files import atomic_path
 
 
 def frame_points(depth_m: np.ndarray, rgb: np.ndarray, k: PinholeIntrinsics, max_depth_m: float = 4.0,
@@ -25,13 +24,6 @@ def frame_points(depth_m: np.ndarray, rgb: np.ndarray, k: PinholeIntrinsics, max
 
 def _transform(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return points @ pose[:3, :3].T + pose[:3, 3]
-
-
-def _atomic_target(path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
 
 
 def point_cloud(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.01, stride: int = 2):
@@ -50,12 +42,9 @@ def point_cloud(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.01, stri
 
 def write_point_cloud(cloud, path: str | Path) -> None:
     import open3d as o3d
-    path = Path(path)
-    tmp = _atomic_target(path)
-    if not o3d.io.write_point_cloud(str(tmp), cloud):
-        tmp.unlink(missing_ok=True)
-        raise OSError(f"cannot write point cloud to {path}")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        if not o3d.io.write_point_cloud(str(tmp), cloud):
+            raise OSError(f"cannot write point cloud to {path}")
 
 
 def octomap(frames, poses, k: PinholeIntrinsics, resolution_m: float = 0.02, max_range_m: float = 4.0, stride: int = 4):
@@ -84,11 +73,9 @@ def write_octomap(tree, path: str | Path) -> None:
     path = Path(path)
     if path.suffix != ".bt":
         raise ValueError(f"OctoMaps are written as binary .bt files, got '{path.name}'")
-    tmp = _atomic_target(path)
-    if not tree.writeBinary(str(tmp).encode()):
-        tmp.unlink(missing_ok=True)
-        raise OSError(f"cannot write OctoMap to {path}")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        if not tree.writeBinary(str(tmp).encode()):
+            raise OSError(f"cannot write OctoMap to {path}")
 
 
 def tsdf_mesh(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.02, truncation_m: float = 0.08,
@@ -111,9 +98,6 @@ def tsdf_mesh(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.02, trunca
 
 def write_mesh(mesh, path: str | Path) -> None:
     import open3d as o3d
-    path = Path(path)
-    tmp = _atomic_target(path)
-    if not o3d.io.write_triangle_mesh(str(tmp), mesh):
-        tmp.unlink(missing_ok=True)
-        raise OSError(f"cannot write mesh to {path}")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        if not o3d.io.write_triangle_mesh(str(tmp), mesh):
+            raise OSError(f"cannot write mesh to {path}")

@@ -8,19 +8,18 @@ from pathlib import Path
 
 
 @contextmanager
-def atomic_write(path: str | Path, mode: str = "w"):
-    """Write to a temporary file beside `path`, fsync it, then rename it over `path` in one step."""
+def atomic_path(path: str | Path):
+    """A temporary path beside `path` (same suffix) for writers that take a file name (Open3D, OctoMap); on success
+    it is renamed over `path` in one step, on any error removed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".tmp", dir=path.parent)
+    os.close(fd)
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes the file private; the result should be like any other file
     try:
-        with os.fdopen(fd, mode) as handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
+        yield Path(tmp)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -28,3 +27,13 @@ def atomic_write(path: str | Path, mode: str = "w"):
         except FileNotFoundError:
             pass
         raise
+
+
+@contextmanager
+def atomic_write(path: str | Path, mode: str = "w"):
+    """Write to a temporary file beside `path`, fsync it, then rename it over `path` in one step."""
+    with atomic_path(path) as tmp:
+        with open(tmp, mode) as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
