@@ -43,6 +43,12 @@ class AteResult:
     stamps: np.ndarray
     aligned_positions: np.ndarray     # the estimate after alignment, at the associated stamps
     ground_truth_positions: np.ndarray
+    alignment: np.ndarray             # (4, 4) rigid motion taking estimate positions into the ground truth's frame
+
+    def aligned(self, positions) -> np.ndarray:
+        """Any positions of the estimate (N, 3), e.g. all of them and not only the associated ones, after the
+        alignment this ATE was measured with."""
+        return np.asarray(positions, float) @ self.alignment[:3, :3].T + self.alignment[:3, 3]
 
 
 def absolute_trajectory_error(gt_stamps, gt_poses, est_stamps, est_poses, max_difference: float = 0.02) -> AteResult:
@@ -52,10 +58,13 @@ def absolute_trajectory_error(gt_stamps, gt_poses, est_stamps, est_poses, max_di
     gt = np.asarray(gt_poses)[pairs[:, 0], :3, 3]
     est = np.asarray(est_poses)[pairs[:, 1], :3, 3]
     rotation, translation = align_rigid(est, gt)
+    alignment = np.eye(4)
+    alignment[:3, :3], alignment[:3, 3] = rotation, translation
     aligned = est @ rotation.T + translation
     errors = np.linalg.norm(aligned - gt, axis=1)
     return AteResult(float(np.sqrt(np.mean(errors**2))), float(errors.mean()), float(np.median(errors)),
-                     float(errors.max()), len(pairs), errors, np.asarray(gt_stamps)[pairs[:, 0]], aligned, gt)
+                     float(errors.max()), len(pairs), errors, np.asarray(gt_stamps)[pairs[:, 0]], aligned, gt,
+                     alignment)
 
 
 @dataclass(frozen=True)
