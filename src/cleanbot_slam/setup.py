@@ -20,6 +20,7 @@ setup(
             "graph_backend = cleanbot_slam.nodes.graph_backend:main",
             "rgbd_frontend = cleanbot_slam.nodes.rgbd_frontend:main",
             "bag_player = cleanbot_slam.nodes.bag_player:main",
+            "evaluate_sequence = cleanbot_slam.evaluate_sequence:main",
         ],
     },
 )

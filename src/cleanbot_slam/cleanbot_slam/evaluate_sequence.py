@@ -1,0 +1,179 @@
+"""evaluate_sequence: SLAM over a whole TUM sequence offline, scored against its ground truth (thesis Sec. 3.2.1).
+
+    ros2 run cleanbot_slam evaluate_sequence <TUM folder> [--ground-truth F] [--features orb sift ...]
+        [--repetitions N] [--seed S] [--robust-kernel huber] [--max-frames N] [--out DIR]
+
+Each run takes every frame through the frontend and optimises once at the end (offline.run_tum_folder, as the
+thesis evaluates), with seed S, S+1, ... for the repetitions. It prints a results table (ATE and RPE as the TUM
+benchmark tools define them) and writes, per feature type and seed, the TUM trajectory, a top view against the
+ground truth and the error over time (PNG), plus results.json, to --out (default results/<folder name>).
+Camera intrinsics come from config/tum_cameras.yaml, chosen by 'freiburgN' in the folder's name or by --camera.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cleanbot_tools.errors import UserError
+
+PROGRAM = "evaluate_sequence"
+
+
+@dataclass(frozen=True)
+class RunFigures:
+    features: str
+    seed: int
+    frames: int
+    edges: int
+    identity_edges: int
+    ate_rmse_m: float
+    ate_mean_m: float
+    ate_max_m: float
+    ate_pairs: int
+    rpe_translation_m: float | None     # per second; None when the trajectory spans less than 1 s
+    rpe_rotation_deg: float | None
+    frontend_fps: float
+    backend_s: float
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from cleanbot_slam.pose_graph import ROBUST_KERNELS
+    parser = argparse.ArgumentParser(prog=PROGRAM, description=__doc__.split("\n\n")[0])
+    parser.add_argument("folder", type=Path, help="TUM dataset folder (rgb.txt, depth.txt, rgb/, depth/)")
+    parser.add_argument("--ground-truth", type=Path, help="TUM trajectory to score against (default: <folder>/groundtruth.txt)")
+    parser.add_argument("--features", nargs="+", default=["orb"], metavar="TYPE", help="feature types, one run each")
+    parser.add_argument("--repetitions", type=int, default=1, help="runs per feature type, seeds S, S+1, ...")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first repetition")
+    parser.add_argument("--robust-kernel", default="huber", choices=ROBUST_KERNELS, help="kernel of the optimisation")
+    parser.add_argument("--kernel-parameter", type=float, default=1.0, help="Huber threshold or DCS parameter")
+    parser.add_argument("--max-frames", type=int, default=None, help="only the first N frames")
+    parser.add_argument("--camera", default="", help="intrinsics entry of tum_cameras.yaml (default: from the folder's name)")
+    parser.add_argument("--out", type=Path, help="output folder (default: results/<folder name>)")
+    return parser
+
+
+def check_arguments(args: argparse.Namespace) -> Path:
+    """Everything a user can get wrong, before minutes of computing; returns the ground-truth file."""
+    from cleanbot_slam.features import FEATURE_TYPES
+    if not args.folder.is_dir():
+        raise UserError(f"TUM folder '{args.folder}' does not exist or is not a folder")
+    ground_truth = args.ground_truth or args.folder / "groundtruth.txt"
+    if not ground_truth.is_file():
+        hint = "" if args.ground_truth else "; give one with --ground-truth FILE"
+        raise UserError(f"no ground truth: '{ground_truth}' does not exist{hint}")
+    unknown = [kind for kind in args.features if kind not in FEATURE_TYPES]
+    if unknown:
+        raise UserError(f"unknown feature type '{unknown[0]}': choose from {', '.join(FEATURE_TYPES)}")
+    if args.repetitions < 1:
+        raise UserError(f"--repetitions must be at least 1, got {args.repetitions}")
+    if args.max_frames is not None and args.max_frames < 3:
+        raise UserError(f"--max-frames must be at least 3 (the ATE needs three poses), got {args.max_frames}")
+    return ground_truth
+
+
+def camera_intrinsics(folder: Path, name: str):
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    from cleanbot_slam.frontend import PinholeIntrinsics
+    from cleanbot_slam.replay import camera_for_folder
+    from cleanbot_tools.ament import ensure_ament_prefix
+    from cleanbot_tools.yaml_file import read_yaml
+
+    ensure_ament_prefix()
+    try:
+        share = Path(get_package_share_directory("cleanbot_slam"))
+    except PackageNotFoundError:
+        raise UserError("cleanbot_slam is not installed (no share/cleanbot_slam/tum_cameras.yaml); "
+                        "run scripts/setup.sh") from None
+    camera = camera_for_folder(folder, read_yaml(share / "tum_cameras.yaml", "cameras file"), name)
+    return PinholeIntrinsics(camera["fx"], camera["fy"], camera["cx"], camera["cy"])
+
+
+def evaluate(args: argparse.Namespace) -> tuple[list[RunFigures], Path]:
+    from tqdm import tqdm
+
+    from cleanbot_slam.evaluation import relative_pose_error
+    from cleanbot_slam.frontend import FrontendConfig
+    from cleanbot_slam.offline import run_tum_folder
+    from cleanbot_slam.plots import plot_error_over_time, plot_trajectory_top_view
+    from cleanbot_slam.tum import read_tum_folder, read_tum_trajectory, write_tum_trajectory
+
+    ground_truth_file = check_arguments(args)
+    ground_truth = read_tum_trajectory(ground_truth_file)
+    if len(ground_truth[0]) < 3:
+        raise UserError(f"ground truth '{ground_truth_file}' has {len(ground_truth[0])} poses; the ATE needs three")
+    if not read_tum_folder(args.folder):
+        raise UserError(f"TUM folder '{args.folder}' has no colour frame with a depth image within 0.02 s")
+    intrinsics = camera_intrinsics(args.folder, args.camera)
+    out = args.out or Path("results") / args.folder.resolve().name
+    runs = [(kind, args.seed + r) for kind in args.features for r in range(args.repetitions)]
+    figures = []
+    for kind, seed in tqdm(runs, desc="runs", file=sys.stderr):
+        result = run_tum_folder(args.folder, intrinsics, FrontendConfig(feature_type=kind, seed=seed),
+                                args.robust_kernel, args.kernel_parameter, args.max_frames, progress=True)
+        name = f"{kind}_seed{seed}"
+        write_tum_trajectory(out / f"trajectory_{name}.txt", result.stamps, result.poses)
+        label = f"{kind.upper()} seed {seed}"
+        ate = plot_trajectory_top_view(out / f"top_view_{name}.png", *ground_truth, result.stamps, result.poses, label)
+        plot_error_over_time(out / f"error_over_time_{name}.png", *ground_truth, result.stamps, result.poses, label)
+        try:
+            rpe = relative_pose_error(*ground_truth, result.stamps, result.poses, interval_s=1.0)
+            rpe_translation, rpe_rotation = rpe.translation_rmse_m, rpe.rotation_rmse_deg
+        except ValueError:   # shorter than the 1 s interval: RPE per second is undefined, not zero
+            rpe_translation = rpe_rotation = None
+        figures.append(RunFigures(kind, seed, result.frames, result.edges, result.identity_edges, ate.rmse_m,
+                                  ate.mean_m, ate.max_m, ate.pairs, rpe_translation, rpe_rotation,
+                                  result.frames / max(result.frontend_s, 1e-9), result.backend_s))
+    write_results_json(out / "results.json", args, ground_truth_file, figures)
+    return figures, out
+
+
+def write_results_json(path: Path, args: argparse.Namespace, ground_truth_file: Path, figures: list[RunFigures]) -> None:
+    from cleanbot_tools.files import atomic_write
+    record = {"folder": str(args.folder.resolve()), "ground_truth": str(ground_truth_file.resolve()),
+              "robust_kernel": args.robust_kernel, "kernel_parameter": args.kernel_parameter,
+              "max_frames": args.max_frames, "runs": [vars(f) for f in figures]}
+    with atomic_write(path) as handle:
+        json.dump(record, handle, indent=2)
+        handle.write("\n")
+
+
+def results_table(figures: list[RunFigures]) -> str:
+    def optional(value: float | None, width: int, digits: int) -> str:
+        return f"{'-':>{width}}" if value is None else f"{value:>{width}.{digits}f}"
+
+    lines = [f"{'features':>8} {'seed':>5} {'frames':>6} {'edges':>6} {'ATE RMSE (m)':>12} {'ATE mean (m)':>12} "
+             f"{'ATE max (m)':>11} {'RPE (m/s)':>9} {'RPE (deg/s)':>11} {'frontend fps':>12} {'backend s':>9}"]
+    for f in figures:
+        lines.append(f"{f.features:>8} {f.seed:>5} {f.frames:>6} {f.edges:>6} {f.ate_rmse_m:>12.5f} {f.ate_mean_m:>12.5f} "
+                     f"{f.ate_max_m:>11.5f} {optional(f.rpe_translation_m, 9, 5)} {optional(f.rpe_rotation_deg, 11, 3)} "
+                     f"{f.frontend_fps:>12.1f} {f.backend_s:>9.2f}")
+    for kind in dict.fromkeys(f.features for f in figures):
+        ates = [f.ate_rmse_m for f in figures if f.features == kind]
+        if len(ates) > 1:
+            lines.append(f"{kind}: ATE RMSE {np.mean(ates):.5f} +- {np.std(ates):.5f} m over {len(ates)} seeds")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        figures, out = evaluate(args)
+    except (UserError, ValueError, OSError) as exc:
+        # ValueError: what the core raises for bad data (TumFormatError names file and line).
+        print(f"{PROGRAM}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    print(results_table(figures))
+    print(f"wrote {out}/: trajectories, top views, errors over time, results.json")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
