@@ -1,0 +1,357 @@
+"""Inverse kinematics of the PR2's right arm for coverage planning (thesis Sec. 4.1.2-4.1.3, 4.2).
+
+The model is the real PR2 of example-robot-data (the same URDF the simulator loads, see cleanbot_sim.pr2) in
+pinocchio, reduced to the 7 right-arm joints: the base stands at the scenario's pose, the torso lift is fixed at
+torso_m (as the simulator sets it) and every other joint at its neutral value.
+
+The tool frame is the sponge's contact face (cleanbot_sim.manipulation.Sponge.face_pose): its origin is the centre
+of the face, z points out of the gripper into the wiped surface, i.e. against the surface normal, and x is the
+direction of travel (Sec. 4.2: "the x-axis is oriented with respect to the direction of travel and the z-axis with
+respect to the surface normal").
+
+Joint vectors are 7 angles in RIGHT_ARM_JOINTS order; the two continuous joints (forearm roll, wrist roll) are kept
+wrapped to [-pi, pi). The arm is redundant (7 joints for a 6-DoF pose): null_space_samples returns up to m distinct
+joint solutions of one pose, the IK samples that the Joint-GTSP (Sec. 4.1.3) and the layered graph of the
+Curvature-GTSP (Sec. 4.2, Figure 4.5) put in each cluster or layer.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from cleanbot_sim.manipulation import Sponge
+from cleanbot_sim.pr2 import HEAD_CAMERA_AHEAD_M, HEAD_CAMERA_LINK, RIGHT_ARM_JOINTS, TOOL_LINK, pr2_urdf
+
+SPONGE_FRAME = "sponge_face"
+# The joint that parameterises the self-motion of the arm. The thesis sampled the null space by fixing one joint
+# (Sec. 4.4, "fixing one joint and then using OpenRAVE"); the upper-arm roll has the widest range (-3.9..0.8 rad).
+REDUNDANCY_JOINT = "r_upper_arm_roll_joint"
+WRIST_ROLL_JOINT = "r_wrist_roll_joint"
+
+
+@dataclass(frozen=True)
+class ArmLimits:
+    """Per joint (RIGHT_ARM_JOINTS order): URDF position limits (ignored where continuous) and velocity limits."""
+    names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    continuous: np.ndarray      # bool
+    velocity_rad_s: np.ndarray
+
+    def within(self, q: np.ndarray, tolerance: float = 1e-9) -> bool:
+        bounded = ~self.continuous
+        return bool(np.all(q[bounded] >= self.lower[bounded] - tolerance)
+                    and np.all(q[bounded] <= self.upper[bounded] + tolerance))
+
+
+@dataclass(frozen=True)
+class IkSettings:
+    """Damped least squares (Levenberg-Marquardt style) on the frame Jacobian, with random restarts.
+
+    position_tolerance_m / rotation_tolerance_rad: when a solve counts as converged.
+    damping: lambda^2 of (J J^T + lambda^2 I); small, since the PR2 arm rarely sits at a singularity.
+    max_step_rad: largest change of any joint per iteration (keeps the linearisation valid).
+    """
+    position_tolerance_m: float = 1e-4
+    rotation_tolerance_rad: float = 1e-3
+    damping: float = 1e-4
+    max_step_rad: float = 0.4
+    max_iterations: int = 60
+    restarts: int = 12
+    # Step of the trace along the self-motion manifold when collecting null-space samples.
+    trace_step_rad: float = 0.12
+    # Samples closer than this in every joint (wrapped) count as the same solution.
+    distinct_rad: float = 1e-3
+
+
+def surface_tool_pose(point: np.ndarray, normal: np.ndarray, travel_direction: np.ndarray,
+                      standoff_m: float = 0.0) -> np.ndarray:
+    """The sponge-face pose (4x4, world) on a surface point: z against the outward normal, x along the travel
+    direction projected into the tangent plane, origin standoff_m above the point along the normal."""
+    z = -np.asarray(normal, float)
+    norm = np.linalg.norm(z)
+    if not np.isfinite(norm) or norm < 1e-12:
+        raise ValueError(f"the surface normal {normal} has no direction")
+    z /= norm
+    travel = np.asarray(travel_direction, float)
+    x = travel - (travel @ z) * z
+    if np.linalg.norm(x) < 1e-9 * max(1.0, np.linalg.norm(travel)):
+        raise ValueError(f"the travel direction {travel_direction} is parallel to the surface normal {normal}")
+    x /= np.linalg.norm(x)
+    pose = np.eye(4)
+    pose[:3, 0], pose[:3, 1], pose[:3, 2] = x, np.cross(z, x), z
+    pose[:3, 3] = np.asarray(point, float) - standoff_m * z
+    return pose
+
+
+def reference_tangent(normal: np.ndarray) -> np.ndarray:
+    """A fixed tangent direction of a surface with this normal: the travel direction of a patch's yaw 0.
+
+    World x projected into the tangent plane, or world y where the normal is (nearly) along x.
+    """
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    axis = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    tangent = axis - (axis @ n) * n
+    return tangent / np.linalg.norm(tangent)
+
+
+def wrapped_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """b - a the short way round, in [-pi, pi) (the signed version of Eq. 4.1)."""
+    return (np.asarray(b) - np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _rotation_error(target_rotation: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    return pin.log3(target_rotation @ rotation.T)
+
+
+class Pr2RightArm:
+    """Forward and inverse kinematics of the PR2 right arm, tool frame at the sponge face, in the world frame."""
+
+    def __init__(self, base_xy_yaw=(0.0, 0.0, 0.0), torso_m: float = 0.2, sponge: Sponge = Sponge(),
+                 settings: IkSettings = IkSettings()):
+        self.settings = settings
+        self.sponge = sponge
+        self.base_xy_yaw = tuple(float(v) for v in base_xy_yaw)
+        full = pin.buildModelFromUrdf(str(pr2_urdf()))
+        self._full_model = full
+        torso = full.joints[full.getJointId("torso_lift_joint")]
+        torso_lower = full.lowerPositionLimit[torso.idx_q]
+        torso_upper = full.upperPositionLimit[torso.idx_q]
+        if not torso_lower <= torso_m <= torso_upper:
+            raise ValueError(f"torso_m = {torso_m} m is outside the torso lift's range [{torso_lower}, {torso_upper}]")
+        self.torso_m = float(torso_m)
+        reference = pin.neutral(full)
+        reference[torso.idx_q] = torso_m
+        self._full_reference = reference
+        arm_ids = [full.getJointId(name) for name in RIGHT_ARM_JOINTS]
+        locked = [j for j in range(1, full.njoints) if j not in arm_ids]
+        model = pin.buildReducedModel(full, locked, reference)
+        # The sponge face rides on the tool frame (Sponge.face_pose is the one definition of that offset).
+        tool = model.frames[model.getFrameId(TOOL_LINK)]
+        gripper_from_face = pin.SE3(sponge.face_pose(np.eye(4)))
+        model.addFrame(pin.Frame(SPONGE_FRAME, tool.parentJoint, tool.parentFrame,
+                                 tool.placement * gripper_from_face, pin.FrameType.OP_FRAME))
+        self.model, self.data = model, model.createData()
+        self._frame = model.getFrameId(SPONGE_FRAME)
+        self._gripper_frame = model.getFrameId(TOOL_LINK)
+
+        # Where each of the 7 angles goes in pinocchio's configuration (continuous joints take cos, sin).
+        joints = [model.joints[model.getJointId(name)] for name in RIGHT_ARM_JOINTS]
+        continuous = np.array([j.nq == 2 for j in joints])
+        self._revolute_q = np.array([j.idx_q for j, c in zip(joints, continuous) if not c], int)
+        self._continuous_q = np.array([j.idx_q for j, c in zip(joints, continuous) if c], int)
+        self._continuous = continuous
+        lower = np.array([-np.pi if c else model.lowerPositionLimit[j.idx_q] for j, c in zip(joints, continuous)])
+        upper = np.array([np.pi if c else model.upperPositionLimit[j.idx_q] for j, c in zip(joints, continuous)])
+        velocity = np.array([model.velocityLimit[j.idx_v] for j in joints])
+        self.limits = ArmLimits(RIGHT_ARM_JOINTS, lower, upper, continuous, velocity)
+        self._redundant = RIGHT_ARM_JOINTS.index(REDUNDANCY_JOINT)
+        self._wrist_roll = RIGHT_ARM_JOINTS.index(WRIST_ROLL_JOINT)
+
+        yaw = self.base_xy_yaw[2]
+        world_from_base = np.eye(4)
+        world_from_base[:2, :2] = [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]
+        world_from_base[:2, 3] = self.base_xy_yaw[:2]
+        self.world_from_base = world_from_base
+        self._base_from_world = np.linalg.inv(world_from_base)
+        self.tool_z_is_wrist_roll_axis = self._check_wrist_roll_axis()
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return RIGHT_ARM_JOINTS
+
+    # --- configurations ----------------------------------------------------------------------
+    def _pin_configuration(self, q: np.ndarray) -> np.ndarray:
+        config = np.empty(self.model.nq)
+        config[self._revolute_q] = q[~self._continuous]
+        angles = q[self._continuous]
+        config[self._continuous_q] = np.cos(angles)
+        config[self._continuous_q + 1] = np.sin(angles)
+        return config
+
+    def normalise(self, q: np.ndarray) -> np.ndarray:
+        """Continuous joints wrapped to [-pi, pi), the others clamped to their limits."""
+        q = np.array(q, float)
+        q[self._continuous] = (q[self._continuous] + np.pi) % (2 * np.pi) - np.pi
+        bounded = ~self._continuous
+        q[bounded] = np.clip(q[bounded], self.limits.lower[bounded], self.limits.upper[bounded])
+        return q
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """Uniform within the limits; the wrist flex kept away from 0, where forearm and wrist roll align."""
+        upper = self.limits.upper.copy()
+        upper[RIGHT_ARM_JOINTS.index("r_wrist_flex_joint")] = -0.2
+        return rng.uniform(self.limits.lower, upper)
+
+    def middle_configuration(self) -> np.ndarray:
+        """The middle of every joint range (0 for the continuous joints): the first seed when none is given."""
+        q = (self.limits.lower + self.limits.upper) / 2
+        q[self._continuous] = 0.0
+        return q
+
+    # --- forward kinematics --------------------------------------------------------------------
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """World pose (4x4) of the sponge face."""
+        pin.framesForwardKinematics(self.model, self.data, self._pin_configuration(np.asarray(q, float)))
+        return self.world_from_base @ self.data.oMf[self._frame].homogeneous
+
+    def gripper_pose(self, q: np.ndarray) -> np.ndarray:
+        """World pose (4x4) of r_gripper_tool_frame, the frame the simulator reports as the tool pose."""
+        pin.framesForwardKinematics(self.model, self.data, self._pin_configuration(np.asarray(q, float)))
+        return self.world_from_base @ self.data.oMf[self._gripper_frame].homogeneous
+
+    def head_camera_position(self, head_pan_tilt=(0.0, 0.7)) -> np.ndarray:
+        """World position of the simulator's head camera (HEAD_CAMERA_AHEAD_M in front of the wide-stereo optical
+        frame) at this head pan and tilt: the viewpoint towards which surface normals are oriented."""
+        full, q = self._full_model, self._full_reference.copy()
+        for name, value in zip(("head_pan_joint", "head_tilt_joint"), head_pan_tilt):
+            q[full.joints[full.getJointId(name)].idx_q] = value
+        data = full.createData()
+        pin.framesForwardKinematics(full, data, q)
+        optical = data.oMf[full.getFrameId(HEAD_CAMERA_LINK)]
+        position = optical.translation + HEAD_CAMERA_AHEAD_M * optical.rotation[:, 2]
+        return (self.world_from_base @ np.append(position, 1.0))[:3]
+
+    def pose_error(self, q: np.ndarray, target: np.ndarray) -> tuple[float, float]:
+        """(position error m, rotation error rad) of the sponge face at q against a world target."""
+        pose = self.forward(q)
+        return (float(np.linalg.norm(target[:3, 3] - pose[:3, 3])),
+                float(np.linalg.norm(_rotation_error(target[:3, :3], pose[:3, :3]))))
+
+    # --- inverse kinematics --------------------------------------------------------------------
+    def _descend(self, target_base: np.ndarray, q: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Damped least squares from q over the free joints, projected onto the limits each step."""
+        s, model, data, frame = self.settings, self.model, self.data, self._frame
+        target_rotation, target_position = target_base[:3, :3], target_base[:3, 3]
+        damping = s.damping * np.eye(6)
+        q = q.copy()
+        for _ in range(s.max_iterations):
+            jacobian = pin.computeFrameJacobian(model, data, self._pin_configuration(q), frame,
+                                                pin.LOCAL_WORLD_ALIGNED)
+            placement = data.oMf[frame]
+            position_error = target_position - placement.translation
+            rotation_error = _rotation_error(target_rotation, placement.rotation)
+            if (position_error @ position_error < s.position_tolerance_m ** 2
+                    and rotation_error @ rotation_error < s.rotation_tolerance_rad ** 2):
+                return q, True
+            jacobian = jacobian[:, free]
+            error = np.concatenate([position_error, rotation_error])
+            step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping, error)
+            largest = np.abs(step).max()
+            if largest > s.max_step_rad:
+                step *= s.max_step_rad / largest
+            q[free] += step
+            q = self.normalise(q)
+        return q, False
+
+    def _to_base(self, target: np.ndarray) -> np.ndarray:
+        target = np.asarray(target, float)
+        if target.shape != (4, 4) or not np.isfinite(target).all():
+            raise ValueError(f"an IK target is a finite 4x4 pose, got shape {target.shape}")
+        return self._base_from_world @ target
+
+    def solve(self, target: np.ndarray, rng: np.random.Generator | None = None, seed: np.ndarray | None = None,
+              restarts: int | None = None) -> np.ndarray | None:
+        """Joint angles that put the sponge face at target (4x4, world), or None when no restart converges.
+
+        Tries seed (default: the middle of the joint ranges) first, then `restarts` random configurations.
+        """
+        target_base = self._to_base(target)
+        rng = np.random.default_rng(0) if rng is None else rng
+        free = np.ones(7, bool)
+        start = self.middle_configuration() if seed is None else self.normalise(seed)
+        for attempt in range(1 + (self.settings.restarts if restarts is None else restarts)):
+            q, converged = self._descend(target_base, start, free)
+            if converged:
+                return q
+            start = self.random_configuration(rng)
+        return None
+
+    def null_space_samples(self, target: np.ndarray, count: int, rng: np.random.Generator | None = None,
+                           seed: np.ndarray | None = None, placement: str = "centred",
+                           centred_spacing_rad: float = 0.3) -> np.ndarray:
+        """Up to `count` distinct joint solutions of one sponge pose (rows of a (k, 7) array, k <= count; k = 0 when
+        the pose is unreachable), all on the self-motion manifold through the first solution found.
+
+        The redundancy is parameterised by the upper-arm roll (REDUNDANCY_JOINT): from the first solution the
+        manifold is traced in steps of trace_step_rad in both directions (6-joint IK with that joint fixed, warm
+        started from the previous step) until IK fails or the joint limit is reached. The samples are then placed
+        on that interval as the thesis did (Sec. 4.4): "centred" puts them around its middle, centred_spacing_rad
+        apart (the thesis's few samples "around the center of the configuration space"); "uniform" spreads them
+        evenly over all of it (its 100 samples). With count = 1 the single sample is the middle of the interval.
+        """
+        if count < 1:
+            raise ValueError(f"count must be at least 1, got {count}")
+        if placement not in ("centred", "uniform"):
+            raise ValueError(f"placement is 'centred' or 'uniform', got '{placement}'")
+        first = self.solve(target, rng, seed)
+        if first is None:
+            return np.empty((0, 7))
+        target_base = self._to_base(target)
+        r, s = self._redundant, self.settings
+        free = np.ones(7, bool)
+        free[r] = False
+        traced = {0: first}
+        for direction in (1, -1):
+            q, k = first, 0
+            while True:
+                value = first[r] + direction * (k + 1) * s.trace_step_rad
+                if not self.limits.lower[r] <= value <= self.limits.upper[r]:
+                    break
+                start = q.copy()
+                start[r] = value
+                q_next, converged = self._descend(target_base, start, free)
+                if not converged:
+                    break
+                k += 1
+                q = traced[direction * k] = q_next
+        steps = np.array(sorted(traced))
+        low = first[r] + steps[0] * s.trace_step_rad
+        high = first[r] + steps[-1] * s.trace_step_rad
+        width = high - low
+        if placement == "uniform":
+            values = low + (np.arange(count) + 0.5) * width / count
+        else:
+            spacing = min(centred_spacing_rad, width / count)
+            values = (low + high) / 2 + (np.arange(count) - (count - 1) / 2) * spacing
+        samples: list[np.ndarray] = []
+        for value in values:
+            nearest = traced[int(steps[np.argmin(np.abs(first[r] + steps * s.trace_step_rad - value))])]
+            start = nearest.copy()
+            start[r] = value
+            q, converged = self._descend(target_base, start, free)
+            if converged and not any(np.all(np.abs(wrapped_difference(q, other)) < s.distinct_rad)
+                                     for other in samples):
+                samples.append(q)
+        return np.array(samples).reshape(-1, 7)
+
+    # --- the free rotation about the surface normal ------------------------------------------------
+    def _check_wrist_roll_axis(self) -> bool:
+        """Whether the wrist roll turns the sponge face about its own z axis, which holds for the PR2 (the roll
+        axis is the gripper's x, and the face sits on that axis facing along it)."""
+        q = self.middle_configuration()
+        q[RIGHT_ARM_JOINTS.index("r_wrist_flex_joint")] = -1.0
+        angle = 0.7
+        turned = self.rotate_about_tool_z(q, angle, check=False)
+        expected = self.forward(q) @ _z_rotation(angle)
+        return bool(np.allclose(self.forward(turned), expected, atol=1e-9))
+
+    def rotate_about_tool_z(self, q: np.ndarray, angle_rad: float, check: bool = True) -> np.ndarray:
+        """The solution of the target turned by angle_rad about the sponge's z (target @ Rz(angle)): only the
+        wrist roll changes. This turns one IK solution of a patch into the solution for any travel direction over
+        it, so null-space samples are computed once per patch, not once per edge end (Sec. 4.1.3)."""
+        if check and not self.tool_z_is_wrist_roll_axis:
+            raise ValueError("the wrist roll axis is not the tool's z axis for this tool")
+        q = np.array(q, float)
+        q[..., self._wrist_roll] = (q[..., self._wrist_roll] + angle_rad + np.pi) % (2 * np.pi) - np.pi
+        return q
+
+
+def _z_rotation(angle: float) -> np.ndarray:
+    rotation = np.eye(4)
+    c, s = math.cos(angle), math.sin(angle)
+    rotation[:2, :2] = [[c, -s], [s, c]]
+    return rotation

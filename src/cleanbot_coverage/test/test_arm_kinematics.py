@@ -1,0 +1,150 @@
+"""The planner's PR2 right-arm kinematics (pinocchio) against the simulator's PR2 (pybullet), and its IK."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cleanbot_coverage.arm_kinematics import (IkSettings, Pr2RightArm, reference_tangent, surface_tool_pose,
+                                              wrapped_difference)
+from cleanbot_sim.bullet import pybullet as p
+from cleanbot_sim.manipulation import Sponge
+from cleanbot_sim.pr2 import Pr2
+from cleanbot_sim.scenario import load_scenario
+
+CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return load_scenario("objects", [CONFIG]).pr2
+
+
+@pytest.fixture(scope="module")
+def arm(setup):
+    return Pr2RightArm(setup.base_xy_yaw, setup.torso_m)
+
+
+def _reachable_targets(arm, count, seed):
+    """Poses of random in-limit configurations: reachable by construction."""
+    rng = np.random.default_rng(seed)
+    return [arm.forward(arm.random_configuration(rng)) for _ in range(count)]
+
+
+def _errors_ok(arm, q, target):
+    position, rotation = arm.pose_error(q, target)
+    return position < 1e-3 and rotation < 0.01
+
+
+def test_forward_kinematics_matches_the_simulators_pr2_and_its_sponge(setup):
+    arm = Pr2RightArm((0.3, -0.2, 0.4), setup.torso_m)   # a moved, turned base checks the world transform too
+    client = p.connect(p.DIRECT)
+    try:
+        robot = Pr2(client, (0.3, -0.2, 0.4), setup.torso_m)
+        rng = np.random.default_rng(3)
+        for _ in range(5):
+            q = arm.random_configuration(rng)
+            robot.set_arm(q)
+            simulated_tool = robot.tool_pose()
+            np.testing.assert_allclose(arm.gripper_pose(q), simulated_tool, atol=1e-5)
+            np.testing.assert_allclose(arm.forward(q), Sponge().face_pose(simulated_tool), atol=1e-5)
+    finally:
+        p.disconnect(client)
+
+
+def test_ik_reaches_random_reachable_targets_within_a_millimetre_and_the_joint_limits(arm):
+    rng = np.random.default_rng(0)
+    targets = _reachable_targets(arm, 30, seed=1)
+    solved = 0
+    for target in targets:
+        q = arm.solve(target, rng)
+        if q is None:
+            continue
+        solved += 1
+        assert _errors_ok(arm, q, target)
+        assert arm.limits.within(q)
+        assert np.all(np.abs(q[arm.limits.continuous]) <= np.pi)
+    assert solved >= 28   # random restarts find nearly every reachable pose
+
+
+def test_ik_puts_the_sponge_flat_on_the_chair_seat_with_tool_z_against_the_normal(arm):
+    target = surface_tool_pose([0.55, -0.45, 0.55], [0, 0, 1], [0, 1, 0])
+    q = arm.solve(target, np.random.default_rng(0))
+    assert q is not None and _errors_ok(arm, q, target)
+    face = arm.forward(q)
+    np.testing.assert_allclose(face[:3, 2], [0, 0, -1], atol=1e-3)   # pressing down onto the seat
+    np.testing.assert_allclose(face[:3, 0], [0, 1, 0], atol=1e-3)    # along the travel direction
+
+
+def test_null_space_samples_are_distinct_solutions_of_the_same_pose(arm):
+    target = surface_tool_pose([0.55, -0.45, 0.55], [0, 0, 1], [1, 0, 0])
+    for count, placement in ((1, "centred"), (3, "centred"), (100, "uniform")):
+        samples = arm.null_space_samples(target, count, np.random.default_rng(0), placement=placement)
+        assert len(samples) == count
+        for q in samples:
+            assert _errors_ok(arm, q, target) and arm.limits.within(q)
+        for a in range(len(samples)):
+            for b in range(a):
+                assert np.abs(wrapped_difference(samples[a], samples[b])).max() > 1e-3
+    # The 100 uniform samples spread over the self-motion interval: the upper-arm roll spans more than a radian.
+    assert np.ptp(samples[:, 2]) > 1.0
+
+
+def test_null_space_samples_are_reproducible_with_the_same_seed(arm):
+    target = _reachable_targets(arm, 1, seed=5)[0]
+    first = arm.null_space_samples(target, 5, np.random.default_rng(4))
+    again = arm.null_space_samples(target, 5, np.random.default_rng(4))
+    np.testing.assert_array_equal(first, again)
+
+
+def test_an_unreachable_pose_gives_none_and_no_samples(arm):
+    far = surface_tool_pose([1.8, -0.45, 0.55], [0, 0, 1], [1, 0, 0])
+    fast = Pr2RightArm(settings=IkSettings(restarts=3))
+    assert fast.solve(far, np.random.default_rng(0)) is None
+    assert fast.null_space_samples(far, 3, np.random.default_rng(0)).shape == (0, 7)
+
+
+def test_turning_about_the_tool_z_moves_only_the_wrist_roll(arm):
+    assert arm.tool_z_is_wrist_roll_axis
+    target = surface_tool_pose([0.5, -0.3, 0.6], [-1, 0, 0], [0, 1, 0])
+    q = arm.solve(target, np.random.default_rng(0))
+    assert q is not None
+    for angle in (0.5, np.pi, -2.0):
+        turned = arm.rotate_about_tool_z(q, angle)
+        rotation = np.eye(4)
+        rotation[:2, :2] = [[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]
+        assert _errors_ok(arm, turned, target @ rotation)
+        assert np.count_nonzero(np.abs(wrapped_difference(q, turned)) > 1e-12) == 1
+
+
+def test_head_camera_position_is_the_simulators(setup, arm):
+    client = p.connect(p.DIRECT)
+    try:
+        robot = Pr2(client, setup.base_xy_yaw, setup.torso_m, setup.head_pan_tilt)
+        np.testing.assert_allclose(arm.head_camera_position(setup.head_pan_tilt), robot.head_camera_pose()[:3, 3],
+                                   atol=1e-5)
+    finally:
+        p.disconnect(client)
+
+
+def test_surface_tool_pose_and_reference_tangent():
+    pose = surface_tool_pose([1, 2, 3], [0, 0, 2], [1, 0, 1])
+    np.testing.assert_allclose(pose[:3, :3].T @ pose[:3, :3], np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(pose[:3, 2], [0, 0, -1])
+    np.testing.assert_allclose(pose[:3, 0], [1, 0, 0])
+    assert np.linalg.det(pose[:3, :3]) == pytest.approx(1.0)
+    for normal in ([0, 0, 1], [1, 0, 0], [0.3, -0.4, 0.8]):
+        tangent = reference_tangent(np.array(normal, float))
+        assert abs(tangent @ normal) < 1e-12 and np.linalg.norm(tangent) == pytest.approx(1.0)
+
+
+def test_bad_inputs_say_what_is_wrong(arm):
+    with pytest.raises(ValueError, match="parallel to the surface normal"):
+        surface_tool_pose([0, 0, 0], [0, 0, 1], [0, 0, 5])
+    with pytest.raises(ValueError, match="has no direction"):
+        surface_tool_pose([0, 0, 0], [0, 0, 0], [1, 0, 0])
+    with pytest.raises(ValueError, match="finite 4x4 pose"):
+        arm.solve(np.full((4, 4), np.nan))
+    with pytest.raises(ValueError, match="count must be at least 1"):
+        arm.null_space_samples(np.eye(4), 0)
+    with pytest.raises(ValueError, match="torso_m = 0.5 m is outside"):
+        Pr2RightArm(torso_m=0.5)
