@@ -8,3 +8,6 @@
     map_frame: map
     save_trajectory_on_exit: ""
     ground_truth: ""
+    mode: offline
+    odom_frame: odom
+    publish_map_to_odom: true

@@ -16,5 +16,19 @@
     identity_information: 1.0e-06
     workers: 2
     seed: 0
+    use_visual: true
+    odometry_alpha1: 0.05
+    odometry_alpha2: 0.01
+    odometry_alpha3: 0.05
+    odometry_alpha4: 0.01
+    odometry_min_translation_sigma_m: 0.002
+    odometry_min_rotation_sigma_rad: 0.002
+    odometry_planar_sigma_m: 0.01
+    odometry_planar_sigma_rad: 0.01
+    keyframe_translation_m: 0.0
+    keyframe_rotation_rad: 0.0
+    use_odometry: true
+    base_frame: base_link
+    max_odometry_gap_s: 0.1
     max_stamp_difference_s: 0.02
     map_frame: map

@@ -7,3 +7,7 @@ builtin_interfaces/Time stamp
 geometry_msgs/Pose pose
 # True when the frontend selected this frame as a keyframe.
 bool is_keyframe
+# Wheel odometry of the camera at this vertex: the optical frame's pose in the odom frame (REP-105), so the
+# backend can publish map -> odom. Only meaningful where has_odom_pose is true.
+bool has_odom_pose
+geometry_msgs/Pose odom_pose

@@ -2,11 +2,12 @@
 with its optical frame (z forward, x right, y down), and the laser's scan plane."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import TransformStamped
+
+from cleanbot_tools.transforms import matrix_transform
 from scipy.spatial.transform import Rotation
 
 # camera_link (x forward, y left, z up) -> optical frame (z forward, x right, y down).
@@ -54,16 +55,3 @@ class RobotFrames:
         return [matrix_transform(self.base_from_camera_link(), stamp, self.base, self.camera_link),
                 matrix_transform(self.camera_link_from_optical(), stamp, self.camera_link, self.optical),
                 matrix_transform(laser, stamp, self.base, self.laser)]
-
-
-def matrix_transform(matrix: np.ndarray, stamp, parent: str, child: str) -> TransformStamped:
-    """A 4x4 homogeneous transform as TransformStamped (parent -> child)."""
-    msg = TransformStamped()
-    msg.header.stamp, msg.header.frame_id, msg.child_frame_id = stamp, parent, child
-    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (float(v) for v in matrix[:3, 3])
-    qx, qy, qz, qw = Rotation.from_matrix(matrix[:3, :3]).as_quat()
-    msg.transform.rotation.x, msg.transform.rotation.y = float(qx), float(qy)
-    msg.transform.rotation.z, msg.transform.rotation.w = float(qz), float(qw)
-    if not math.isclose(float(np.linalg.det(matrix[:3, :3])), 1.0, abs_tol=1e-9):
-        raise ValueError(f"transform {parent} -> {child} is not a rotation")
-    return msg

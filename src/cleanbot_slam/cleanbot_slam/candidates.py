@@ -18,19 +18,21 @@ class CandidatePolicy:
 
 
 def select_candidates(new_index: int, neighbours: dict[int, set[int]], policy: CandidatePolicy,
-                      rng: np.random.Generator) -> list[int]:
-    """Frame indices (all < new_index) to match the new frame against, predecessors first."""
+                      rng: np.random.Generator, keyframes: set[int] | None = None) -> list[int]:
+    """Frame indices (all < new_index) to match the new frame against, predecessors first. With `keyframes`
+    given, the geodesic and random candidates come from those frames only."""
     chosen = list(range(max(0, new_index - policy.predecessors), new_index))[::-1]
     taken = set(chosen)
     if new_index > 0 and policy.geodesic:
         reachable = _within_hops(new_index - 1, neighbours, policy.geodesic_depth) - taken
-        pool = np.array(sorted(v for v in reachable if v < new_index))
+        pool = np.array(sorted(v for v in reachable if v < new_index and (keyframes is None or v in keyframes)))
         if pool.size:
             weights = (new_index - pool).astype(float)   # the older, the likelier
             picks = rng.choice(pool, size=min(policy.geodesic, pool.size), replace=False, p=weights / weights.sum())
             chosen += [int(v) for v in picks]
             taken.update(int(v) for v in picks)
-    rest = np.array([v for v in range(new_index) if v not in taken])
+    eligible = range(new_index) if keyframes is None else keyframes
+    rest = np.array(sorted(v for v in eligible if v not in taken and v < new_index))
     if rest.size and policy.random:
         chosen += [int(v) for v in rng.choice(rest, size=min(policy.random, rest.size), replace=False)]
     return chosen

@@ -2,37 +2,15 @@
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import Pose, PoseStamped
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from scipy.spatial.transform import Rotation
 
 from cleanbot_tools.stamps import s_to_stamp, stamp_to_s
+from cleanbot_tools.transforms import matrix_to_pose, pose_to_matrix, transform_to_matrix
 from cleanbot_slam.pose_graph import Edge
 
 __all__ = ["stamp_to_s", "s_to_stamp", "pose_to_matrix", "matrix_to_pose", "edge_from_msg", "edge_to_msg", "path_msg",
-           "update_msg", "depth_from_msg"]
-
-
-def pose_to_matrix(pose: Pose) -> np.ndarray:
-    q = pose.orientation
-    quaternion = np.array([q.x, q.y, q.z, q.w])
-    norm = np.linalg.norm(quaternion)
-    if not np.isfinite(norm) or norm < 1e-9:
-        raise ValueError("pose has a zero or non-finite quaternion")
-    matrix = np.eye(4)
-    matrix[:3, :3] = Rotation.from_quat(quaternion / norm).as_matrix()
-    matrix[:3, 3] = (pose.position.x, pose.position.y, pose.position.z)
-    if not np.isfinite(matrix).all():
-        raise ValueError("pose has a non-finite position")
-    return matrix
-
-
-def matrix_to_pose(matrix: np.ndarray) -> Pose:
-    pose = Pose()
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in matrix[:3, 3])
-    x, y, z, w = Rotation.from_matrix(matrix[:3, :3]).as_quat()
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = float(x), float(y), float(z), float(w)
-    return pose
+           "update_msg", "depth_from_msg", "transform_to_matrix"]
 
 
 def edge_from_msg(msg) -> Edge:
@@ -63,15 +41,20 @@ def edge_to_msg(edge: Edge):
     return msg
 
 
-def update_msg(index: int, stamp_s: float, pose: np.ndarray, edges, frame_id: str):
-    """One frame's PoseGraphUpdate: its vertex and the edges that reach it."""
+def update_msg(index: int, stamp_s: float, pose: np.ndarray, edges, frame_id: str, is_keyframe: bool = True,
+               odom_camera_pose: np.ndarray | None = None):
+    """One frame's PoseGraphUpdate: its vertex (with the camera's odometry pose, if any) and the edges that
+    reach it."""
     from cleanbot_msgs.msg import PoseGraphNode, PoseGraphUpdate
     msg = PoseGraphUpdate()
     msg.header.stamp = s_to_stamp(stamp_s)
     msg.header.frame_id = frame_id
-    vertex = PoseGraphNode(id=int(index), is_keyframe=True)
+    vertex = PoseGraphNode(id=int(index), is_keyframe=bool(is_keyframe))
     vertex.stamp = s_to_stamp(stamp_s)
     vertex.pose = matrix_to_pose(pose)
+    if odom_camera_pose is not None:
+        vertex.has_odom_pose = True
+        vertex.odom_pose = matrix_to_pose(odom_camera_pose)
     msg.nodes.append(vertex)
     msg.edges = [edge_to_msg(e) for e in edges]
     return msg
@@ -90,3 +73,4 @@ def depth_from_msg(msg) -> np.ndarray:
         depth[~np.isfinite(depth) | (depth <= 0)] = np.nan
         return depth
     raise ValueError(f"depth images must be 32FC1 (m) or 16UC1 (mm), got '{msg.encoding}'")
+

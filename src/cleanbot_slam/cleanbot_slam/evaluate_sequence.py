@@ -80,7 +80,7 @@ def camera_intrinsics(folder: Path, name: str):
     from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
     from cleanbot_slam.frontend import PinholeIntrinsics
-    from cleanbot_slam.replay import camera_for_folder
+    from cleanbot_slam.replay import ReplayError, camera_for_folder
     from cleanbot_tools.ament import ensure_ament_prefix
     from cleanbot_tools.yaml_file import read_yaml
 
@@ -90,7 +90,12 @@ def camera_intrinsics(folder: Path, name: str):
     except PackageNotFoundError:
         raise UserError("cleanbot_slam is not installed (no share/cleanbot_slam/tum_cameras.yaml); "
                         "run scripts/setup.sh") from None
-    camera = camera_for_folder(folder, read_yaml(share / "tum_cameras.yaml", "cameras file"), name)
+    cameras = read_yaml(share / "tum_cameras.yaml", "cameras file")
+    try:
+        camera = camera_for_folder(folder, cameras, name)
+    except ReplayError:
+        raise UserError(f"no camera intrinsics for '{folder.name}' (its name has no freiburg1/2/3): "
+                        f"give --camera with one of {', '.join(cameras)}") from None
     return PinholeIntrinsics(camera["fx"], camera["fy"], camera["cx"], camera["cy"])
 
 

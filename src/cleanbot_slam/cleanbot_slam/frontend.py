@@ -10,6 +10,7 @@ import numpy as np
 
 from cleanbot_slam.candidates import CandidatePolicy, select_candidates
 from cleanbot_slam.features import Features, Matcher, extract, make_detector
+from cleanbot_slam.odometry_edges import OdometryMotionModel, odometry_edge
 from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_VISUAL, Edge
 from cleanbot_slam.rigid import estimate_rigid_transform, information_in_local_frame, point_covariances
 
@@ -37,6 +38,23 @@ class FrontendConfig:
     identity_information: float = 1e-6
     workers: int = 2
     seed: int = 0
+    use_visual: bool = True          # False: odometry edges only (the "odometry only" row of Table 3.5)
+    odometry: OdometryMotionModel = OdometryMotionModel()
+    # Keyframes (0 = every frame is one): a frame becomes a keyframe when it is this far from the last one;
+    # only keyframes are geodesic and random loop-closure candidates.
+    keyframe_translation_m: float = 0.0
+    keyframe_rotation_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class OdometrySample:
+    """Wheel odometry at a frame's time: base_link in odom, and the camera's optical frame in base_link."""
+    base_pose: np.ndarray
+    base_from_camera: np.ndarray
+
+    @property
+    def camera_pose(self) -> np.ndarray:
+        return self.base_pose @ self.base_from_camera
 
 
 @dataclass
@@ -55,6 +73,8 @@ class FrameResult:
     initial_pose: np.ndarray
     edges: list[Edge]
     keypoints: int
+    is_keyframe: bool = True
+    odometry: OdometrySample | None = None
     seconds: dict = field(default_factory=dict)
 
 
@@ -69,6 +89,8 @@ class RgbdFrontend:
         self.frames: list[FrameData] = []
         self.poses: list[np.ndarray] = []
         self.neighbours: dict[int, set[int]] = {}
+        self.keyframes: set[int] = set()
+        self._last_odometry: tuple[int, OdometrySample] | None = None
 
     def close(self) -> None:
         self._pool.shutdown()
@@ -88,39 +110,76 @@ class RgbdFrontend:
         points = np.stack([(uv[:, 0] - self.k.cx) * z / self.k.fx, (uv[:, 1] - self.k.cy) * z / self.k.fy, z], axis=1)
         return Features(uv, features.descriptors[valid], features.binary), points
 
-    def add_frame(self, stamp_s: float, rgb: np.ndarray, depth: np.ndarray) -> FrameResult:
+    def add_frame(self, stamp_s: float, rgb: np.ndarray, depth: np.ndarray,
+                  odometry: OdometrySample | None = None) -> FrameResult:
+        """One RGB-D frame (and the odometry at its time, if the robot has any) -> its vertex and edges."""
         if rgb.shape[:2] != depth.shape[:2]:
             raise ValueError(f"colour {rgb.shape[1]}x{rgb.shape[0]} and depth {depth.shape[1]}x{depth.shape[0]} "
                              "images differ in size")
         begin = time.perf_counter()
-        features, points = self.points_from_depth(extract(self._detector, rgb, self._binary), depth)
+        if self.config.use_visual:
+            features, points = self.points_from_depth(extract(self._detector, rgb, self._binary), depth)
+        else:
+            features, points = Features(np.empty((0, 2)), np.empty((0, 0)), self._binary), np.empty((0, 3))
         frame = FrameData(len(self.frames), float(stamp_s), features, points,
                           point_covariances(points, self.k.fx, self.config.pixel_sigma))
         extracted = time.perf_counter()
-        candidates = select_candidates(frame.index, self.neighbours, self.config.candidates, self._rng)
-        seeds = self._rng.integers(0, 2**31, len(candidates))
-        edges = [e for e in self._pool.map(lambda cs: self._match(frame, self.frames[cs[0]], cs[1]),
-                                           zip(candidates, seeds)) if e is not None]
+        edges = self._visual_edges(frame) if self.config.use_visual and len(points) else []
         matched = time.perf_counter()
-        if frame.index == 0:
-            pose = np.eye(4)
-        else:
-            # Initial guess: through the edge to the most recent matched frame, else the previous pose.
-            visual = [e for e in edges if e.kind == KIND_VISUAL]
-            if visual:
-                best = max(visual, key=lambda e: e.from_id)
-                pose = self.poses[best.from_id] @ best.relative
-            else:
-                pose = self.poses[-1].copy()
-                information = np.eye(6) * self.config.identity_information
-                edges.append(Edge(frame.index - 1, frame.index, np.eye(4), information, KIND_IDENTITY, 0))
+        if odometry is not None and self._last_odometry is not None:
+            previous, sample = self._last_odometry
+            edges.append(odometry_edge(previous, frame.index, sample.base_pose, odometry.base_pose,
+                                       odometry.base_from_camera, self.config.odometry))
+        pose = self._initial_pose(frame.index, edges, odometry)
+        if frame.index > 0 and not edges:
+            information = np.eye(6) * self.config.identity_information
+            edges.append(Edge(frame.index - 1, frame.index, np.eye(4), information, KIND_IDENTITY, 0))
         self.frames.append(frame)
         self.poses.append(pose)
+        if odometry is not None:
+            self._last_odometry = (frame.index, odometry)
+        keyframe = self._is_keyframe(frame.index, pose)
+        if keyframe:
+            self.keyframes.add(frame.index)
         self.neighbours[frame.index] = {e.from_id for e in edges}
         for e in edges:
             self.neighbours.setdefault(e.from_id, set()).add(frame.index)
-        return FrameResult(frame.index, frame.stamp_s, pose, edges, len(points),
+        return FrameResult(frame.index, frame.stamp_s, pose, edges, len(points), keyframe, odometry,
                            {"extract": extracted - begin, "match": matched - extracted})
+
+    def _visual_edges(self, frame: FrameData) -> list[Edge]:
+        keyframes = self.keyframes if self._keyframes_enabled else None
+        candidates = select_candidates(frame.index, self.neighbours, self.config.candidates, self._rng, keyframes)
+        seeds = self._rng.integers(0, 2**31, len(candidates))
+        return [e for e in self._pool.map(lambda cs: self._match(frame, self.frames[cs[0]], cs[1]),
+                                          zip(candidates, seeds)) if e is not None]
+
+    def _initial_pose(self, index: int, edges: list[Edge], odometry: OdometrySample | None) -> np.ndarray:
+        """Through the visual edge to the most recent matched frame, else through odometry, else the previous
+        pose. The first frame of a robot with odometry starts at its odometry pose, so map and odom coincide at
+        the start (REP-105); without odometry the map is the first camera frame."""
+        if index == 0:
+            return odometry.camera_pose.copy() if odometry is not None else np.eye(4)
+        visual = [e for e in edges if e.kind == KIND_VISUAL]
+        if not visual:
+            visual = [e for e in edges if e.kind != KIND_IDENTITY]
+        if visual:
+            best = max(visual, key=lambda e: e.from_id)
+            return self.poses[best.from_id] @ best.relative
+        return self.poses[-1].copy()
+
+    @property
+    def _keyframes_enabled(self) -> bool:
+        return self.config.keyframe_translation_m > 0 or self.config.keyframe_rotation_rad > 0
+
+    def _is_keyframe(self, index: int, pose: np.ndarray) -> bool:
+        if not self._keyframes_enabled or not self.keyframes:
+            return True
+        last = self.poses[max(self.keyframes)]
+        relative = np.linalg.inv(last) @ pose
+        angle = float(np.arccos(np.clip((np.trace(relative[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)))
+        return (self.config.keyframe_translation_m > 0 and np.linalg.norm(relative[:3, 3]) >= self.config.keyframe_translation_m) \
+            or (self.config.keyframe_rotation_rad > 0 and angle >= self.config.keyframe_rotation_rad)
 
     def _match(self, new: FrameData, old: FrameData, seed: int) -> Edge | None:
         pairs = self._matcher.match(new.features, old.features)

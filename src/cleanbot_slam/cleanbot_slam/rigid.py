@@ -115,9 +115,15 @@ def information_in_local_frame(transform: np.ndarray, information_left: np.ndarr
     """Move a 6x6 information from a perturbation on the left (target frame), as alignment_information gives it,
     to one on the right (the transform's own frame), as pose-graph edges use: I_R = Ad^T I_L Ad.
     Both in (x, y, z, roll, pitch, yaw) order."""
+    ad = adjoint(transform)   # delta_left = Ad delta_right
+    return ad.T @ information_left @ ad
+
+
+def adjoint(transform: np.ndarray) -> np.ndarray:
+    """Adjoint of a rigid transform in (translation, rotation) order: T Exp(xi) = Exp(Ad_T xi) T."""
     rotation, translation = transform[:3, :3], transform[:3, 3]
-    adjoint = np.zeros((6, 6))   # (translation, rotation) order: delta_left = Ad delta_right
-    adjoint[:3, :3] = rotation
-    adjoint[:3, 3:] = _skew(translation) @ rotation
-    adjoint[3:, 3:] = rotation
-    return adjoint.T @ information_left @ adjoint
+    result = np.zeros((6, 6))
+    result[:3, :3] = rotation
+    result[:3, 3:] = _skew(translation) @ rotation
+    result[3:, 3:] = rotation
+    return result

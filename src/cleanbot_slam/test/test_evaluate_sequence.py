@@ -72,6 +72,7 @@ def test_output_goes_to_results_and_the_folder_name_by_default(tum_folder, tmp_p
     ("no ground truth", "no ground truth"),
     ("unknown feature type", "unknown feature type 'surf': choose from orb, sift"),
     ("malformed rgb.txt", "rgb.txt line 5: expected 'timestamp filename'"),
+    ("unknown camera", "give --camera with one of freiburg1, freiburg2, freiburg3"),
 ])
 def test_bad_input_is_one_clear_line_and_status_2(case, expected, tum_folder, tmp_path):
     folder = tmp_path / "rgbd_dataset_freiburg1_xyz_copy"
@@ -91,6 +92,8 @@ def test_bad_input_is_one_clear_line_and_status_2(case, expected, tum_folder, tm
         lines = (folder / "rgb.txt").read_text().splitlines()
         lines[4] = "1305031102.175304 rgb/1305031102.175304.png trailing"
         (folder / "rgb.txt").write_text("\n".join(lines) + "\n")
+    elif case == "unknown camera":
+        args = [folder.rename(tmp_path / "my_own_sequence")]
     done = _run(*args, "--out", tmp_path / "out", cwd=tmp_path, timeout=60)
     assert done.returncode == 2, done.stdout + done.stderr
     assert "Traceback" not in done.stderr

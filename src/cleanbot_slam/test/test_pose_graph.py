@@ -65,3 +65,32 @@ def test_edges_to_unknown_vertices_and_bad_information_are_rejected():
         graph.add_vertex(2, 2.0, np.full((4, 4), np.nan))
     with pytest.raises(ValueError, match="robust kernel"):
         graph.optimise("cauchy")
+
+
+def test_incremental_mode_reaches_the_batch_solution_frame_by_frame():
+    from cleanbot_slam.pose_graph import IncrementalPoseGraph
+    truth, graph = _square_loop(np.random.default_rng(3), 0.05)
+    batch = graph.optimise().poses
+    online = IncrementalPoseGraph()
+    by_target = {}
+    for edge in graph.edges:
+        by_target.setdefault(max(edge.from_id, edge.to_id), []).append(edge)
+    for vertex in sorted(graph.initial):
+        online.update({vertex: (graph.stamps[vertex], graph.initial[vertex])}, by_target.get(vertex, []))
+    poses = online.poses()
+    assert online.edge_count == len(graph.edges)
+    # Within a millimetre of batch LM, and closer to the truth than the drifted chain.
+    assert max(np.linalg.norm(poses[k][:3, 3] - batch[k][:3, 3]) for k in batch) < 1e-3
+    assert _position_error(truth, poses) < _position_error(truth, graph.initial)
+
+
+def test_incremental_mode_rejects_unknown_vertices_and_duplicates():
+    from cleanbot_slam.pose_graph import IncrementalPoseGraph
+    online = IncrementalPoseGraph()
+    online.update({0: (0.0, np.eye(4))}, [])
+    with pytest.raises(ValueError, match="already in the graph"):
+        online.update({0: (0.0, np.eye(4))}, [])
+    with pytest.raises(ValueError, match="vertex 5 is not in the graph"):
+        online.update({1: (1.0, np.eye(4))}, [Edge(5, 1, np.eye(4), np.eye(6))])
+    with pytest.raises(ValueError, match="robust kernel"):
+        IncrementalPoseGraph("cauchy")

@@ -1,8 +1,11 @@
 """graph_backend node: collects pose-graph updates and optimises them with gtsam (thesis Sec. 3.1.2).
 
 Subscribes: pose_graph/updates (cleanbot_msgs/PoseGraphUpdate). Publishes: trajectory (nav_msgs/Path,
-latched). Services: ~/optimize (std_srvs/Trigger), ~/save_trajectory (cleanbot_msgs/SaveTrajectory).
-Offline mode (optimize_every_n_updates = 0) optimises only when asked, as the thesis evaluates.
+latched) and, when the vertices carry odometry poses, map -> odom on /tf (REP-105). Services: ~/optimize
+(std_srvs/Trigger), ~/save_trajectory (cleanbot_msgs/SaveTrajectory).
+mode "offline": Levenberg-Marquardt over the whole graph, only when asked (or every optimize_every_n_updates),
+as the thesis evaluates. mode "online": iSAM2 takes every update incrementally and the trajectory and
+map -> odom follow each frame.
 """
 from __future__ import annotations
 
@@ -13,14 +16,16 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
 from cleanbot_slam import convert
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
-from cleanbot_slam.pose_graph import ROBUST_KERNELS, PoseGraph
+from cleanbot_slam.pose_graph import ROBUST_KERNELS, IncrementalPoseGraph, PoseGraph
 from cleanbot_slam.evaluation import absolute_trajectory_error, relative_pose_error
 from cleanbot_slam.tum import read_tum_trajectory, write_tum_trajectory
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.node_main import run_node
+from cleanbot_tools.transforms import matrix_transform
 from cleanbot_tools.parameters import declare
 
 
@@ -38,33 +43,63 @@ class GraphBackendNode(Node):
         self._frame_id = p("map_frame", "map", "frame of the optimised trajectory")
         self._save_on_exit = p("save_trajectory_on_exit", "", "optimise and write the TUM trajectory here at exit ('' = no)")
         self._ground_truth = p("ground_truth", "", "TUM ground truth to score the trajectory against at exit ('' = no)")
+        self._mode = p("mode", "offline", "offline (LM when asked) or online (iSAM2 every update)")
+        if self._mode not in ("offline", "online"):
+            raise UserError(f"parameter 'mode' must be 'offline' or 'online', got '{self._mode}'")
+        self._odom_frame = p("odom_frame", "odom", "frame of the odometry poses, child of map -> odom")
+        self._publish_tf = p("publish_map_to_odom", True, "publish map -> odom on /tf when vertices have odometry")
         self._graph = PoseGraph()
+        self._online = IncrementalPoseGraph(self._kernel, self._kernel_parameter) if self._mode == "online" else None
         self._optimised: dict[int, np.ndarray] = {}
+        self._odom_poses: dict[int, np.ndarray] = {}
+        self._update_seconds: list[float] = []
         self._updates = 0
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
         self._path_pub = self.create_publisher(Path, "trajectory", latched)
+        self._tf_pub = self.create_publisher(TFMessage, "/tf", QoSProfile(depth=100))
         self.create_subscription(PoseGraphUpdate, "pose_graph/updates", self._on_update, POSE_GRAPH_QOS)
         self.create_service(Trigger, "~/optimize", self._on_optimize)
         self.create_service(SaveTrajectory, "~/save_trajectory", self._on_save)
 
     def _on_update(self, msg: PoseGraphUpdate) -> None:
         try:
-            for node in msg.nodes:
-                self._graph.add_vertex(int(node.id), convert.stamp_to_s(node.stamp), convert.pose_to_matrix(node.pose))
-            for edge in msg.edges:
-                self._graph.add_edge(convert.edge_from_msg(edge))
+            vertices = {int(n.id): (convert.stamp_to_s(n.stamp), convert.pose_to_matrix(n.pose)) for n in msg.nodes}
+            edges = [convert.edge_from_msg(e) for e in msg.edges]
+            if self._online is not None:
+                self._update_seconds.append(self._online.update(vertices, edges))
+            for vertex, (stamp, pose) in vertices.items():
+                self._graph.add_vertex(vertex, stamp, pose)
+            for edge in edges:
+                self._graph.add_edge(edge)
+            for n in msg.nodes:
+                if n.has_odom_pose:
+                    self._odom_poses[int(n.id)] = convert.pose_to_matrix(n.odom_pose)
         except ValueError as exc:
-            self.get_logger().error(f"rejected part of a pose-graph update: {exc}")
+            self.get_logger().error(f"rejected a pose-graph update: {exc}")
             return
         self._updates += 1
-        if self._every_n and self._updates % self._every_n == 0:
+        if self._online is not None:
+            self._optimised = self._online.poses()
+            self._publish()
+        elif self._every_n and self._updates % self._every_n == 0:
             self._optimise()
+
+    def _publish(self) -> None:
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        self._path_pub.publish(convert.path_msg(self._graph.stamps, self._optimised, self._frame_id, now_s))
+        with_odometry = [v for v in self._odom_poses if v in self._optimised]
+        if self._publish_tf and with_odometry:
+            # map -> odom = (camera in map) (camera in odom)^-1 at the newest vertex that has both.
+            latest = max(with_odometry, key=lambda v: self._graph.stamps[v])
+            map_from_odom = self._optimised[latest] @ np.linalg.inv(self._odom_poses[latest])
+            transform = matrix_transform(map_from_odom, convert.s_to_stamp(self._graph.stamps[latest]),
+                                         self._frame_id, self._odom_frame)
+            self._tf_pub.publish(TFMessage(transforms=[transform]))
 
     def _optimise(self) -> str:
         result = self._graph.optimise(self._kernel, self._kernel_parameter, self._max_iterations)
         self._optimised = result.poses
-        now_s = self.get_clock().now().nanoseconds * 1e-9
-        self._path_pub.publish(convert.path_msg(self._graph.stamps, self._optimised, self._frame_id, now_s))
+        self._publish()
         summary = (f"optimised {len(self._graph.initial)} poses, {len(self._graph.edges)} edges in "
                    f"{result.seconds * 1000:.1f} ms ({result.iterations} iterations, error "
                    f"{result.initial_error:.4g} -> {result.final_error:.4g})")
@@ -96,8 +131,13 @@ class GraphBackendNode(Node):
 
 
     def destroy_node(self):
+        if self._update_seconds:
+            ms = 1000 * np.array(self._update_seconds)
+            self.get_logger().info(f"online updates: {len(ms)}, mean {ms.mean():.1f} ms, max {ms.max():.1f} ms")
         if self._save_on_exit and self._graph.initial:
-            self._optimise()
+            # Offline mode optimises once now; online mode keeps the incremental estimate it published.
+            if self._online is None or not self._optimised:
+                self._optimise()
             vertices = sorted(self._optimised, key=lambda v: self._graph.stamps[v])
             stamps = [self._graph.stamps[v] for v in vertices]
             poses = [self._optimised[v] for v in vertices]

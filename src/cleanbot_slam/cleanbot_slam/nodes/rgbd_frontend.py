@@ -1,21 +1,28 @@
 """rgbd_frontend node: RGB-D frames in, pose-graph updates out (thesis Sec. 3.1.1).
 
-Subscribes camera/rgb/image_color, camera/depth/image (32FC1 m or 16UC1 mm), camera/rgb/camera_info. Pairs colour
-and depth by stamp (within max_stamp_difference_s) and publishes one cleanbot_msgs/PoseGraphUpdate per pair on
-pose_graph/updates: the new vertex (stamped with the depth image's time) and its visual or identity edges.
+Subscribes camera/rgb/image_color, camera/depth/image (32FC1 m or 16UC1 mm), camera/rgb/camera_info, and, on a
+robot, odom (nav_msgs/Odometry) with the camera extrinsics from /tf_static or /tf (base_frame -> the images'
+frame_id). Pairs colour and depth by stamp (within max_stamp_difference_s) and publishes one
+cleanbot_msgs/PoseGraphUpdate per pair on pose_graph/updates: the new vertex (stamped with the depth image's time,
+with its odometry pose) and its visual, odometry or identity edges (Sec. 3.1.1, 3.2.4).
 """
 from __future__ import annotations
 
 from cleanbot_msgs.msg import PoseGraphUpdate
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
+from tf2_msgs.msg import TFMessage
 
 from cleanbot_slam.candidates import CandidatePolicy
-from cleanbot_slam.convert import depth_from_msg, stamp_to_s, update_msg
+from cleanbot_slam.convert import depth_from_msg, pose_to_matrix, stamp_to_s, transform_to_matrix, update_msg
 from cleanbot_slam.features import FEATURE_TYPES
-from cleanbot_slam.frontend import FrontendConfig, PinholeIntrinsics, RgbdFrontend
+from cleanbot_slam.frontend import FrontendConfig, OdometrySample, PinholeIntrinsics, RgbdFrontend
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
+from cleanbot_slam.odometry_buffer import OdometryBuffer
+from cleanbot_slam.odometry_edges import OdometryMotionModel
+from cleanbot_slam.transform_tree import TransformTree
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.images import msg_to_image
 from cleanbot_tools.node_main import run_node
@@ -45,7 +52,25 @@ class RgbdFrontendNode(Node):
             identity_information=p("identity_information", 1e-6, "information of the fallback identity edge",
                                    (1e-12, 1.0)),
             workers=p("workers", 2, "threads matching against candidates", (1, 64)),
-            seed=p("seed", 0, "seed of the random candidates and RANSAC", (0, 2**31 - 1)))
+            seed=p("seed", 0, "seed of the random candidates and RANSAC", (0, 2**31 - 1)),
+            use_visual=p("use_visual", True, "match features (false: odometry edges only)"),
+            odometry=OdometryMotionModel(
+                p("odometry_alpha1", 0.05, "rotation variance per squared rotation", (0.0, 100.0)),
+                p("odometry_alpha2", 0.01, "rotation variance per squared translation (rad^2/m^2)", (0.0, 100.0)),
+                p("odometry_alpha3", 0.05, "translation variance per squared translation", (0.0, 100.0)),
+                p("odometry_alpha4", 0.01, "translation variance per squared rotation (m^2/rad^2)", (0.0, 100.0)),
+                p("odometry_min_translation_sigma_m", 0.002, "floor of the odometry translation deviation",
+                  (1e-9, 10.0)),
+                p("odometry_min_rotation_sigma_rad", 0.002, "floor of the odometry rotation deviation", (1e-9, 10.0)),
+                p("odometry_planar_sigma_m", 0.01, "deviation of z for a floor robot", (1e-9, 10.0)),
+                p("odometry_planar_sigma_rad", 0.01, "deviation of roll and pitch for a floor robot", (1e-9, 10.0))),
+            keyframe_translation_m=p("keyframe_translation_m", 0.0,
+                                     "new keyframe after this translation (0 and rotation 0: every frame)", (0.0, 100.0)),
+            keyframe_rotation_rad=p("keyframe_rotation_rad", 0.0, "new keyframe after this rotation", (0.0, 10.0)))
+        self._use_odometry = p("use_odometry", True, "add odometry edges when odom and the extrinsics arrive")
+        self._base_frame = p("base_frame", "base_link", "robot frame the odometry moves")
+        self._odometry_gap = p("max_odometry_gap_s", 0.1, "use odometry at most this far from a frame's time",
+                               (0.0, 10.0))
         self._max_difference = p("max_stamp_difference_s", 0.02, "colour and depth pair within this", (0.0, 1.0))
         self._frame_id = p("map_frame", "map", "frame of the vertex poses")
         reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
@@ -57,7 +82,55 @@ class RgbdFrontendNode(Node):
         self.create_subscription(Image, "camera/rgb/image_color", self._on_rgb, reliable)
         self.create_subscription(Image, "camera/depth/image", self._on_depth, reliable)
         self.create_subscription(CameraInfo, "camera/rgb/camera_info", self._on_info, reliable)
+        self._odometry = OdometryBuffer()
+        self._extrinsics = TransformTree()
+        self._odom_frame = ""
+        self._odometry_problem_reported = False
+        if self._use_odometry:
+            self.create_subscription(Odometry, "odom", self._on_odom, QoSProfile(depth=200))
+            self.create_subscription(TFMessage, "/tf", self._on_tf, QoSProfile(depth=100))
+            static = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                                reliability=ReliabilityPolicy.RELIABLE)
+            self.create_subscription(TFMessage, "/tf_static", self._on_tf, static)
         self._frames, self._edges, self._seconds = 0, 0, 0.0
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            self._odometry.add(stamp_to_s(msg.header.stamp), pose_to_matrix(msg.pose.pose))
+            self._odom_frame = msg.header.frame_id
+        except ValueError as exc:
+            self.get_logger().error(f"ignored an odometry message: {exc}", throttle_duration_sec=5.0)
+
+    def _on_tf(self, msg: TFMessage) -> None:
+        for t in msg.transforms:
+            # The moving odom -> base_link transform is the odometry itself, not an extrinsic.
+            if t.child_frame_id.lstrip("/") == self._base_frame:
+                continue
+            try:
+                self._extrinsics.set(t.header.frame_id, t.child_frame_id, transform_to_matrix(t.transform))
+            except ValueError as exc:
+                self.get_logger().error(f"ignored a transform: {exc}", throttle_duration_sec=5.0)
+
+    def _odometry_at(self, stamp_s: float, camera_frame: str) -> OdometrySample | None:
+        if not self._use_odometry or not len(self._odometry):
+            return None
+        problem = None
+        base_pose = self._odometry.at(stamp_s, self._odometry_gap)
+        try:
+            base_from_camera = self._extrinsics.lookup(self._base_frame, camera_frame)
+        except ValueError as exc:
+            base_from_camera, problem = None, str(exc)
+        if base_pose is None:
+            problem = f"no odometry within {self._odometry_gap} s of the frame at {stamp_s:.3f} s"
+        elif base_from_camera is None:
+            problem = problem or (f"odometry arrives but no transform connects '{self._base_frame}' to the camera "
+                                  f"frame '{camera_frame}' (publish it on /tf_static)")
+        if problem:
+            if not self._odometry_problem_reported:
+                self.get_logger().warning(f"{problem}: frames go without odometry edges until it comes")
+                self._odometry_problem_reported = True
+            return None
+        return OdometrySample(base_pose, base_from_camera)
 
     def _on_info(self, msg: CameraInfo) -> None:
         if self._frontend is None:
@@ -105,12 +178,14 @@ class RgbdFrontendNode(Node):
             elif rgb_msg.encoding != "rgb8":
                 raise ValueError(f"colour images must be rgb8 or bgr8, got '{rgb_msg.encoding}'")
             depth = depth_from_msg(depth_msg)
-            result = self._frontend.add_frame(stamp_s, rgb, depth)
+            odometry = self._odometry_at(stamp_s, depth_msg.header.frame_id or rgb_msg.header.frame_id)
+            result = self._frontend.add_frame(stamp_s, rgb, depth, odometry)
         except ValueError as exc:
             self.get_logger().error(f"skipped the frame at {stamp_s:.3f} s: {exc}")
             return
+        odom_camera_pose = result.odometry.camera_pose if result.odometry is not None else None
         self._publisher.publish(update_msg(result.index, result.stamp_s, result.initial_pose, result.edges,
-                                           self._frame_id))
+                                           self._frame_id, result.is_keyframe, odom_camera_pose))
         self._frames += 1
         self._edges += len(result.edges)
         self._seconds += sum(result.seconds.values())
