@@ -1,0 +1,172 @@
+"""The Euclidean graph (Sec. 4.1.2): reachability by IK, k nearest neighbours within r, swept-sponge collision
+checks against object and scene, connected components; and the scenario objects' clouds."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from cleanbot_coverage.arm_kinematics import IkSettings, Pr2RightArm
+from cleanbot_coverage.euclidean_graph import (CollisionScene, GraphParameters, SpongeSweep, build_euclidean_graph,
+                                               candidate_edges, object_parts, patch_ik_samples, sample_object_cloud)
+from cleanbot_coverage.surface_patches import SurfacePatches, surface_patches
+from cleanbot_sim.scenario import ObjectPart, load_scenario
+
+CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("objects", [CONFIG])
+
+
+@pytest.fixture(scope="module")
+def arm(scenario):
+    return Pr2RightArm(scenario.pr2.base_xy_yaw, scenario.pr2.torso_m)
+
+
+@pytest.fixture(scope="module")
+def viewpoint(scenario, arm):
+    return arm.head_camera_position(scenario.pr2.head_pan_tilt)
+
+
+@pytest.fixture(scope="module")
+def chair_graph(scenario, arm, viewpoint):
+    cloud = sample_object_cloud(scenario, "chair", viewpoint, spacing_m=0.015)
+    patches = surface_patches(cloud, viewpoint, rng=np.random.default_rng(0))
+    return build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=np.random.default_rng(0))
+
+
+def _row_of_patches(xs, y, z):
+    """Patches on a horizontal surface at height z, one per x, normals up (SurfacePatches built by hand)."""
+    centres = np.column_stack([xs, np.full(len(xs), y), np.full(len(xs), z)])
+    count = len(xs)
+    return SurfacePatches(points=centres, centres=centres, normals=np.tile([0.0, 0.0, 1.0], (count, 1)),
+                          members=tuple(np.array([i]) for i in range(count)), seed_points=np.arange(count),
+                          rmse_m=np.zeros(count), uncovered=np.empty(0, int), candidate_count=count,
+                          dropped_nan_points=0, viewpoint=np.array([0.0, 0.0, 1.5]))
+
+
+def test_a_box_between_two_patches_removes_their_edges_and_splits_the_graph(arm):
+    # A tabletop at z = 0.55 in front of the robot with patches along x; a 4 cm wall stands across it at x = 0.56.
+    patches = _row_of_patches(np.array([0.40, 0.45, 0.50, 0.62, 0.67]), -0.45, 0.55)
+    table = ObjectPart("table", "box", (0.55, -0.45, 0.525), (0.5, 0.5, 0.05))
+    wall = ObjectPart("wall", "box", (0.56, -0.45, 0.65), (0.02, 0.5, 0.2))
+    graph = build_euclidean_graph(patches, arm, CollisionScene([table, wall]), GraphParameters(k=4, radius_m=0.3),
+                                  np.random.default_rng(0))
+    assert graph.reachable.all()
+    for i, j in graph.edges:
+        assert (patches.centres[i, 0] < 0.56) == (patches.centres[j, 0] < 0.56)   # none crosses the wall
+    assert any(patches.centres[i, 0] < 0.56 < patches.centres[j, 0] for i, j in graph.rejected_edges)
+    assert sorted(map(sorted, (c.tolist() for c in graph.components))) == [[0, 1, 2], [3, 4]]
+    # Without the wall the sponge slides over the tabletop everywhere: one component.
+    open_graph = build_euclidean_graph(patches, arm, CollisionScene([table]), GraphParameters(k=4, radius_m=0.3),
+                                       np.random.default_rng(0))
+    assert len(open_graph.components) == 1 and len(open_graph.rejected_edges) == 0
+
+
+def test_a_sponge_pressed_into_the_surface_collides_and_one_resting_on_it_does_not(arm):
+    table = ObjectPart("table", "box", (0.55, -0.45, 0.525), (0.5, 0.5, 0.05))
+    sweep = SpongeSweep(arm, CollisionScene([table]), GraphParameters())
+    up = np.array([0.0, 0.0, 1.0])
+    assert not sweep.collides([0.5, -0.45, 0.55], up, [0.6, -0.45, 0.55], up)
+    assert sweep.collides([0.5, -0.45, 0.54], up, [0.6, -0.45, 0.54], up)   # 1 cm into the table top
+    assert sweep.collides([0.5, -0.45, 0.55], up, [0.6, -0.45, 0.55], -up)  # a plate's two sides: no straight move
+
+
+def test_chair_graph_edges_are_short_collision_free_and_join_reachable_patches(chair_graph, arm, scenario):
+    graph, parameters = chair_graph, chair_graph.parameters
+    assert 0 < graph.reachable.sum() < len(graph.reachable)   # the far side of the chair is out of reach
+    assert np.all(graph.reachable[graph.edges])
+    assert np.all(graph.edge_lengths_m <= parameters.radius_m + 1e-12)
+    assert len(graph.edges) > graph.reachable.sum()
+    # Every kept edge re-checked with a five times finer sweep still touches nothing.
+    fine = SpongeSweep(arm, CollisionScene.from_scenario(scenario),
+                       GraphParameters(sweep_step_m=0.001, sweep_step_rad=np.radians(1)))
+    centres, normals = graph.patches.centres, graph.patches.normals
+    assert not any(fine.collides(centres[i], normals[i], centres[j], normals[j]) for i, j in graph.edges)
+    # The components partition the reachable patches, and no edge joins two components.
+    members = np.concatenate(graph.components)
+    assert sorted(members.tolist()) == np.flatnonzero(graph.reachable).tolist()
+    label = {int(node): c for c, component in enumerate(graph.components) for node in component}
+    assert all(label[i] == label[j] for i, j in graph.edges)
+    assert [len(c) for c in graph.components] == sorted((len(c) for c in graph.components), reverse=True)
+
+
+def test_joint_solutions_reach_their_patches_in_every_travel_direction(chair_graph, arm):
+    graph = chair_graph
+    assert np.isnan(graph.joint_solutions[~graph.reachable]).all()
+    for i, j in graph.edges[:20]:
+        travel = graph.patches.centres[j] - graph.patches.centres[i]
+        for patch in (i, j):
+            q = graph.solution_for(arm, patch, travel)
+            position, rotation = arm.pose_error(q, graph.tool_pose(patch, travel))
+            assert position < 1e-3 and rotation < 0.01 and arm.limits.within(q)
+
+
+def test_null_space_samples_per_patch_turn_to_the_edge_directions(chair_graph, arm):
+    graph = chair_graph
+    i, j = graph.edges[0]
+    samples = patch_ik_samples(graph, arm, 3, np.random.default_rng(0))
+    assert all(len(s) == 0 for s, r in zip(samples, graph.reachable) if not r)
+    assert len(samples[i]) == 3
+    travel = graph.patches.centres[j] - graph.patches.centres[i]
+    for q in graph.solution_for(arm, i, travel, samples[i]):
+        position, rotation = arm.pose_error(q, graph.tool_pose(i, travel))
+        assert position < 1e-3 and rotation < 0.01
+
+
+def test_candidate_edges_are_the_k_nearest_within_the_radius():
+    centres = np.column_stack([np.arange(10) * 0.03, np.zeros(10), np.zeros(10)])
+    edges = candidate_edges(centres, np.arange(10), k=2, radius_m=0.1)
+    # Each inner node's two nearest are its two neighbours; an end node's are the next two along the line.
+    assert {tuple(e) for e in edges} == {(a, a + 1) for a in range(9)} | {(0, 2), (7, 9)}
+    assert len(candidate_edges(centres, np.arange(10), k=8, radius_m=0.02)) == 0   # all 3 cm apart
+    assert candidate_edges(centres, np.array([4]), k=8, radius_m=0.1).shape == (0, 2)
+
+
+def test_an_object_out_of_reach_gives_no_nodes(arm):
+    patches = _row_of_patches(np.array([1.6, 1.65, 1.7]), 0.0, 0.5)
+    fast = Pr2RightArm(settings=IkSettings(restarts=2))
+    graph = build_euclidean_graph(patches, fast, CollisionScene([]), GraphParameters(ik_restarts=2))
+    assert not graph.reachable.any() and graph.components == () and len(graph.edges) == 0
+
+
+def _distance_to_surface(part, points):
+    """Distance of each point to the part's surface, inf for points outside the solid."""
+    local = (points - np.asarray(part.center)) @ Rotation.from_euler("xyz", part.rpy).as_matrix()
+    if part.kind == "box":
+        outside = np.abs(local) - np.asarray(part.size) / 2
+        return np.where(np.all(outside <= 1e-6, axis=1), np.abs(outside.max(axis=1)), np.inf)
+    radius, length = part.size
+    radial, axial = np.hypot(local[:, 0], local[:, 1]) - radius, np.abs(local[:, 2]) - length / 2
+    return np.where((radial <= 1e-6) & (axial <= 1e-6), np.abs(np.maximum(radial, axial)), np.inf)
+
+
+def test_object_clouds_lie_on_the_visible_surfaces_of_their_parts(scenario, viewpoint):
+    for name, expected in (("chair", 6), ("toy_car", 6)):
+        parts = object_parts(scenario, name)
+        assert len(parts) == expected
+        cloud = sample_object_cloud(scenario, name, viewpoint, spacing_m=0.02)
+        assert len(cloud) > 100
+        # Every point lies on the surface of one of the object's parts.
+        distance = np.min([_distance_to_surface(part, cloud) for part in parts], axis=0)
+        assert np.all(distance < 1e-6)
+        # and none lies inside another solid (the wheels reach into the car body): the line of sight stops there.
+        for part in scenario.objects:
+            assert not np.any(np.isfinite(_distance_to_surface(part, cloud)) & (_distance_to_surface(part, cloud) > 1e-4))
+    chair = sample_object_cloud(scenario, "chair", viewpoint, spacing_m=0.02)
+    seat_top = np.abs(chair[:, 2] - 0.55) < 1e-6
+    seat_bottom = (np.abs(chair[:, 2] - 0.51) < 1e-6) & (np.abs(chair[:, :2] - [0.62, -0.45]).max(axis=1) < 0.15)
+    assert seat_top.sum() > 100 and seat_bottom.sum() == 0   # the underside is not seen from the head
+
+
+def test_bad_object_names_and_parameters_are_rejected(scenario, viewpoint):
+    with pytest.raises(ValueError, match="has no object 'sofa'.*chair.*toy_car"):
+        sample_object_cloud(scenario, "sofa", viewpoint)
+    with pytest.raises(ValueError, match="spacing_m must be positive"):
+        sample_object_cloud(scenario, "chair", viewpoint, spacing_m=0)
+    with pytest.raises(ValueError, match="no point of 'chair_seat' is visible"):
+        sample_object_cloud(scenario, "chair_seat", [3.0, -0.45, 0.6])   # from behind the wall at x = 2.4
+    with pytest.raises(ValueError, match="k must be at least 1"):
+        GraphParameters(k=0)
