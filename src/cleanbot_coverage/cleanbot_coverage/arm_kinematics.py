@@ -158,6 +158,7 @@ class Pr2RightArm:
         self.world_from_base = world_from_base
         self._base_from_world = np.linalg.inv(world_from_base)
         self.tool_z_is_wrist_roll_axis = self._check_wrist_roll_axis()
+        self._init_reach_bound()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -221,6 +222,29 @@ class Pr2RightArm:
         return (float(np.linalg.norm(target[:3, 3] - pose[:3, 3])),
                 float(np.linalg.norm(_rotation_error(target[:3, :3], pose[:3, :3]))))
 
+    # --- a necessary condition for reachability --------------------------------------------------
+    def _init_reach_bound(self) -> None:
+        """The wrist centre (where the wrist flex and roll axes meet) sits at a fixed point of the sponge frame, and
+        no further from the shoulder pan joint than the links between them reach when stretched out."""
+        model = self.model
+        joint_ids = [model.getJointId(name) for name in RIGHT_ARM_JOINTS]
+        wrist_flex = joint_ids[RIGHT_ARM_JOINTS.index("r_wrist_flex_joint")]
+        wrist_roll = joint_ids[self._wrist_roll]
+        if np.linalg.norm(model.jointPlacements[wrist_roll].translation) > 1e-12:
+            raise ValueError("the reach bound assumes the wrist flex and roll joints share an origin")
+        self._shoulder_in_base = model.jointPlacements[joint_ids[0]].translation.copy()
+        self._stretched_reach_m = float(sum(np.linalg.norm(model.jointPlacements[j].translation)
+                                            for j in joint_ids[1:joint_ids.index(wrist_flex) + 1]))
+        face_in_wrist = model.frames[self._frame].placement   # relative to the wrist roll joint
+        self._wrist_in_face = face_in_wrist.inverse().translation.copy()
+
+    def within_reach(self, target: np.ndarray) -> bool:
+        """False when no configuration can put the sponge at target (its wrist centre is out of the arm's reach);
+        True says nothing more than that IK is worth trying."""
+        target_base = self._to_base(target)
+        wrist = target_base[:3, :3] @ self._wrist_in_face + target_base[:3, 3]
+        return bool(np.linalg.norm(wrist - self._shoulder_in_base) <= self._stretched_reach_m + 1e-9)
+
     # --- inverse kinematics --------------------------------------------------------------------
     def _descend(self, target_base: np.ndarray, q: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, bool]:
         """Damped least squares from q over the free joints, projected onto the limits each step."""
@@ -257,8 +281,11 @@ class Pr2RightArm:
               restarts: int | None = None) -> np.ndarray | None:
         """Joint angles that put the sponge face at target (4x4, world), or None when no restart converges.
 
-        Tries seed (default: the middle of the joint ranges) first, then `restarts` random configurations.
+        Tries seed (default: the middle of the joint ranges) first, then `restarts` random configurations; a target
+        whose wrist centre lies beyond the stretched arm returns None at once (within_reach).
         """
+        if not self.within_reach(target):
+            return None
         target_base = self._to_base(target)
         rng = np.random.default_rng(0) if rng is None else rng
         free = np.ones(7, bool)

@@ -101,6 +101,9 @@ def test_an_unreachable_pose_gives_none_and_no_samples(arm):
     fast = Pr2RightArm(settings=IkSettings(restarts=3))
     assert fast.solve(far, np.random.default_rng(0)) is None
     assert fast.null_space_samples(far, 3, np.random.default_rng(0)).shape == (0, 7)
+    # Within the stretched arm's reach, left of the robot, but beyond what the shoulder pan's limits allow.
+    left = surface_tool_pose([0.3, 0.5, 0.9], [0, 0, 1], [1, 0, 0])
+    assert fast.within_reach(left) and fast.solve(left, np.random.default_rng(0)) is None
 
 
 def test_turning_about_the_tool_z_moves_only_the_wrist_roll(arm):
@@ -148,3 +151,9 @@ def test_bad_inputs_say_what_is_wrong(arm):
         arm.null_space_samples(np.eye(4), 0)
     with pytest.raises(ValueError, match="torso_m = 0.5 m is outside"):
         Pr2RightArm(torso_m=0.5)
+
+
+def test_the_reach_bound_never_rejects_a_reachable_pose(arm):
+    for target in _reachable_targets(arm, 200, seed=9):
+        assert arm.within_reach(target)
+    assert not arm.within_reach(surface_tool_pose([1.8, -0.45, 0.55], [0, 0, 1], [1, 0, 0]))
