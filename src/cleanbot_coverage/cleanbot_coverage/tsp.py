@@ -1,8 +1,23 @@
-"""The TSP solver layer (thesis Sec. 2.4): every planner of the project solves its tours here.
+"""The TSP/GTSP solver layer (thesis Sec. 2.4): every planner of the project solves its tours here.
 
-Costs are a full matrix (symmetric or asymmetric). LKH (through elkai) needs integer weights, so costs are
-scaled to integers with as much precision as the solver's integer range allows, and the tour's cost is
-evaluated again on the original floats. Open tours get a dummy node that is free to enter and leave.
+    solve_tsp(costs, closed=True, start=None, ...)             symmetric or asymmetric TSP
+    solve_gtsp(costs, clusters, closed=True, start=None, ...)  E-GTSP: exactly one node of every cluster
+
+Both take a full cost matrix (symmetric or asymmetric, finite, non-negative), open or closed tours, a fixed start
+node, a warm start from a previous tour (ch. 7 replans often with few changes: nodes of the old tour that are gone
+are dropped, new ones inserted where cheapest), a time budget and a trial budget, a backend and a seed.
+
+Backends (licences in `backends.py`): `lkh` (LKH-3 through elkai; research and non-commercial use only) and
+`ortools` (Apache-2.0). The default is LKH, chosen by measurement (benchmarks/tsp_solvers.py): on the 22 TSPLIB
+instances it found the optimum within a second or two each, where OR-Tools' guided local search stayed 0.5-2%
+above it after several seconds. For the GTSP the default is LKH on the same-size transformation followed by
+the g-tour improver of `gtsp.py`: the transformation alone is 1-1.5% above the best-known values on the larger
+GTSPLIB instances, the improver brings them to the best-known values in about a second.
+
+Integer weights: LKH and OR-Tools read integers. Costs that are integers already and fit the solver's range are
+passed unchanged (TSPLIB distances stay exact); others are scaled so the largest becomes MAX_INTEGER_WEIGHT,
+which bounds the rounding error of a tour to n / 2 units in 1e7 of the largest cost. A tour's cost is always
+evaluated again on the original costs.
 """
 from __future__ import annotations
 
@@ -10,12 +25,18 @@ import itertools
 import time
 from dataclasses import dataclass
 
-import elkai
 import numpy as np
+
+from cleanbot_coverage import backends, gtsp
 
 # LKH multiplies every weight by its PRECISION (100) in 32-bit integers: with weights above about 2.1e7 it
 # overflows and aborts the process (measured here: 2e7 works, 5e7 trips `Gain % Precision == 0`).
 MAX_INTEGER_WEIGHT = 10_000_000
+BACKENDS = backends.BACKENDS
+DEFAULT_BACKEND = "lkh"
+GTSP_BACKENDS = BACKENDS + ("lns",)      # lns: no TSP solver, the g-tour improver alone from a greedy start
+DEFAULT_GTSP_BACKEND = "lkh"
+BRUTE_FORCE_MAX_NODES = 8
 
 
 @dataclass(frozen=True)
@@ -24,6 +45,7 @@ class Tour:
     cost: float              # on the original costs
     closed: bool
     seconds: float
+    backend: str = ""
 
 
 def tour_cost(costs: np.ndarray, order, closed: bool) -> float:
@@ -32,47 +54,234 @@ def tour_cost(costs: np.ndarray, order, closed: bool) -> float:
     return float(sum(costs[a, b] for a, b in legs))
 
 
-def scale_to_integers(costs: np.ndarray) -> np.ndarray:
-    """Integer costs proportional to the given ones, the largest mapped to MAX_INTEGER_WEIGHT."""
+def scale_to_integers(costs: np.ndarray, limit: int = MAX_INTEGER_WEIGHT) -> np.ndarray:
+    """Integer costs proportional to the given ones: unchanged when they are integers within `limit`, else
+    scaled so the largest is `limit`."""
+    costs = np.asarray(costs, dtype=float)
     if not np.isfinite(costs).all() or (costs < 0).any():
         raise ValueError("costs must be finite and non-negative")
-    largest = float(costs.max())
+    largest = float(costs.max()) if costs.size else 0.0
     if largest == 0:
         return np.zeros(costs.shape, dtype=np.int64)
-    return np.rint(costs * (MAX_INTEGER_WEIGHT / largest)).astype(np.int64)
+    if largest <= limit and (costs == np.rint(costs)).all():
+        return costs.astype(np.int64)
+    return np.rint(costs * (limit / largest)).astype(np.int64)
 
 
-def solve_tsp(costs, closed: bool = True, start: int | None = None, runs: int = 10) -> Tour:
-    """A short tour through every node; `start` fixes the first node (open tours then start there)."""
+def solve_tsp(costs, closed: bool = True, start: int | None = None, runs: int = 1, *, initial_tour=None,
+              time_limit_s: float | None = None, max_trials: int | None = None, backend: str = DEFAULT_BACKEND,
+              seed: int = 0) -> Tour:
+    """A short tour through every node; `start` fixes the first node (open tours then start there).
+
+    runs / max_trials: LKH's runs and trials per run (default: one run of n trials); time_limit_s bounds the
+    solver (OR-Tools searches until it, 1 + n / 50 s when not given); initial_tour: a warm start, any sequence of
+    node indices (unknown or repeated ones are dropped, missing ones inserted where cheapest).
+    """
     begin = time.perf_counter()
-    costs = np.asarray(costs, dtype=float)
+    costs = _check_costs(costs)
     n = len(costs)
-    if costs.ndim != 2 or costs.shape != (n, n) or n == 0:
-        raise ValueError(f"costs must be a non-empty square matrix, got shape {costs.shape}")
+    _check_backend(backend, BACKENDS)
     if start is not None and not 0 <= start < n:
         raise ValueError(f"start node {start} is outside 0..{n - 1}")
     work = costs.copy()
     np.fill_diagonal(work, 0.0)
-    if not closed:
-        # A dummy node joined to every node at no cost turns an open path into a closed tour; with a fixed
-        # start only the arc dummy -> start is free, so the path must begin there.
+    dummy = None
+    if not closed and start is None:
+        # A dummy node joined to every node at no cost turns an open path into a closed tour.
         work = np.pad(work, ((0, 1), (0, 1)))
-        if start is not None:
-            big = float(work.max()) * (n + 1) + 1.0
-            work[n, :n] = big
-            work[n, start] = 0.0
-    size = len(work)
-    if size <= 8:
+        dummy = n
+    elif not closed:
+        # An open path from `start` is a closed tour whose return to `start` is free.
+        work[:, start] = 0.0
+    first = initial = None
+    if initial_tour is not None:
+        initial = _complete_tour(work, initial_tour, n)
+    if len(work) <= BRUTE_FORCE_MAX_NODES:
         order = _brute_force(work)
+        used = "brute force"
     else:
         integer = scale_to_integers(work)
-        order = elkai.DistanceMatrix(integer.tolist()).solve_tsp(runs=runs)[:-1]
-    order = _rotate(order, n if not closed else (start if start is not None else order[0]))
-    if not closed:
-        order = order[1:]  # drop the dummy
-        if start is not None and order[0] != start:
-            order = order[::-1]  # a symmetric solution may run the path backwards
-    return Tour(tuple(int(v) for v in order), tour_cost(costs, order, closed), closed, time.perf_counter() - begin)
+        order = _run_backend(integer, backend, runs, max_trials, time_limit_s, seed, initial)
+        used = backend
+    first = dummy if dummy is not None else (start if start is not None else order[0])
+    order = _rotate(order, first)
+    if dummy is not None:
+        order = order[1:]
+    return Tour(tuple(int(v) for v in order), tour_cost(costs, order, closed), closed, time.perf_counter() - begin,
+                used)
+
+
+def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *, initial_tour=None,
+               time_limit_s: float | None = None, max_trials: int | None = None,
+               improvement_iterations: int | None = None, restarts: int = 4, backend: str = DEFAULT_GTSP_BACKEND,
+               seed: int = 0) -> Tour:
+    """A short tour through exactly one node of every cluster (E-GTSP, thesis Sec. 2.4, 4.1.3).
+
+    clusters: disjoint lists of node indices; nodes in no cluster are never visited. start: a node the tour
+    begins at (its cluster is then visited there). backend `lkh`/`ortools`: that solver on the same-size
+    GTSP -> ATSP transformation (Behzad and Modarres [8]), then the g-tour improver; `lns`: the improver alone.
+    max_trials: LKH trials (default: the node count); improvement_iterations: of each of `restarts` runs of the
+    improver (default 25 per cluster, at least 500; 0 switches it off); time_limit_s bounds the whole call; initial_tour: a
+    previous g-tour (it seeds the backend and the first run of the improver).
+    """
+    begin = time.perf_counter()
+    costs = _check_costs(costs)
+    n = len(costs)
+    _check_backend(backend, GTSP_BACKENDS)
+    index = gtsp.Clusters.from_lists(clusters, n)
+    cluster_lists = [index.members(k) for k in range(index.count)]
+    if start is not None:
+        if not 0 <= start < n or index.cluster_of[start] < 0:
+            raise ValueError(f"start node {start} is outside 0..{n - 1} or in no cluster")
+        cluster_lists[index.cluster_of[start]] = np.array([start])
+    # The sub-problem on the clustered nodes; `nodes[i]` is the original index of its node i.
+    nodes = np.concatenate(cluster_lists)
+    local = {int(v): i for i, v in enumerate(nodes)}
+    work = costs[np.ix_(nodes, nodes)].copy()
+    np.fill_diagonal(work, 0.0)
+    local_clusters = [np.array([local[int(v)] for v in members]) for members in cluster_lists]
+    dummy = None
+    if not closed and start is None:
+        work = np.pad(work, ((0, 1), (0, 1)))
+        dummy = len(nodes)
+        local_clusters.append(np.array([dummy]))
+    elif not closed:
+        work[:, local[start]] = 0.0
+    sub = gtsp.Clusters.from_lists(local_clusters, len(work))
+    rng = np.random.default_rng(seed)
+    previous = None
+    if initial_tour is not None:
+        previous = [local[int(v)] for v in initial_tour if int(v) in local]
+    g_tour = _greedy_g_tour(work, sub, previous, rng)
+    used = "greedy"
+    deadline = None if time_limit_s is None else begin + float(time_limit_s)
+    if sub.count <= 7:
+        g_tour = _exact_g_tour(work, sub)
+        used = "exhaustive"
+    elif backend in BACKENDS:
+        g_tour = _g_tour_through_transformation(work, sub, g_tour, backend, max_trials, deadline, seed)
+        used = backend
+    iterations = max(500, 25 * sub.count) if improvement_iterations is None else int(improvement_iterations)
+    if sub.count > 7 and iterations > 0:
+        # Independent restarts beat one long search: on 89pcb442 single searches end in distinct local optima
+        # 0.4-1% above the best-known value whatever their length; the first restart starts at the backend's tour.
+        best, best_cost = g_tour, gtsp.g_tour_cost(work, g_tour)
+        for restart in range(max(1, int(restarts))):
+            remaining = None if deadline is None else deadline - time.perf_counter()
+            if remaining is not None and remaining <= 0:
+                break
+            start_tour = g_tour if restart == 0 else _greedy_g_tour(work, sub, None, rng)
+            found = gtsp.improve_g_tour(work, start_tour, sub, iterations=iterations, seed=seed + restart,
+                                        time_limit_s=remaining)
+            if gtsp.g_tour_cost(work, found) < best_cost:
+                best, best_cost = found, gtsp.g_tour_cost(work, found)
+        g_tour = best
+        used += "+lns"
+    order = [int(v) for v in g_tour]
+    first = dummy if dummy is not None else (local[start] if start is not None else order[0])
+    order = _rotate(order, first)
+    if dummy is not None:
+        order = order[1:]
+    order = [int(nodes[v]) for v in order]
+    return Tour(tuple(order), tour_cost(costs, order, closed), closed, time.perf_counter() - begin, used)
+
+
+def _g_tour_through_transformation(work, sub, initial, backend, max_trials, deadline, seed):
+    """Solve the same-size ATSP transformation with a TSP backend, warm-started at `initial`."""
+    upper_bound = gtsp.g_tour_cost(work, initial)
+    transform = gtsp.transform_gtsp_to_atsp(work, sub, upper_bound)
+    integer = scale_to_integers(transform.costs)
+    if len(work) <= BRUTE_FORCE_MAX_NODES:
+        order = _brute_force(integer.astype(float))
+    else:
+        # Half the remaining time for the TSP solver, the rest for the improver (OR-Tools uses all it gets).
+        remaining = None if deadline is None else max(0.05, 0.5 * (deadline - time.perf_counter()))
+        order = _run_backend(integer, backend, 1, max_trials, remaining, seed,
+                             gtsp.atsp_tour_from_g_tour(initial, transform))
+    g_tour = gtsp.cluster_order_from_atsp_tour(order, sub)
+    g_tour = gtsp.best_nodes_for_cluster_order(work, g_tour, sub)
+    # LKH works on rounded costs: keep the warm start where it is better on the real ones.
+    return g_tour if gtsp.g_tour_cost(work, g_tour) <= gtsp.g_tour_cost(work, initial) else np.asarray(initial)
+
+
+def _run_backend(integer, backend, runs, max_trials, time_limit_s, seed, initial):
+    if backend == "lkh":
+        return backends.lkh_tour(integer, runs=runs, max_trials=max_trials, time_limit_s=time_limit_s, seed=seed,
+                                 initial_order=initial)
+    limit = time_limit_s if time_limit_s is not None else 1.0 + len(integer) / 50.0
+    return backends.ortools_tour(integer, time_limit_s=limit, initial_order=initial)
+
+
+def _check_costs(costs) -> np.ndarray:
+    costs = np.asarray(costs, dtype=float)
+    if costs.ndim != 2 or costs.shape[0] != costs.shape[1] or costs.shape[0] == 0:
+        raise ValueError(f"costs must be a non-empty square matrix, got shape {costs.shape}")
+    if not np.isfinite(costs).all() or (costs < 0).any():
+        raise ValueError("costs must be finite and non-negative")
+    return costs
+
+
+def _check_backend(backend: str, known) -> None:
+    if backend not in known:
+        raise ValueError(f"unknown backend {backend!r}; known: {', '.join(known)}")
+
+
+def _complete_tour(work: np.ndarray, initial_tour, real_nodes: int) -> list[int]:
+    """A full tour of `work` from a previous one: keep its known nodes in order, insert the others cheapest."""
+    size = len(work)
+    seen, order = set(), []
+    for v in initial_tour:
+        v = int(v)
+        if 0 <= v < real_nodes and v not in seen:
+            seen.add(v)
+            order.append(v)
+    for v in range(size):
+        if v in seen:
+            continue
+        if len(order) < 2:
+            order.append(v)
+            continue
+        tour = np.asarray(order)
+        following = np.roll(tour, -1)
+        delta = work[tour, v] + work[v, following] - work[tour, following]
+        order.insert(int(np.argmin(delta)) + 1, v)
+    return order
+
+
+def _greedy_g_tour(work: np.ndarray, clusters: gtsp.Clusters, previous, rng) -> np.ndarray:
+    """A g-tour by cheapest insertion: the previous g-tour's nodes first (one per cluster), then the missing
+    clusters in random order, each at its cheapest position with its cheapest node."""
+    chosen, covered = [], set()
+    for v in previous or []:
+        k = int(clusters.cluster_of[v])
+        if k >= 0 and k not in covered:
+            covered.add(k)
+            chosen.append(int(v))
+    for k in rng.permutation(clusters.count):
+        if int(k) in covered:
+            continue
+        members = clusters.members(int(k))
+        if not chosen:
+            chosen.append(int(members[0]))
+            continue
+        tour = np.asarray(chosen)
+        following = np.roll(tour, -1)
+        delta = (work[tour][:, members] + work[members][:, following].T - work[tour, following][:, None])
+        position, member = np.unravel_index(int(np.argmin(delta)), delta.shape)
+        chosen.insert(int(position) + 1, int(members[member]))
+    return np.asarray(chosen, dtype=np.int64)
+
+
+def _exact_g_tour(work: np.ndarray, clusters: gtsp.Clusters) -> np.ndarray:
+    """Every cluster order (first cluster fixed), each with its best nodes: exact for up to 7 clusters."""
+    best, best_cost = None, np.inf
+    for rest in itertools.permutations(range(1, clusters.count)):
+        g_tour = np.array([clusters.members(k)[0] for k in (0, *rest)], dtype=np.int64)
+        g_tour = gtsp.best_nodes_for_cluster_order(work, g_tour, clusters)
+        cost = gtsp.g_tour_cost(work, g_tour)
+        if cost < best_cost:
+            best, best_cost = g_tour, cost
+    return best
 
 
 def _rotate(order, first: int) -> list[int]:

@@ -71,3 +71,59 @@ def test_non_finite_or_negative_costs_are_rejected(bad_value):
 def test_start_outside_the_nodes_is_rejected():
     with pytest.raises(ValueError, match="outside"):
         solve_tsp(np.ones((4, 4)), start=4)
+
+
+def _points(seed, n):
+    points = np.random.default_rng(seed).uniform(0, 10, (n, 2))
+    return np.linalg.norm(points[:, None] - points[None], axis=2)
+
+
+@pytest.mark.parametrize("backend", ["lkh", "ortools"])
+@pytest.mark.parametrize("closed,start", [(True, None), (True, 4), (False, None), (False, 4)])
+def test_every_backend_solves_open_closed_and_fixed_start_tours_optimally(backend, closed, start):
+    costs = _points(3, 9) if closed else np.random.default_rng(4).uniform(1, 10, (9, 9))
+    tour = solve_tsp(costs, closed=closed, start=start, backend=backend, time_limit_s=1.0)
+    assert sorted(tour.order) == list(range(9)) and tour.backend == backend
+    if start is not None:
+        assert tour.order[0] == start
+    assert tour.cost == pytest.approx(_optimum(costs, closed, start), rel=1e-6)
+
+
+def test_lkh_finds_the_berlin52_optimum(shared_data_dir):
+    from cleanbot_coverage.tsplib import read_tsplib
+
+    instance = read_tsplib(shared_data_dir / "tsplib" / "berlin52.tsp")
+    assert solve_tsp(instance.costs).cost == 7542
+
+
+def test_warm_start_with_one_trial_keeps_the_previous_tour_quality():
+    costs = _points(5, 60)
+    first = solve_tsp(costs)
+    again = solve_tsp(costs, initial_tour=first.order[::-1], max_trials=1)
+    assert again.cost <= first.cost + 1e-9
+
+
+def test_warm_start_from_a_tour_of_fewer_nodes_inserts_the_new_ones():
+    # Ch. 7 replanning: the previous tour lacks the nodes added since, and names one that is gone.
+    costs = _points(6, 40)
+    previous = list(solve_tsp(costs[:35, :35]).order) + [99]
+    tour = solve_tsp(costs, initial_tour=previous, max_trials=5)
+    assert sorted(tour.order) == list(range(40))
+
+
+def test_a_time_limit_bounds_the_solver():
+    costs = _points(7, 300)
+    tour = solve_tsp(costs, time_limit_s=0.3, backend="ortools")
+    assert sorted(tour.order) == list(range(300)) and tour.seconds < 2.0
+    tour = solve_tsp(costs, time_limit_s=0.3, runs=50)
+    assert tour.seconds < 3.0
+
+
+def test_integer_costs_reach_the_solver_unchanged():
+    costs = np.array([[0, 3, 7], [3, 0, 5], [7, 5, 0]], dtype=float)
+    assert scale_to_integers(costs).tolist() == [[0, 3, 7], [3, 0, 5], [7, 5, 0]]
+
+
+def test_unknown_backend_is_rejected():
+    with pytest.raises(ValueError, match="unknown backend"):
+        solve_tsp(np.ones((4, 4)), backend="concorde")
