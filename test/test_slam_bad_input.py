@@ -158,29 +158,19 @@ def test_colour_and_depth_of_different_sizes_are_a_clear_error_and_the_next_fram
 
 # Each wrong input, and what its error line must name.
 WRONG_ENCODINGS = {
-    "colour mono8": (lambda f: {"rgb_msg": _image("mono8", load_rgb(f.rgb_path)[:, :, 1])}, ["mono8", "rgb8", "bgr8"]),
+    "colour mono8": (lambda f: {"rgb_msg": _image("mono8", load_rgb(f.rgb_path)[:, :, 1])}, ["colour image", "mono8", "rgb8", "bgr8"]),
     "colour yuv422": (lambda f: {"rgb_msg": _image("yuv422", np.zeros((480, 640, 2), np.uint8))},
-                      ["colour", "yuv422"]),
+                      ["colour image", "yuv422"]),
     "depth as mono8": (lambda f: {"depth_msg": _image("mono8", np.zeros((480, 640), np.uint8))},
-                                  ["depth", "mono8", "32FC1", "16UC1"]),
+                                  ["depth image", "mono8", "32FC1", "16UC1"]),
     "depth 8UC1": (lambda f: {"depth_msg": _image("8UC1", np.zeros((480, 640), np.uint8))},
-                   ["depth", "8UC1"]),
+                   ["depth image", "8UC1"]),
     "colour rgb8 with half its bytes": (lambda f: {"rgb_msg": _cut_in_half(_image("rgb8", load_rgb(f.rgb_path)))},
-                                        ["rgb8", "640x480"]),
+                                        ["colour image", "rgb8", "640x480"]),
 }
 
 
-# An encoding msg_to_image does not know at all is reported before the node says which image it was, with a list
-# of "supported" encodings that mixes colour and depth ones.
-UNNAMED_IMAGE = pytest.mark.xfail(strict=True, reason=(
-    "rgbd_frontend: an encoding unknown to cleanbot_tools.images.msg_to_image (colour 'yuv422', depth '8UC1') is "
-    "logged as \"skipped the frame at T s: unsupported image encoding '8UC1' (supported: rgb8, bgr8, mono8, 32FC1, "
-    "16UC1)\": it does not say whether the colour or the depth image was wrong, and lists encodings that image "
-    "would not accept (colour takes rgb8/bgr8, depth 32FC1/16UC1)"))
-
-
-@pytest.mark.parametrize("case", [pytest.param(case, marks=UNNAMED_IMAGE) if case in ("colour yuv422", "depth 8UC1")
-                                  else case for case in WRONG_ENCODINGS])
+@pytest.mark.parametrize("case", list(WRONG_ENCODINGS))
 def test_a_wrong_encoding_is_a_clear_error_and_the_next_frame_goes_through(frontend, tum_frames, case):
     make_input, named = WRONG_ENCODINGS[case]
     frontend.send_camera_info()

@@ -21,6 +21,7 @@ setup(
             "rgbd_frontend = cleanbot_slam.nodes.rgbd_frontend:main",
             "bag_player = cleanbot_slam.nodes.bag_player:main",
             "evaluate_sequence = cleanbot_slam.evaluate_sequence:main",
+            "map_builder = cleanbot_slam.nodes.map_builder:main",
         ],
     },
 )

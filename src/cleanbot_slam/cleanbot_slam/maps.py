@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from cleanbot_slam.frontend import PinholeIntrinsics
-from cleanbot_tools.files import atomic_path
+from cleanbot_tools.files import atomic_path, atomic_write
 
 
 def frame_points(depth_m: np.ndarray, rgb: np.ndarray, k: PinholeIntrinsics, max_depth_m: float = 4.0,
@@ -101,3 +101,53 @@ def write_mesh(mesh, path: str | Path) -> None:
     with atomic_path(path) as tmp:
         if not o3d.io.write_triangle_mesh(str(tmp), mesh):
             raise OSError(f"cannot write mesh to {path}")
+
+
+UNKNOWN, FREE, OCCUPIED = -1, 0, 100   # nav_msgs/OccupancyGrid cell values
+
+
+def occupancy_grid(tree, resolution_m: float, min_z_m: float, max_z_m: float) -> tuple[np.ndarray, tuple[float, float]]:
+    """2D projection of an OctoMap for a floor robot (Sec. 3.1.3): a cell is occupied where any occupied voxel
+    lies between min_z_m and max_z_m of the map's z axis (the robot's height band), else free where a free voxel
+    does, else unknown. Returns (grid[row=y, col=x] of int8, (origin_x, origin_y) of cell (0, 0)'s corner)."""
+    if resolution_m <= 0 or max_z_m <= min_z_m:
+        raise ValueError("the grid needs a positive resolution and max_z_m above min_z_m")
+    leaves = []
+    for leaf in tree.begin_leafs():
+        centre, size = leaf.getCoordinate(), leaf.getSize()
+        if centre[2] + size / 2 >= min_z_m and centre[2] - size / 2 <= max_z_m:
+            leaves.append((centre[0], centre[1], size, tree.isNodeOccupied(leaf)))
+    if not leaves:
+        return np.full((0, 0), UNKNOWN, np.int8), (0.0, 0.0)
+    data = np.array(leaves, dtype=float)
+    low = data[:, :2] - data[:, 2:3] / 2
+    high = data[:, :2] + data[:, 2:3] / 2
+    origin = np.floor(low.min(axis=0) / resolution_m) * resolution_m
+    shape = np.ceil((high.max(axis=0) - origin) / resolution_m).astype(int)
+    grid = np.full((shape[1], shape[0]), UNKNOWN, np.int8)
+    # Free first, occupied last, so an obstacle anywhere in the band wins over the free space around it.
+    for occupied in (False, True):
+        for x, y, size, is_occupied in data[data[:, 3] == occupied]:
+            c0, r0 = np.floor(((x - size / 2, y - size / 2) - origin) / resolution_m + 1e-9).astype(int)
+            c1, r1 = np.ceil(((x + size / 2, y + size / 2) - origin) / resolution_m - 1e-9).astype(int)
+            grid[r0:max(r1, r0 + 1), c0:max(c1, c0 + 1)] = OCCUPIED if occupied else FREE
+    return grid, (float(origin[0]), float(origin[1]))
+
+
+def write_occupancy_grid(grid: np.ndarray, origin_xy, resolution_m: float, path: str | Path) -> None:
+    """The map_server format: a PGM image (occupied black, free white, unknown grey; first row = top = max y)
+    and a YAML file beside it with resolution and origin."""
+    path = Path(path)
+    if path.suffix != ".yaml":
+        raise ValueError(f"occupancy grids are written as <name>.yaml + <name>.pgm, got '{path.name}'")
+    image = np.full(grid.shape, 205, np.uint8)
+    image[grid == FREE], image[grid == OCCUPIED] = 254, 0
+    image = image[::-1]
+    pgm = path.with_suffix(".pgm")
+    with atomic_path(pgm) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(f"P5\n{image.shape[1]} {image.shape[0]}\n255\n".encode())
+            f.write(image.tobytes())
+    with atomic_write(path) as f:
+        f.write(f"image: {pgm.name}\nmode: trinary\nresolution: {resolution_m}\n"
+                f"origin: [{origin_xy[0]}, {origin_xy[1]}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n")

@@ -48,3 +48,32 @@ def test_octomap_has_the_desk_occupied_and_the_space_before_the_camera_free(fram
     camera = poses[0][:3, 3]
     assert occupancy_at(tree, surface) == "occupied"
     assert occupancy_at(tree, camera + 0.5 * (surface - camera)) == "free"
+
+
+def test_occupancy_grid_projects_the_height_band_of_a_ray_cast_wall(tmp_path):
+    """A wall 2 m ahead seen from a camera 0.3 m above the floor: the wall's cells are occupied, the cells the
+    rays crossed are free, the cells behind the wall unknown; the PGM/YAML pair is the map_server format."""
+    import octomap as om
+    from cleanbot_slam.maps import FREE, OCCUPIED, UNKNOWN, occupancy_grid, write_occupancy_grid
+    tree = om.OcTree(0.05)
+    ys, zs = np.meshgrid(np.linspace(-0.5, 0.5, 41), np.linspace(0.1, 0.6, 21))
+    wall = np.stack([np.full(ys.size, 2.0), ys.ravel(), zs.ravel()], axis=1)
+    tree.insertPointCloud(wall, np.array([0.0, 0.0, 0.3]), maxrange=5.0)
+    tree.updateInnerOccupancy()
+    grid, origin = occupancy_grid(tree, 0.05, 0.05, 0.5)
+
+    def cell(x, y):
+        return grid[int((y - origin[1]) / 0.05), int((x - origin[0]) / 0.05)]
+
+    assert cell(2.01, 0.0) == OCCUPIED and cell(2.01, 0.4) == OCCUPIED
+    assert cell(1.0, 0.0) == FREE and cell(0.3, 0.02) == FREE
+    assert grid.max() == OCCUPIED and (grid == UNKNOWN).any()
+    assert occupancy_grid(tree, 0.05, 3.0, 4.0)[0].size == 0       # nothing in that band
+    with pytest.raises(ValueError, match="max_z_m"):
+        occupancy_grid(tree, 0.05, 0.5, 0.1)
+    write_occupancy_grid(grid, origin, 0.05, tmp_path / "map.yaml")
+    header = (tmp_path / "map.pgm").read_bytes()[:20].split(b"\n")
+    assert header[0] == b"P5" and header[1] == f"{grid.shape[1]} {grid.shape[0]}".encode()
+    assert "image: map.pgm" in (tmp_path / "map.yaml").read_text()
+    with pytest.raises(ValueError, match=".yaml"):
+        write_occupancy_grid(grid, origin, 0.05, tmp_path / "map.png")

@@ -20,6 +20,7 @@ from cleanbot_slam.convert import depth_from_msg, pose_to_matrix, stamp_to_s, tr
 from cleanbot_slam.features import FEATURE_TYPES
 from cleanbot_slam.frontend import FrontendConfig, OdometrySample, PinholeIntrinsics, RgbdFrontend
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
+from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
 from cleanbot_slam.odometry_buffer import OdometryBuffer
 from cleanbot_slam.odometry_edges import OdometryMotionModel
 from cleanbot_slam.transform_tree import TransformTree
@@ -74,8 +75,7 @@ class RgbdFrontendNode(Node):
         self._max_difference = p("max_stamp_difference_s", 0.02, "colour and depth pair within this", (0.0, 1.0))
         self._frame_id = p("map_frame", "map", "frame of the vertex poses")
         reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
-        self._rgb: list[Image] = []
-        self._depth: list[Image] = []
+        self._pairing = RgbdPairing(self._max_difference)
         self._frontend: RgbdFrontend | None = None
         self._missing_info_reported = False
         self._publisher = self.create_publisher(PoseGraphUpdate, "pose_graph/updates", POSE_GRAPH_QOS)
@@ -144,40 +144,39 @@ class RgbdFrontendNode(Node):
             self._pair()
 
     def _on_rgb(self, msg: Image) -> None:
-        self._rgb.append(msg)
+        self._pairing.add_rgb(msg)
         self._pair()
 
     def _on_depth(self, msg: Image) -> None:
-        self._depth.append(msg)
+        self._pairing.add_depth(msg)
         self._pair()
 
     def _pair(self) -> None:
         if self._frontend is None:
-            if (self._rgb or self._depth) and not self._missing_info_reported:
+            if self._pairing.waiting and not self._missing_info_reported:
                 self.get_logger().error("no camera_info received yet on camera/rgb/camera_info: frames wait for it")
                 self._missing_info_reported = True
-            del self._rgb[:-30], self._depth[:-30]
+            self._pairing.trim()
             return
-        while self._rgb and self._depth:
-            rgb, depth = self._rgb[0], self._depth[0]
-            t_rgb, t_depth = stamp_to_s(rgb.header.stamp), stamp_to_s(depth.header.stamp)
-            if abs(t_rgb - t_depth) <= self._max_difference:
-                self._rgb.pop(0)
-                self._depth.pop(0)
-                self._process(rgb, depth, t_depth)
-            elif t_rgb < t_depth:
-                self._rgb.pop(0)    # no depth for this colour frame
-            else:
-                self._depth.pop(0)
+        for rgb, depth, stamp_s in self._pairing.pairs():
+            self._process(rgb, depth, stamp_s)
 
     def _process(self, rgb_msg: Image, depth_msg: Image, stamp_s: float) -> None:
         try:
-            rgb = msg_to_image(rgb_msg)
+            if rgb_msg.encoding not in ("rgb8", "bgr8"):
+                raise ValueError(f"colour image: encoding must be rgb8 or bgr8, got '{rgb_msg.encoding}'")
+            if depth_msg.encoding not in ("32FC1", "16UC1"):
+                raise ValueError(f"depth image: encoding must be 32FC1 (m) or 16UC1 (mm), got '{depth_msg.encoding}'")
+            try:
+                rgb = msg_to_image(rgb_msg)
+            except ValueError as exc:
+                raise ValueError(f"colour image: {exc}") from None
             if rgb_msg.encoding == "bgr8":
                 rgb = rgb[:, :, ::-1]
-            elif rgb_msg.encoding != "rgb8":
-                raise ValueError(f"colour images must be rgb8 or bgr8, got '{rgb_msg.encoding}'")
-            depth = depth_from_msg(depth_msg)
+            try:
+                depth = depth_from_msg(depth_msg)
+            except ValueError as exc:
+                raise ValueError(f"depth image: {exc}") from None
             odometry = self._odometry_at(stamp_s, depth_msg.header.frame_id or rgb_msg.header.frame_id)
             result = self._frontend.add_frame(stamp_s, rgb, depth, odometry)
         except ValueError as exc:

@@ -1,0 +1,241 @@
+"""map_builder node: maps from the RGB-D frames at the backend's optimised poses (thesis Sec. 3.1.3).
+
+Subscribes camera/rgb/image_color, camera/depth/image, camera/rgb/camera_info and trajectory (nav_msgs/Path of the
+graph_backend: one pose per vertex, stamped with the depth image's time). Keeps the frames (every
+keep_every_n_frames-th, at most max_frames) and rebuilds the maps from them whenever asked, so a loop closure
+that moves the poses moves the map too.
+
+Publishes map/cloud (sensor_msgs/PointCloud2, voxel-downsampled, latched) every cloud_period_s while the
+trajectory changes, and map/grid (nav_msgs/OccupancyGrid, latched) after each occupancy_grid export. Service
+~/export_map (cleanbot_msgs/ExportMap), kind: point_cloud (PLY), octomap (.bt), mesh (TSDF, PLY) or
+occupancy_grid (<name>.yaml + <name>.pgm, the map_server format; the OctoMap projected between grid_min_z_m and
+grid_max_z_m of the map's z axis, which is up when the SLAM runs with odometry on a robot).
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+from cleanbot_msgs.srv import ExportMap
+from nav_msgs.msg import OccupancyGrid, Path
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+
+from cleanbot_slam import maps
+from cleanbot_slam.convert import depth_from_msg, pose_to_matrix, s_to_stamp, stamp_to_s
+from cleanbot_slam.frontend import PinholeIntrinsics
+from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
+from cleanbot_tools.images import msg_to_image
+from cleanbot_tools.node_main import run_node
+from cleanbot_tools.parameters import declare
+
+KINDS = ("point_cloud", "octomap", "mesh", "occupancy_grid")
+
+
+class MapBuilderNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("map_builder", **node_options)
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self._voxel = p("cloud_voxel_m", 0.01, "voxel size of the point cloud", (0.001, 10.0))
+        self._cloud_stride = p("cloud_pixel_stride", 2, "every n-th pixel goes into the cloud", (1, 64))
+        self._octomap_resolution = p("octomap_resolution_m", 0.02, "OctoMap leaf size", (0.001, 10.0))
+        self._octomap_stride = p("octomap_pixel_stride", 4, "every n-th pixel is ray-cast into the OctoMap", (1, 64))
+        self._max_range = p("max_range_m", 4.0, "farthest depth used for the maps", (0.1, 100.0))
+        self._mesh_voxel = p("mesh_voxel_m", 0.02, "TSDF voxel size", (0.001, 10.0))
+        self._truncation = p("mesh_truncation_m", 0.08, "TSDF truncation distance", (0.001, 10.0))
+        self._grid_resolution = p("grid_resolution_m", 0.05, "cell size of the 2D occupancy grid", (0.001, 10.0))
+        self._grid_min_z = p("grid_min_z_m", 0.05, "lowest height (map z) that blocks the robot", (-100.0, 100.0))
+        self._grid_max_z = p("grid_max_z_m", 0.5, "highest height (map z) that blocks the robot", (-100.0, 100.0))
+        self._keep_every = p("keep_every_n_frames", 1, "keep every n-th frame for the maps", (1, 10000))
+        self._max_frames = p("max_frames", 500, "frames kept (the oldest go first)", (1, 1000000))
+        self._cloud_period = p("cloud_period_s", 2.0, "publish map/cloud this often while poses change (0: never)",
+                               (0.0, 3600.0))
+        self._tolerance = p("pose_stamp_tolerance_s", 0.002, "a frame takes the vertex pose stamped this close",
+                            (0.0, 1.0))
+        self._frame_id = p("map_frame", "map", "frame of the trajectory and the maps")
+        self._pairing = RgbdPairing(p("max_stamp_difference_s", 0.02, "colour and depth pair within this", (0.0, 1.0)))
+        self._intrinsics: PinholeIntrinsics | None = None
+        self._frames: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._paired = 0
+        self._received = [0, 0]
+        self._trajectory: list[tuple[float, np.ndarray]] = []
+        self._trajectory_changed = False
+        reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+        # Building a map takes seconds: it runs in its own thread so the frames that arrive meanwhile are taken
+        # (with one thread, images queued behind a 2 s cloud build were lost).
+        self.executor_threads = 2
+        self._lock = threading.Lock()
+        receiving, building = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
+        self.create_subscription(Image, "camera/rgb/image_color", self._on_rgb, reliable, callback_group=receiving)
+        self.create_subscription(Image, "camera/depth/image", self._on_depth, reliable, callback_group=receiving)
+        self.create_subscription(CameraInfo, "camera/rgb/camera_info", self._on_info, reliable, callback_group=receiving)
+        self.create_subscription(Path, "trajectory", self._on_trajectory, latched, callback_group=receiving)
+        self._cloud_pub = self.create_publisher(PointCloud2, "map/cloud", latched)
+        self._grid_pub = self.create_publisher(OccupancyGrid, "map/grid", latched)
+        self.create_service(ExportMap, "~/export_map", self._on_export, callback_group=building)
+        if self._cloud_period > 0:
+            self.create_timer(self._cloud_period, self._publish_cloud_if_changed, callback_group=building)
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        if self._intrinsics is None and msg.k[0] > 0 and msg.k[4] > 0:
+            self._intrinsics = PinholeIntrinsics(msg.k[0], msg.k[4], msg.k[2], msg.k[5])
+
+    def _on_rgb(self, msg: Image) -> None:
+        self._received[0] += 1
+        self._pairing.add_rgb(msg)
+        self._store()
+
+    def _on_depth(self, msg: Image) -> None:
+        self._received[1] += 1
+        self._pairing.add_depth(msg)
+        self._store()
+
+    def _store(self) -> None:
+        for rgb_msg, depth_msg, stamp_s in self._pairing.pairs():
+            self._paired += 1
+            if (self._paired - 1) % self._keep_every:
+                continue
+            try:
+                if rgb_msg.encoding not in ("rgb8", "bgr8"):
+                    raise ValueError(f"colour image: encoding must be rgb8 or bgr8, got '{rgb_msg.encoding}'")
+                rgb = msg_to_image(rgb_msg)
+                rgb = rgb[:, :, ::-1].copy() if rgb_msg.encoding == "bgr8" else rgb.copy()
+                depth = depth_from_msg(depth_msg)
+                if rgb.shape[:2] != depth.shape:
+                    raise ValueError(f"colour {rgb.shape[1]}x{rgb.shape[0]} and depth {depth.shape[1]}x"
+                                     f"{depth.shape[0]} images differ in size")
+            except ValueError as exc:
+                self.get_logger().error(f"not mapping the frame at {stamp_s:.3f} s: {exc}", throttle_duration_sec=5.0)
+                continue
+            # Depth as float16 halves the memory; its 1 mm steps at 2 m are below the sensor's noise.
+            with self._lock:
+                self._frames[stamp_s] = (rgb, depth.astype(np.float16))
+                while len(self._frames) > self._max_frames:
+                    del self._frames[min(self._frames)]
+
+    def _on_trajectory(self, msg: Path) -> None:
+        try:
+            trajectory = sorted(((stamp_to_s(p.header.stamp), pose_to_matrix(p.pose)) for p in msg.poses),
+                                key=lambda entry: entry[0])
+        except ValueError as exc:
+            self.get_logger().error(f"ignored a trajectory: {exc}")
+            return
+        with self._lock:
+            self._trajectory = trajectory
+            self._trajectory_changed = True
+
+    def _posed_frames(self):
+        """[(rgb, depth)], [pose]: the kept frames that have a vertex pose."""
+        with self._lock:
+            trajectory, kept = self._trajectory, sorted(self._frames.items(), key=lambda entry: entry[0])
+        if not trajectory:
+            return [], []
+        stamps = np.array([s for s, _ in trajectory])
+        frames, poses = [], []
+        for stamp, (rgb, depth) in kept:
+            k = int(np.argmin(np.abs(stamps - stamp)))
+            if abs(stamps[k] - stamp) <= self._tolerance:
+                frames.append((rgb, depth.astype(np.float32)))
+                poses.append(trajectory[k][1])
+        return frames, poses
+
+    def _publish_cloud_if_changed(self) -> None:
+        if not self._trajectory_changed or self._intrinsics is None:
+            return
+        self._trajectory_changed = False
+        frames, poses = self._posed_frames()
+        if frames:
+            cloud = maps.point_cloud(frames, poses, self._intrinsics, self._voxel, self._cloud_stride)
+            self._cloud_pub.publish(self._cloud_msg(np.asarray(cloud.points), np.asarray(cloud.colors)))
+
+    def _cloud_msg(self, points: np.ndarray, colours: np.ndarray) -> PointCloud2:
+        msg = PointCloud2()
+        msg.header.frame_id = self._frame_id
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.height, msg.width = 1, len(points)
+        msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                      for i, n in enumerate(("x", "y", "z"))]
+        msg.fields.append(PointField(name="rgb", offset=12, datatype=PointField.FLOAT32, count=1))
+        rgb = (np.clip(colours * 255, 0, 255).astype(np.uint32) * np.array([1 << 16, 1 << 8, 1], np.uint32)).sum(axis=1)
+        data = np.empty(len(points), dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "<u4")])
+        data["x"], data["y"], data["z"], data["rgb"] = points[:, 0], points[:, 1], points[:, 2], rgb.astype(np.uint32)
+        msg.is_bigendian, msg.point_step, msg.row_step, msg.is_dense = False, 16, 16 * len(points), True
+        msg.data = data.tobytes()
+        return msg
+
+    def _grid_msg(self, grid: np.ndarray, origin) -> OccupancyGrid:
+        msg = OccupancyGrid()
+        msg.header.frame_id = self._frame_id
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.info.resolution = float(self._grid_resolution)
+        msg.info.height, msg.info.width = grid.shape
+        msg.info.origin.position.x, msg.info.origin.position.y = origin
+        msg.info.origin.orientation.w = 1.0
+        msg.data = grid.ravel().tolist()
+        return msg
+
+    def _on_export(self, request: ExportMap.Request, response: ExportMap.Response):
+        response.success = False
+        if request.kind not in KINDS:
+            response.message = f"kind must be one of {', '.join(KINDS)}, got '{request.kind}'"
+            return response
+        if not request.path:
+            response.message = "no path given"
+            return response
+        if self._intrinsics is None:
+            response.message = "no camera_info received yet on camera/rgb/camera_info"
+            return response
+        frames, poses = self._posed_frames()
+        if not frames:
+            response.message = (f"no frame has a pose yet ({len(self._frames)} frames kept, "
+                                f"{len(self._trajectory)} poses on trajectory)")
+            return response
+        begin = time.perf_counter()
+        try:
+            what = self._export(request.kind, request.path, frames, poses)
+        except (OSError, ValueError) as exc:
+            response.message = f"cannot write the {request.kind} to '{request.path}': {exc}"
+            return response
+        response.success = True
+        response.message = (f"wrote {what} from {len(frames)} frames to {request.path} "
+                            f"in {time.perf_counter() - begin:.1f} s")
+        self.get_logger().info(response.message)
+        return response
+
+    def _export(self, kind: str, path: str, frames, poses) -> str:
+        k = self._intrinsics
+        if kind == "point_cloud":
+            cloud = maps.point_cloud(frames, poses, k, self._voxel, self._cloud_stride)
+            maps.write_point_cloud(cloud, path)
+            return f"a point cloud of {len(cloud.points)} points"
+        if kind == "mesh":
+            mesh = maps.tsdf_mesh(frames, poses, k, self._mesh_voxel, self._truncation, self._max_range)
+            maps.write_mesh(mesh, path)
+            return f"a TSDF mesh of {len(mesh.triangles)} triangles"
+        tree = maps.octomap(frames, poses, k, self._octomap_resolution, self._max_range, self._octomap_stride)
+        if kind == "octomap":
+            maps.write_octomap(tree, path)
+            return f"an OctoMap of {tree.getNumLeafNodes()} leaves"
+        grid, origin = maps.occupancy_grid(tree, self._grid_resolution, self._grid_min_z, self._grid_max_z)
+        maps.write_occupancy_grid(grid, origin, self._grid_resolution, path)
+        self._grid_pub.publish(self._grid_msg(grid, origin))
+        return (f"an occupancy grid of {grid.shape[1]}x{grid.shape[0]} cells ({int((grid == maps.OCCUPIED).sum())} "
+                f"occupied, {int((grid == maps.FREE).sum())} free)")
+
+
+    def destroy_node(self):
+        self.get_logger().info(f"received {self._received[0]} colour and {self._received[1]} depth images, "
+                               f"paired {self._paired}, kept {len(self._frames)} frames")
+        super().destroy_node()
+
+
+def main(args=None):
+    return run_node(MapBuilderNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
