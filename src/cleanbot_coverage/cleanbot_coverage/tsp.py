@@ -8,11 +8,13 @@ node, a warm start from a previous tour (ch. 7 replans often with few changes: n
 are dropped, new ones inserted where cheapest), a time budget and a trial budget, a backend and a seed.
 
 Backends (licences in `backends.py`): `lkh` (LKH-3 through elkai; research and non-commercial use only) and
-`ortools` (Apache-2.0). The default is LKH, chosen by measurement (benchmarks/tsp_solvers.py): on the 22 TSPLIB
-instances it found the optimum within a second or two each, where OR-Tools' guided local search stayed 0.5-2%
-above it after several seconds. For the GTSP the default is LKH on the same-size transformation followed by
-the g-tour improver of `gtsp.py`: the transformation alone is 1-1.5% above the best-known values on the larger
-GTSPLIB instances, the improver brings them to the best-known values in about a second.
+`ortools` (Apache-2.0). The default is LKH, chosen by measurement (benchmarks/tsp_solvers.py, seed 0, 2-core
+Xeon): on the 21 TSPLIB instances LKH found 20 optima (lin318 +0.27%) in at most 3.5 s, OR-Tools' guided local
+search was 1.36% above the optima on average (max 5.8%) after 3 s each. For the GTSP the default is LKH on the
+same-size transformation followed by the g-tour improver of `gtsp.py`: the transformation alone was 0.44% above
+the best-known values on average (max 4.7%, 89pcb442), with the improver 20 of 21 instances reach them (89pcb442
++0.38%, 6.3 s). The OR-Tools pipeline hit all 21 with seed 0 but on 89pcb442 over seeds 0-3 reached the
+best-known value 2 times (max +0.97%) against LKH's 3 (max +0.38%).
 
 Integer weights: LKH and OR-Tools read integers. Costs that are integers already and fit the solver's range are
 passed unchanged (TSPLIB distances stay exact); others are scaled so the largest becomes MAX_INTEGER_WEIGHT,
