@@ -16,6 +16,7 @@ NODES = [
     ("cleanbot_dirt.nodes.dirt_map", "DirtMapNode", "dirt_map.yaml"),
     ("cleanbot_slam.nodes.graph_backend", "GraphBackendNode", "graph_backend.yaml"),
     ("cleanbot_coverage.nodes.tour_solver", "TourSolverNode", "tour_solver.yaml"),
+    ("cleanbot_coverage.nodes.coverage_planner", "CoveragePlannerNode", "coverage_planner.yaml"),
     ("cleanbot_slam.nodes.rgbd_frontend", "RgbdFrontendNode", "rgbd_frontend.yaml"),
     ("cleanbot_slam.nodes.bag_player", "BagPlayerNode", "bag_player.yaml"),
 ]

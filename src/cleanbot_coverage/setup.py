@@ -18,6 +18,7 @@ setup(
     entry_points={
         "console_scripts": [
             "tour_solver = cleanbot_coverage.nodes.tour_solver:main",
+            "coverage_planner = cleanbot_coverage.nodes.coverage_planner:main",
         ],
     },
 )

@@ -1,0 +1,14 @@
+# Defaults of the coverage_planner node (cleanbot_coverage).
+/**:
+  ros__parameters:
+    scenario: objects
+    scenario_dir: ""
+    method: curvature_gtsp
+    cost_function: task_time
+    ik_samples: 3
+    seed: 0
+    time_limit_s: 0.0
+    execute: false
+    approach_speed_fraction: 0.5
+    execution_time_scale: 1.001
+    execution_timeout_s: 1800.0

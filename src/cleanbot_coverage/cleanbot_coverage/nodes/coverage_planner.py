@@ -1,0 +1,281 @@
+"""coverage_planner node: plans a sponge path over an object surface for the PR2's right arm (thesis ch. 4).
+
+Action plan_coverage (cleanbot_msgs/PlanCoverage). The goal's cloud (world frame, i.e. the simulator's `map`)
+is planned when it holds points; an empty cloud with an object_name plans that scenario object as the head camera
+sees it. An empty method, cost_function or ik_samples = 0 take the node's defaults. Feedback: the planner's stage
+and progress. Result: the sponge poses (end_effector_path), the timed joint trajectory and the figures of Tables
+4.1/4.2; a goal the planner cannot serve (empty, single-point or all-NaN cloud, no valid patch, nothing reachable,
+unknown object, method or cost function) ends with success = false and the reason in message.
+
+With execute = true the trajectory then runs on arm_controller/execute_trajectory (the simulator's PR2), preceded
+by a joint-space approach from the arm's current /joint_states, and the joint states received meanwhile decide
+which planned patches the sponge face touched (cleanbot_coverage.touch) and whether the sponge ran into the
+object or the scene on the way; the message reports both.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+from cleanbot_msgs.action import ExecuteTrajectory, PlanCoverage
+from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
+from cleanbot_coverage.convert import cloud_to_points, joint_trajectory, plan_to_result
+from cleanbot_coverage.coverage_plan import COST_FUNCTIONS, METHODS, CoveragePlanningError, plan_coverage
+from cleanbot_coverage.euclidean_graph import (SCENARIO_OBJECTS, CollisionScene, GraphParameters, SpongeSweep,
+                                               object_parts, sample_object_cloud)
+from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touched_patches
+from cleanbot_sim.nodes.sim import scenario_search_dirs
+from cleanbot_sim.scenario import load_scenario
+from cleanbot_tools.errors import UserError
+from cleanbot_tools.node_main import run_node
+from cleanbot_tools.parameters import declare
+
+
+class _Cancelled(Exception):
+    pass
+
+
+class CoveragePlannerNode(Node):
+    def __init__(self, **node_options):
+        super().__init__("coverage_planner", **node_options)
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        scenario_name = p("scenario", "objects", "scenario whose PR2 pose, scene and objects are planned for "
+                                                 "(config/scenarios/<name>.yaml or a path)")
+        scenario_dir = p("scenario_dir", "", "extra folder searched for scenarios before the installed ones")
+        self._method = p("method", "curvature_gtsp", f"planner when a goal names none: one of {', '.join(METHODS)}")
+        self._cost_function = p("cost_function", "task_time",
+                                f"cost when a goal names none: one of {', '.join(COST_FUNCTIONS)}")
+        self._ik_samples = p("ik_samples", 3, "IK samples per patch when a goal asks for 0", (1, 1000))
+        self._seed = p("seed", 0, "seed of the planner's random choices (set cover ties, IK restarts)", (0, 2**31 - 1))
+        self._time_limit_s = p("time_limit_s", 0.0, "solver budget per plan in seconds (0: the planner's own)",
+                               (0.0, 3600.0))
+        self._execute = p("execute", False, "run the planned trajectory on arm_controller/execute_trajectory and "
+                                            "report the patches the sponge touched")
+        self._approach_speed_fraction = p("approach_speed_fraction", 0.5, "joint speed of the approach to the "
+                                          "plan's first configuration, as a fraction of the velocity limits",
+                                          (0.01, 1.0))
+        self._time_scale = p("execution_time_scale", 1.001, "executed duration of each planned leg over its planned "
+                             "duration: the planner times legs at the velocity limits, and a little slack keeps "
+                             "the nanosecond rounding of time_from_start from pushing one over", (1.0, 100.0))
+        self._execution_timeout_s = p("execution_timeout_s", 1800.0, "wall seconds to wait for the arm to finish "
+                                      "beyond the trajectory's own duration", (1.0, 86400.0))
+        for name, value, allowed in (("method", self._method, METHODS),
+                                     ("cost_function", self._cost_function, COST_FUNCTIONS)):
+            if value not in allowed:
+                raise UserError(f"parameter '{name}' = '{value}' is not one of {', '.join(allowed)}")
+        try:
+            self._scenario = load_scenario(scenario_name, scenario_search_dirs(scenario_dir))
+        except (OSError, ValueError) as exc:
+            raise UserError(f"parameter 'scenario': {exc}") from None
+        if self._scenario.pr2 is None:
+            raise UserError(f"scenario '{self._scenario.name}' has no PR2 to plan for")
+        setup = self._scenario.pr2
+        self._arm = Pr2RightArm(setup.base_xy_yaw, setup.torso_m)
+        self._viewpoint = self._arm.head_camera_position(setup.head_pan_tilt)
+        self._sweep = SpongeSweep(self._arm, CollisionScene.from_scenario(self._scenario), GraphParameters())
+        self._objects = [name for name in SCENARIO_OBJECTS if self._has_object(name)]
+
+        # One goal at a time: planning takes seconds to minutes and execution owns the arm.
+        self._busy = threading.Lock()
+        self._joint_lock = threading.Lock()
+        self._latest_arm: np.ndarray | None = None
+        self._recorded: list[np.ndarray] | None = None
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 50)
+        self._arm_client = ActionClient(self, ExecuteTrajectory, "arm_controller/execute_trajectory")
+        # The execute callback blocks its thread; the second thread serves joint states and the arm's answers.
+        self.executor_threads = 2
+        self._server = ActionServer(self, PlanCoverage, "plan_coverage", execute_callback=self._on_goal,
+                                    goal_callback=self._on_goal_request, cancel_callback=lambda _h: CancelResponse.ACCEPT,
+                                    callback_group=ReentrantCallbackGroup())
+        self.get_logger().info(f"planning coverage in scenario '{self._scenario.name}' (objects: "
+                               f"{', '.join(self._objects) or 'none'}); default {self._method}/{self._cost_function}, "
+                               f"{self._ik_samples} IK samples; execute {'on' if self._execute else 'off'}")
+
+    def _has_object(self, name: str) -> bool:
+        try:
+            object_parts(self._scenario, name)
+        except ValueError:
+            return False
+        return True
+
+    # --- joint states ---------------------------------------------------------------------------
+    def _on_joint_states(self, msg: JointState) -> None:
+        names = list(msg.name)
+        if not all(n in names for n in self._arm.joint_names) or len(msg.position) != len(names):
+            return
+        q = np.array([msg.position[names.index(n)] for n in self._arm.joint_names], float)
+        with self._joint_lock:
+            self._latest_arm = q
+            if self._recorded is not None:
+                self._recorded.append(q)
+
+    # --- the action -----------------------------------------------------------------------------
+    def _on_goal_request(self, _goal) -> GoalResponse:
+        if self._busy.locked():
+            self.get_logger().warning("rejected a plan_coverage goal: another one is being planned or executed")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_goal(self, goal_handle) -> PlanCoverage.Result:
+        with self._busy:
+            try:
+                return self._serve(goal_handle)
+            except _Cancelled:
+                goal_handle.canceled()
+                self.get_logger().info("plan_coverage goal cancelled")
+                return PlanCoverage.Result(success=False, message="cancelled")
+
+    def _serve(self, goal_handle) -> PlanCoverage.Result:
+        goal = goal_handle.request
+        method = goal.method or self._method
+        cost_function = goal.cost_function or self._cost_function
+        ik_samples = int(goal.ik_samples) or self._ik_samples
+        try:
+            points, what = self._goal_points(goal)
+            if method not in METHODS:
+                raise ValueError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
+            if cost_function not in COST_FUNCTIONS:
+                raise ValueError(f"unknown cost function '{cost_function}' (known: {', '.join(COST_FUNCTIONS)})")
+            plan = plan_coverage(points, method=method, cost_function=cost_function, ik_samples=ik_samples,
+                                 scenario=self._scenario, viewpoint=self._viewpoint, seed=self._seed,
+                                 time_limit_s=self._time_limit_s or None,
+                                 progress=lambda stage, fraction: self._feedback(goal_handle, stage, fraction))
+        except _Cancelled:
+            raise
+        except (CoveragePlanningError, ValueError) as exc:
+            return self._fail(goal_handle, f"cannot plan coverage: {exc}")
+        figures = plan.figures
+        result = plan_to_result(plan, stamp=self.get_clock().now().to_msg())
+        result.message = (f"{method}/{cost_function}, {ik_samples} IK samples, {what}: {figures.patch_count} patches, "
+                          f"{figures.reachable_patch_count} reachable, {figures.planned_patch_count} planned; "
+                          f"task time {figures.task_time_s:.2f} s, effort {figures.effort_rad:.2f} rad, "
+                          f"path {figures.euclidean_distance_m:.3f} m, calculated in {figures.calculation_time_s:.2f} s")
+        self.get_logger().info(result.message)
+        if self._execute:
+            executed, text = self._execute_plan(goal_handle, plan)
+            result.success = executed
+            result.message += f"; {text}"
+            if executed:
+                self.get_logger().info(text)
+            else:
+                self.get_logger().error(text)
+        if result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
+
+    def _goal_points(self, goal) -> tuple[np.ndarray, str]:
+        """The cloud to plan on and a few words saying what it is; ValueError for a goal without one."""
+        points = cloud_to_points(goal.cloud)
+        if len(points):
+            return points, f"cloud of {len(points)} points"
+        if not goal.object_name:
+            raise ValueError("the goal's cloud is empty and it names no object_name "
+                             f"(known in scenario '{self._scenario.name}': {', '.join(self._objects) or 'none'})")
+        points = sample_object_cloud(self._scenario, goal.object_name, self._viewpoint)
+        return points, f"'{goal.object_name}' as the head camera sees it ({len(points)} points)"
+
+    def _feedback(self, goal_handle, stage: str, fraction: float) -> None:
+        if goal_handle.is_cancel_requested:
+            raise _Cancelled()
+        goal_handle.publish_feedback(PlanCoverage.Feedback(stage=stage, progress=float(fraction)))
+
+    def _fail(self, goal_handle, message: str) -> PlanCoverage.Result:
+        self.get_logger().error(message)
+        goal_handle.abort()
+        return PlanCoverage.Result(success=False, message=message)
+
+    # --- execution on the arm -------------------------------------------------------------------
+    def _execute_plan(self, goal_handle, plan) -> tuple[bool, str]:
+        """Run the plan on the arm; (success, what happened incl. the touched patches)."""
+        if not self._arm_client.wait_for_server(timeout_sec=10.0):
+            return False, "not executed: no arm_controller/execute_trajectory action server"
+        deadline = time.monotonic() + 10.0
+        while self._latest_arm is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if self._latest_arm is None:
+            return False, "not executed: no right-arm positions on /joint_states"
+        q = np.asarray(plan.joint_positions, float)
+        with self._joint_lock:
+            start = self._latest_arm.copy()
+            self._recorded = [start]
+        times = self._execution_times(start, q, np.asarray(plan.times_s, float))
+        try:
+            self._feedback(goal_handle, "execution", 0.0)
+            outcome = self._run_on_arm(goal_handle, joint_trajectory(plan.joint_names, times, q), times[-1])
+        finally:
+            with self._joint_lock:
+                recorded, self._recorded = np.array(self._recorded), None
+        if outcome is not None:
+            return False, outcome
+        return True, self._execution_report(plan, recorded)
+
+    def _execution_times(self, start: np.ndarray, q: np.ndarray, plan_times_s: np.ndarray) -> np.ndarray:
+        """The plan's times behind an approach from the current arm positions at approach_speed_fraction of the
+        velocity limits (the simulator's controller takes its first segment from where the arm is)."""
+        delta = np.abs(wrapped_difference(start, q[0]))
+        approach_s = max(0.5, float(np.max(delta / (self._approach_speed_fraction * self._arm.limits.velocity_rad_s))))
+        return approach_s + self._time_scale * (plan_times_s - plan_times_s[0])
+
+    def _run_on_arm(self, goal_handle, trajectory, duration_s: float) -> str | None:
+        """Send the trajectory and wait for its result; None on success, else what went wrong."""
+        answered = threading.Event()
+        goal_future = self._arm_client.send_goal_async(ExecuteTrajectory.Goal(trajectory=trajectory))
+        goal_future.add_done_callback(lambda _f: answered.set())
+        if not answered.wait(10.0) or not goal_future.result().accepted:
+            return "not executed: the arm did not accept the trajectory"
+        arm_goal = goal_future.result()
+        finished = threading.Event()
+        result_future = arm_goal.get_result_async()
+        result_future.add_done_callback(lambda _f: finished.set())
+        deadline = time.monotonic() + duration_s + self._execution_timeout_s
+        while not finished.wait(0.2):
+            if goal_handle.is_cancel_requested:
+                arm_goal.cancel_goal_async()
+                raise _Cancelled()
+            if time.monotonic() > deadline:
+                arm_goal.cancel_goal_async()
+                return f"execution timed out after {duration_s + self._execution_timeout_s:.0f} s"
+        arm_result = result_future.result().result
+        if not arm_result.success:
+            return f"execution failed: {arm_result.message}"
+        return None
+
+    def _execution_report(self, plan, recorded: np.ndarray) -> str:
+        """Touched planned patches and sponge collisions, judged on the motion after the approach."""
+        q0 = np.asarray(plan.joint_positions, float)[0]
+        # The approach ends where the arm first reaches the plan's first configuration (to about one sample's move).
+        near_start = np.flatnonzero(np.abs(wrapped_difference(recorded, q0)).max(axis=1) < 0.05)
+        executed = recorded[near_start[0]:] if len(near_start) else recorded
+        dense = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=0.01)
+        faces = sponge_face_poses(self._arm, dense)
+        order = np.asarray(plan.patch_order, int)
+        planned, first_visit = np.unique(order, return_index=True)
+        # The sponge's z points into the surface at each visit, so the patch normal is minus the tool z there.
+        normals = -np.asarray(plan.tool_poses, float)[first_visit, :3, 2]
+        report = touched_patches(faces, np.asarray(plan.patch_centres, float)[planned], normals)
+        figures = plan.figures
+        hits = [self._sweep.pose_collides(face) for face in faces]
+        colliding = [k for k, names in enumerate(hits) if names]
+        parts = sorted({name for names in hits for name in names})
+        collisions = (f"the sponge collided at {len(colliding)} of {len(faces)} executed poses ({', '.join(parts)})"
+                      if colliding else f"no collision of the sponge in {len(faces)} executed poses")
+        reachable = max(1, figures.reachable_patch_count)
+        return (f"executed {len(recorded)} joint states: sponge touched {report.touched_count} of {len(planned)} "
+                f"planned patches ({100 * report.touched_fraction:.1f}%), {report.touched_count} of "
+                f"{figures.reachable_patch_count} reachable ({100 * report.touched_count / reachable:.1f}%); {collisions}")
+
+
+def main(args=None):
+    return run_node(CoveragePlannerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
