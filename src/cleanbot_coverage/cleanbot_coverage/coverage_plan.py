@@ -1,0 +1,442 @@
+"""Coverage plans over a surface (thesis ch. 4): the planners of Sec. 4.1.3, 4.2 and 4.3 behind one call.
+
+    plan_coverage(points, method=..., cost_function=..., ik_samples=...)   cloud -> patches -> graph -> plan
+    plan_on_graph(graph, arm, method=..., ...)                             the planners on a built graph
+
+Methods (METHODS):
+  euclidean_tsp   Sec. 4.3: a TSP over the patch centres with the graph distance (Euclidean edge lengths, the
+                  graph completed by all-pairs shortest paths); the sponge then points along the travel
+                  direction and the joints come from the layered shortest path over the IK samples (Fig. 4.5),
+                  as the thesis does for this baseline ("in the same way as for the Curvature-GTSP").
+  curvature_gtsp  Sec. 4.2: an E-GTSP whose clusters are the patches and whose nodes are the sponge poses at the
+                  ends of the patch's edges (x along the edge), with the Eq. 4.6 cost between poses of adjacent
+                  patches; then the layered shortest path over the IK samples of each pose along that order.
+  joint_gtsp      Sec. 4.1.3: an E-GTSP whose clusters are the patches and whose nodes are the IK samples of every
+                  edge-end pose, with the Eq. 4.2 or 4.3 cost between samples of adjacent patches (Eq. 4.4).
+In all three the costs between non-adjacent nodes are infinite (Eq. 4.4) and the graph is completed by all-pairs
+shortest paths (Sec. 4.1.3, Floyd-Warshall there, Dijkstra from every node here: same distances, sparse graph); a
+tour leg that takes such a shortcut is expanded back into the path through the intermediate patches, so the sponge
+moves only along collision-checked edges.
+
+Choices the thesis leaves open:
+- Components: the largest connected component of the reachable patches is planned (planned_patch_count says how
+  many patches that is). The graph's components are joined by no checked edge, so moving between them needs a
+  transfer through free space that this surface planner does not model.
+- Open paths: the sponge has no reason to return to where it started, so every tour is an open path (closed=False
+  in the solver layer); the Fig. 4.5 source is free (any first IK sample) and the sink costs nothing.
+- IK samples are computed once per patch at its reference tangent (null-space samples of Pr2RightArm) and turned
+  to each travel direction by the wrist roll (Pr2RightArm.rotate_about_tool_z), which for the PR2 is exactly the
+  rotation about the sponge's normal; a patch whose sampling finds nothing keeps the graph's own IK solution.
+- Eq. 4.1 wraps only the continuous joints (see joint_costs); the joint trajectory is unwrapped on those joints so
+  that interpolating between consecutive rows moves the short way, and times_s gives each leg the Eq. 4.3 time
+  at the URDF velocity limits.
+
+calculation_time_s is the thesis's "time needed for solving for a coverage path given the Euclidean graph": IK
+sampling, cost construction, solving and the trajectory, not the patches and graph.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import shortest_path
+
+from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose
+from cleanbot_coverage.euclidean_graph import CollisionScene, EuclideanGraph, build_euclidean_graph
+from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, curvature_cost, effort, joint_cost, task_time
+from cleanbot_coverage.surface_patches import surface_patches
+from cleanbot_coverage.tsp import solve_gtsp, solve_tsp
+
+METHODS = ("euclidean_tsp", "joint_gtsp", "curvature_gtsp")
+STAGES = ("patches", "graph", "inverse_kinematics", "solving", "trajectory")
+DEFAULT_SCENARIO = "objects"
+# csgraph drops explicit zeros of a sparse matrix as "no edge": costs are floored at this so every edge stays one.
+_SMALLEST_EDGE_COST = 1e-12
+
+Progress = Callable[[str, float], None]
+
+
+class CoveragePlanningError(ValueError):
+    """A cloud or request no coverage plan can be made from; the message says what was wrong."""
+
+
+@dataclass
+class CoverageFigures:
+    """The figures of Tables 4.1/4.2 for one plan. Distances, times and effort are those of the planned path."""
+    euclidean_distance_m: float
+    task_time_s: float
+    effort_rad: float
+    calculation_time_s: float
+    patch_count: int
+    reachable_patch_count: int
+    planned_patch_count: int
+
+
+@dataclass
+class CoveragePlan:
+    method: str
+    cost_function: str
+    ik_samples: int
+    patch_order: list[int]                 # patch indices in visiting order (with repeats where the path passes through)
+    patch_centres: np.ndarray              # (P, 3) all patches, world frame
+    tool_poses: np.ndarray                 # (N, 4, 4) sponge poses along the path, world frame
+    joint_names: tuple[str, ...]           # the 7 right-arm joints
+    joint_positions: np.ndarray            # (N, 7)
+    times_s: np.ndarray                    # (N,) from 0, increasing, respecting the URDF velocity limits
+    figures: CoverageFigures
+
+
+# --- entry points ---------------------------------------------------------------------------------------------
+def default_scenario():
+    """The simulator's "objects" scenario (config/scenarios/objects.yaml), from the source tree or the installed
+    cleanbot_sim share folder."""
+    from cleanbot_sim.scenario import load_scenario
+
+    folders = [parent / "config" / "scenarios" for parent in Path(__file__).resolve().parents]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        folders.append(Path(get_package_share_directory("cleanbot_sim")) / "scenarios")
+    except Exception:   # no ROS environment (plain pytest on the sources): the source tree is enough
+        pass
+    return load_scenario(DEFAULT_SCENARIO, [f for f in folders if f.is_dir()])
+
+
+def arm_for_scenario(scenario) -> Pr2RightArm:
+    setup = scenario.pr2
+    return Pr2RightArm(setup.base_xy_yaw, setup.torso_m)
+
+
+def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task_time", ik_samples: int = 3,
+                  scenario=None, viewpoint=None, seed: int = 0, time_limit_s: float | None = None,
+                  progress: Progress | None = None) -> CoveragePlan:
+    """A coverage plan of the cloud (N x 3, world frame) for the PR2 right arm of the scenario (default: the
+    simulator's "objects" scenario), seen from viewpoint (default: the PR2 head camera).
+
+    seed drives the set cover's tie-breaking, the IK restarts and sampling, and the solver. time_limit_s bounds the
+    tour solver. progress(stage, fraction) is called with the stages of STAGES. CoveragePlanningError on a cloud
+    or request no plan can be made from."""
+    _check_request(method, cost_function, ik_samples)
+    points = _check_cloud(points)
+    report = _reporter(progress)
+    scenario = default_scenario() if scenario is None else scenario
+    arm = arm_for_scenario(scenario)
+    if viewpoint is None:
+        viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
+    rng = np.random.default_rng(seed)
+    report("patches", 0.0)
+    try:
+        patches = surface_patches(points, viewpoint, rng=rng)
+    except ValueError as error:
+        raise CoveragePlanningError(str(error)) from error
+    report("patches", 1.0)
+    report("graph", 0.0)
+    graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=rng)
+    report("graph", 1.0)
+    return plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=ik_samples, seed=seed,
+                         time_limit_s=time_limit_s, progress=progress)
+
+
+def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_function: str = "task_time",
+                  ik_samples: int = 3, seed: int = 0, time_limit_s: float | None = None,
+                  progress: Progress | None = None, beta: float = DEFAULT_BETA,
+                  patch_samples: Mapping[int, np.ndarray] | None = None,
+                  sampling_time_s: float = 0.0) -> CoveragePlan:
+    """The planner `method` on a built Euclidean graph (largest component). patch_samples: IK samples per patch
+    computed beforehand (component_ik_samples, the same for every method on one graph in the benchmark); their
+    sampling_time_s is then counted in the calculation time."""
+    _check_request(method, cost_function, ik_samples)
+    report = _reporter(progress)
+    if not graph.reachable.any():
+        raise CoveragePlanningError(f"none of the {len(graph.reachable)} surface patches is reachable by the right "
+                                    f"arm from the robot's base pose")
+    started = time.perf_counter()
+    component = graph.components[0]
+    report("inverse_kinematics", 0.0)
+    if patch_samples is None:
+        patch_samples = component_ik_samples(graph, arm, component, ik_samples, np.random.default_rng(seed),
+                                             lambda f: report("inverse_kinematics", f))
+    else:
+        started -= sampling_time_s
+    report("inverse_kinematics", 1.0)
+    report("solving", 0.0)
+    velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
+
+    def cost(a, b):
+        return joint_cost(cost_function, a, b, velocity, continuous)
+
+    if len(component) == 1:
+        patch = int(component[0])
+        poses = [(patch, graph.reference_tangents[patch])]
+        joints = patch_samples[patch][:1]
+    elif method == "euclidean_tsp":
+        patch_path = euclidean_tsp_path(graph, component, seed, time_limit_s)
+        poses = travel_poses(graph, patch_path)
+    else:
+        nodes = EdgeEndPoses.of(graph, component)
+        if method == "curvature_gtsp":
+            poses = curvature_gtsp_path(graph, nodes, beta, seed, time_limit_s)
+        else:
+            poses, joints = joint_gtsp_path(graph, arm, nodes, patch_samples, cost, seed, time_limit_s)
+    report("solving", 1.0)
+    report("trajectory", 0.0)
+    if method != "joint_gtsp" and len(component) > 1:
+        layers = [arm.rotate_about_tool_z(patch_samples[p], graph.yaw_of(p, d)) for p, d in poses]
+        joints = np.array([layers[k][i] for k, i in enumerate(layered_shortest_path(layers, cost))])
+    plan = _assemble(graph, arm, method, cost_function, ik_samples, poses, np.asarray(joints), component)
+    plan.figures.calculation_time_s = time.perf_counter() - started
+    report("trajectory", 1.0)
+    return plan
+
+
+# --- IK samples -------------------------------------------------------------------------------------------------
+def component_ik_samples(graph: EuclideanGraph, arm: Pr2RightArm, patches, count: int, rng: np.random.Generator,
+                         progress: Callable[[float], None] | None = None) -> dict[int, np.ndarray]:
+    """Up to `count` null-space IK samples ((k, 7), 1 <= k <= count) of each patch at its reference tangent:
+    'centred' below 10 samples and 'uniform' from 10 on, as in the thesis (Sec. 4.4). A patch where sampling finds
+    none keeps the graph's IK solution."""
+    placement = "centred" if count < 10 else "uniform"
+    samples = {}
+    for index, patch in enumerate(patches):
+        patch = int(patch)
+        found = arm.null_space_samples(graph.tool_pose(patch), count, rng, seed=graph.joint_solutions[patch],
+                                       placement=placement)
+        samples[patch] = found if len(found) else graph.joint_solutions[patch][None, :]
+        if progress is not None and (index % 16 == 0 or index == len(patches) - 1):
+            progress((index + 1) / len(patches))
+    return samples
+
+
+# --- Sec. 4.3: Euclidean TSP --------------------------------------------------------------------------------------
+def euclidean_tsp_path(graph: EuclideanGraph, component, seed: int, time_limit_s: float | None) -> list[int]:
+    """Patch indices along the open TSP path over the component's patch centres, shortcuts expanded."""
+    component = np.asarray(component, int)
+    local = {int(p): i for i, p in enumerate(component)}
+    rows, cols, weights = [], [], []
+    for (i, j), length in zip(graph.edges, graph.edge_lengths_m):
+        if int(i) in local and int(j) in local:
+            rows += [local[int(i)], local[int(j)]]
+            cols += [local[int(j)], local[int(i)]]
+            weights += [max(length, _SMALLEST_EDGE_COST)] * 2
+    distances, predecessors = _all_pairs(rows, cols, weights, len(component))
+    tour = solve_tsp(distances, closed=False, time_limit_s=time_limit_s, seed=seed)
+    return [int(component[v]) for v in _expand(tour.order, predecessors)]
+
+
+def travel_poses(graph: EuclideanGraph, patch_path: list[int]) -> list[tuple[int, np.ndarray]]:
+    """(patch, travel direction) along a patch path: towards the next patch, the last one keeps its arrival
+    direction (Sec. 4.3: "after the tour construction, we compute the end effector orientation")."""
+    centres = graph.patches.centres
+    poses = []
+    for k, patch in enumerate(patch_path):
+        if k + 1 < len(patch_path):
+            direction = centres[patch_path[k + 1]] - centres[patch]
+        else:
+            direction = centres[patch] - centres[patch_path[k - 1]]
+        if not _is_travel_direction(graph, patch, direction):
+            direction = poses[-1][1] if poses else graph.reference_tangents[patch]
+        if not _is_travel_direction(graph, patch, direction):
+            direction = graph.reference_tangents[patch]
+        poses.append((patch, direction))
+    return poses
+
+
+def _is_travel_direction(graph: EuclideanGraph, patch: int, direction: np.ndarray) -> bool:
+    normal = graph.patches.normals[patch]
+    tangential = direction - (direction @ normal) * normal
+    return bool(np.linalg.norm(tangential) > 1e-9 * max(1.0, np.linalg.norm(direction)))
+
+
+# --- the GTSP graphs: sponge poses at the ends of the Euclidean edges ----------------------------------------------
+@dataclass(frozen=True)
+class EdgeEndPoses:
+    """The nodes of the Curvature-GTSP (Sec. 4.2, Fig. 4.3c): for every edge {i, j} of the component, the sponge on
+    patch i with x towards j, and on j with x towards i. patch[k], direction[k], rotation[k] (3x3, world) describe
+    node k; clusters[c] holds the nodes of the component's c-th patch."""
+    patch: np.ndarray
+    direction: np.ndarray
+    rotation: np.ndarray
+    clusters: list[np.ndarray]
+    edges: np.ndarray          # the component's Euclidean edges (E x 2 patch indices)
+
+    @staticmethod
+    def of(graph: EuclideanGraph, component) -> "EdgeEndPoses":
+        members = set(int(p) for p in component)
+        edges = np.array([e for e in graph.edges if int(e[0]) in members and int(e[1]) in members], int).reshape(-1, 2)
+        patch, direction, rotation = [], [], []
+        centres = graph.patches.centres
+        for i, j in edges:
+            for here, there in ((i, j), (j, i)):
+                travel = centres[there] - centres[here]
+                patch.append(int(here))
+                direction.append(travel)
+                rotation.append(graph.tool_pose(int(here), travel)[:3, :3])
+        patch = np.array(patch, int)
+        clusters = [np.flatnonzero(patch == p) for p in component if np.any(patch == p)]
+        return EdgeEndPoses(patch, np.array(direction).reshape(-1, 3), np.array(rotation).reshape(-1, 3, 3),
+                            clusters, edges)
+
+    def by_patch(self) -> dict[int, np.ndarray]:
+        return {int(self.patch[c[0]]): c for c in self.clusters}
+
+
+def curvature_gtsp_path(graph: EuclideanGraph, nodes: EdgeEndPoses, beta: float, seed: int,
+                        time_limit_s: float | None) -> list[tuple[int, np.ndarray]]:
+    """Sec. 4.2, first step: the E-GTSP over the edge-end poses with the Eq. 4.6 cost between poses of adjacent
+    patches (infinite otherwise, Eq. 4.4, then completed by shortest paths); the poses along its open path."""
+    by_patch = nodes.by_patch()
+    centres = graph.patches.centres
+    rows, cols, weights = [], [], []
+    for i, j in nodes.edges:
+        a, b = by_patch[int(i)], by_patch[int(j)]
+        d = curvature_cost(centres[i], nodes.rotation[a][:, None], centres[j], nodes.rotation[b][None, :], beta)
+        d = np.maximum(d, _SMALLEST_EDGE_COST)
+        aa, bb = np.meshgrid(a, b, indexing="ij")
+        rows += [aa.ravel(), bb.ravel()]
+        cols += [bb.ravel(), aa.ravel()]
+        weights += [d.ravel(), d.ravel()]   # Eq. 4.6 is symmetric
+    distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
+                                         len(nodes.patch))
+    tour = solve_gtsp(distances, [list(c) for c in nodes.clusters], closed=False, time_limit_s=time_limit_s,
+                      seed=seed)
+    return [(int(nodes.patch[k]), nodes.direction[k]) for k in _expand(tour.order, predecessors)]
+
+
+def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses,
+                    patch_samples: Mapping[int, np.ndarray], cost: Callable, seed: int,
+                    time_limit_s: float | None) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
+    """Sec. 4.1.3: the E-GTSP whose nodes are the IK samples of every edge-end pose (clusters: patches) with the
+    joint cost (Eq. 4.2 or 4.3) between samples of adjacent patches (Eq. 4.4); poses and joints along its path."""
+    configuration, pose_of = [], []
+    for k in range(len(nodes.patch)):
+        patch = int(nodes.patch[k])
+        turned = arm.rotate_about_tool_z(patch_samples[patch], graph.yaw_of(patch, nodes.direction[k]))
+        configuration.append(turned)
+        pose_of += [k] * len(turned)
+    configuration = np.vstack(configuration)
+    pose_of = np.array(pose_of, int)
+    samples_of_pose = [np.flatnonzero(pose_of == k) for k in range(len(nodes.patch))]
+    by_patch = nodes.by_patch()
+    samples_of_patch = {p: np.concatenate([samples_of_pose[k] for k in poses]) for p, poses in by_patch.items()}
+    rows, cols, weights = [], [], []
+    for i, j in nodes.edges:
+        a, b = samples_of_patch[int(i)], samples_of_patch[int(j)]
+        d = np.maximum(cost(configuration[a][:, None], configuration[b][None, :]), _SMALLEST_EDGE_COST)
+        aa, bb = np.meshgrid(a, b, indexing="ij")
+        rows += [aa.ravel(), bb.ravel()]
+        cols += [bb.ravel(), aa.ravel()]
+        weights += [d.ravel(), d.ravel()]   # Eqs. 4.2 and 4.3 are symmetric
+    distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
+                                         len(configuration))
+    clusters = [list(samples_of_patch[int(nodes.patch[c[0]])]) for c in nodes.clusters]
+    tour = solve_gtsp(distances, clusters, closed=False, time_limit_s=time_limit_s, seed=seed)
+    path = _expand(tour.order, predecessors)
+    poses = [(int(nodes.patch[pose_of[v]]), nodes.direction[pose_of[v]]) for v in path]
+    return poses, configuration[path]
+
+
+# --- Sec. 4.2, second step: the layered source-to-sink graph of Fig. 4.5 ------------------------------------------
+def layered_shortest_path(layers: list[np.ndarray], cost: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                          start_configuration: np.ndarray | None = None) -> list[int]:
+    """The index of one configuration per layer minimising the summed cost between consecutive layers (Fig. 4.5).
+
+    Every node of layer l is joined forward to every node of layer l + 1; the source is start_configuration (the
+    arm's current joints; None: a free start) and the sink is joined to the last layer at no cost. The graph is a
+    DAG in layers, so dynamic programming over the layers gives the same path as the thesis's Dijkstra, in
+    O(L m^2)."""
+    if not layers or any(len(layer) == 0 for layer in layers):
+        raise ValueError("every layer needs at least one configuration")
+    if start_configuration is None:
+        best = np.zeros(len(layers[0]))
+    else:
+        best = np.asarray(cost(np.asarray(start_configuration)[None, :], layers[0]), float).reshape(-1)
+    back = []
+    for previous, layer in zip(layers, layers[1:]):
+        total = best[:, None] + cost(previous[:, None], layer[None, :])
+        back.append(np.argmin(total, axis=0))
+        best = total[back[-1], np.arange(len(layer))]
+    choice = [int(np.argmin(best))]
+    for pointers in reversed(back):
+        choice.append(int(pointers[choice[-1]]))
+    return choice[::-1]
+
+
+# --- shared helpers ------------------------------------------------------------------------------------------
+def _all_pairs(rows, cols, weights, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 4.4 completed: shortest-path distances between all nodes (infinite cost = no edge) and predecessors."""
+    matrix = coo_matrix((np.asarray(weights, float), (np.asarray(rows, int), np.asarray(cols, int))),
+                        shape=(size, size)).tocsr()
+    distances, predecessors = shortest_path(matrix, method="D", directed=True, return_predecessors=True)
+    if not np.isfinite(distances).all():
+        raise CoveragePlanningError("the patch graph of the planned component is not connected")
+    return distances, predecessors
+
+
+def _expand(order, predecessors: np.ndarray) -> list[int]:
+    """The tour's nodes with every leg replaced by its shortest path (the shortcuts of the completed graph)."""
+    order = [int(v) for v in order]
+    path = order[:1]
+    for a, b in zip(order, order[1:]):
+        leg = [b]
+        while leg[-1] != a:
+            leg.append(int(predecessors[a, leg[-1]]))
+        path.extend(reversed(leg[:-1]))
+    return path
+
+
+def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, method: str, cost_function: str, ik_samples: int,
+              poses: list[tuple[int, np.ndarray]], joints: np.ndarray, component) -> CoveragePlan:
+    """Tool poses, unwrapped joints, Eq. 4.3 timing and the figures of Tables 4.1/4.2 for a path of poses."""
+    continuous, velocity = arm.limits.continuous, arm.limits.velocity_rad_s
+    keep = [0] + [k for k in range(1, len(joints)) if not np.allclose(joints[k], joints[k - 1], atol=1e-12)]
+    poses, joints = [poses[k] for k in keep], np.array(joints[keep], float)
+    joints[:, continuous] = np.unwrap(joints[:, continuous], axis=0)
+    legs_s = task_time(joints[:-1], joints[1:], velocity, continuous) if len(joints) > 1 else np.empty(0)
+    legs_rad = effort(joints[:-1], joints[1:], continuous) if len(joints) > 1 else np.empty(0)
+    centres = graph.patches.centres
+    patch_order = [p for p, _ in poses]
+    distance = float(np.linalg.norm(np.diff(centres[patch_order], axis=0), axis=1).sum())
+    tool_poses = np.array([surface_tool_pose(centres[p], graph.patches.normals[p], d) for p, d in poses])
+    figures = CoverageFigures(euclidean_distance_m=distance, task_time_s=float(legs_s.sum()),
+                              effort_rad=float(legs_rad.sum()), calculation_time_s=0.0,
+                              patch_count=len(graph.reachable), reachable_patch_count=int(graph.reachable.sum()),
+                              planned_patch_count=len(component))
+    return CoveragePlan(method=method, cost_function=cost_function, ik_samples=ik_samples, patch_order=patch_order,
+                        patch_centres=centres.copy(), tool_poses=tool_poses.reshape(-1, 4, 4),
+                        joint_names=tuple(arm.limits.names), joint_positions=joints,
+                        times_s=np.concatenate([[0.0], np.cumsum(legs_s)]), figures=figures)
+
+
+def _check_request(method: str, cost_function: str, ik_samples: int) -> None:
+    if method not in METHODS:
+        raise CoveragePlanningError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
+    if cost_function not in COST_FUNCTIONS:
+        raise CoveragePlanningError(f"unknown cost function '{cost_function}' (known: {', '.join(COST_FUNCTIONS)})")
+    if isinstance(ik_samples, bool) or not isinstance(ik_samples, (int, np.integer)) or ik_samples < 1:
+        raise CoveragePlanningError(f"ik_samples must be a whole number of at least 1, got {ik_samples!r}")
+
+
+def _check_cloud(points) -> np.ndarray:
+    try:
+        points = np.asarray(points, float)
+    except (TypeError, ValueError) as error:
+        raise CoveragePlanningError(f"the cloud is not an array of numbers: {error}") from error
+    if points.size == 0:
+        raise CoveragePlanningError("the cloud is empty")
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise CoveragePlanningError(f"the cloud must be N x 3 points, got shape {points.shape}")
+    finite = np.isfinite(points).all(axis=1)
+    if not finite.any():
+        raise CoveragePlanningError(f"all {len(points)} points of the cloud are NaN or infinite")
+    if finite.sum() < 2:
+        raise CoveragePlanningError("the cloud has a single valid point: no surface to cover")
+    return points
+
+
+def _reporter(progress: Progress | None) -> Progress:
+    if progress is None:
+        return lambda stage, fraction: None
+    return lambda stage, fraction: progress(stage, float(min(1.0, max(0.0, fraction))))
