@@ -137,11 +137,11 @@ class CoveragePlannerNode(Node):
         cost_function = goal.cost_function or self._cost_function
         ik_samples = int(goal.ik_samples) or self._ik_samples
         try:
-            points, what = self._goal_points(goal)
             if method not in METHODS:
                 raise ValueError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
             if cost_function not in COST_FUNCTIONS:
                 raise ValueError(f"unknown cost function '{cost_function}' (known: {', '.join(COST_FUNCTIONS)})")
+            points, what = self._goal_points(goal)
             plan = plan_coverage(points, method=method, cost_function=cost_function, ik_samples=ik_samples,
                                  scenario=self._scenario, viewpoint=self._viewpoint, seed=self._seed,
                                  time_limit_s=self._time_limit_s or None,

@@ -1,0 +1,101 @@
+"""The coverage_planner node over its action: a Curvature-GTSP plan of the chair executed on the simulator's PR2
+touches the planned patches without the sponge running into anything, and bad goals get a clear answer."""
+import re
+
+import numpy as np
+from cleanbot_msgs.action import PlanCoverage
+from rclpy.action import ActionClient
+from sensor_msgs.msg import JointState
+
+from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
+from cleanbot_coverage.convert import points_to_cloud, pose_to_matrix, trajectory_arrays
+from cleanbot_coverage.euclidean_graph import CollisionScene, GraphParameters, SpongeSweep
+from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touched_patches
+from cleanbot_sim.scenario import load_scenario
+from helpers import CONFIG
+
+
+def _start_planner(ros_graph, **params):
+    return ros_graph.start_node("cleanbot_coverage", "coverage_planner", params_file=CONFIG / "coverage_planner.yaml",
+                                params=params)
+
+
+def _plan(ros_graph, client, goal: PlanCoverage.Goal, timeout_s: float, feedback: list | None = None):
+    ros_graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the plan_coverage action server")
+    sent = client.send_goal_async(goal, feedback_callback=(feedback.append if feedback is not None else None))
+    ros_graph.wait_for(sent.done, 10, "the plan_coverage goal to be answered")
+    assert sent.result().accepted
+    result = sent.result().get_result_async()
+    ros_graph.wait_for(result.done, timeout_s, "the plan_coverage result")
+    return result.result().result
+
+
+def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_the_planned_patches(ros_graph):
+    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
+                         params={"scenario": "objects", "real_time_factor": 2.0})
+    _start_planner(ros_graph, execute=True, use_sim_time=True)
+    node = ros_graph.context.node("coverage_probe")
+    states, feedback = [], []
+    node.create_subscription(JointState, "/joint_states", states.append, 200)
+    client = ActionClient(node, PlanCoverage, "/plan_coverage")
+    ros_graph.wait_for(lambda: states, 60, "joint states of the PR2")
+
+    result = _plan(ros_graph, client, PlanCoverage.Goal(object_name="chair", method="curvature_gtsp",
+                                                        cost_function="task_time", ik_samples=3), 600, feedback)
+    assert result.success, result.message
+    assert {f.feedback.stage for f in feedback} >= {"patches", "graph", "solving", "execution"}
+    figures = result.figures
+    assert 0 < figures.reachable_patch_count <= figures.patch_count and figures.task_time_s > 0
+
+    # The node's own count of the touched planned patches, and its collision verdict.
+    touched = re.search(r"sponge touched (\d+) of (\d+) planned patches", result.message)
+    assert touched, result.message
+    assert int(touched.group(1)) >= 0.95 * int(touched.group(2)), result.message
+    assert "no collision of the sponge" in result.message, result.message
+
+    # The same, measured here from the joint states the simulator published: every planned sponge pose sits on its
+    # patch's centre, with z into the surface.
+    scenario = load_scenario("objects", [CONFIG / "scenarios"])
+    arm = Pr2RightArm(scenario.pr2.base_xy_yaw, scenario.pr2.torso_m)
+    names, _, planned_q = trajectory_arrays(result.joint_trajectory)
+    assert names == list(arm.joint_names)
+    recorded = np.array([[s.position[list(s.name).index(n)] for n in names] for s in states])
+    arrived = np.flatnonzero(np.abs(wrapped_difference(recorded, planned_q[0])).max(axis=1) < 0.05)
+    assert len(arrived), "the arm never reached the plan's first configuration"
+    executed = recorded[arrived[0]:]
+    assert np.abs(wrapped_difference(executed[-1], planned_q[-1])).max() < 1e-3, "the arm did not finish the plan"
+    faces = sponge_face_poses(arm, densify_joint_path(executed, arm.limits.continuous, 0.01))
+    targets = np.array([pose_to_matrix(p) for p in result.end_effector_path.poses])
+    centres, index = np.unique(np.round(targets[:, :3, 3], 6), axis=0, return_index=True)
+    report = touched_patches(faces, centres, -targets[index, :3, 2])
+    assert report.touched_count == int(touched.group(2)), "one end-effector pose per planned patch"
+    assert report.touched_fraction >= 0.95, f"{report.touched_count} of {len(centres)} planned patches touched"
+    sweep = SpongeSweep(arm, CollisionScene.from_scenario(scenario), GraphParameters())
+    hits = {name for face in faces for name in sweep.pose_collides(face)}
+    assert not hits, f"the executed sponge ran into {sorted(hits)}"
+
+
+def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph):
+    planner = _start_planner(ros_graph)
+    node = ros_graph.context.node("coverage_probe")
+    client = ActionClient(node, PlanCoverage, "/plan_coverage")
+    rng = np.random.default_rng(0)
+    grid = np.stack(np.meshgrid(np.arange(0, 0.2, 0.01), np.arange(0, 0.2, 0.01)), -1).reshape(-1, 2)
+    far_plane = np.column_stack([grid[:, 0] + 3.0, grid[:, 1], np.full(len(grid), 0.5)])   # beyond the arm
+    scattered = rng.uniform([0.4, -0.6, 0.4], [1.4, 0.4, 1.4], (60, 3))   # no 3 cm neighbourhood holds 5 points
+    goals = [
+        (PlanCoverage.Goal(), "cloud is empty and it names no object_name"),
+        (PlanCoverage.Goal(cloud=points_to_cloud([[0.6, -0.4, 0.55]])), "single valid point"),
+        (PlanCoverage.Goal(cloud=points_to_cloud(np.full((50, 3), np.nan))), "NaN"),
+        (PlanCoverage.Goal(cloud=points_to_cloud(scattered)), "no valid patch"),
+        (PlanCoverage.Goal(cloud=points_to_cloud(far_plane)), "reachable"),
+        (PlanCoverage.Goal(object_name="sofa"), "no object 'sofa' (known: "),
+        (PlanCoverage.Goal(object_name="chair", method="dijkstra"), "unknown method 'dijkstra'"),
+        (PlanCoverage.Goal(object_name="chair", cost_function="distance"), "unknown cost function 'distance'"),
+    ]
+    for goal, expected in goals:
+        result = _plan(ros_graph, client, goal, 120)
+        assert not result.success, expected
+        assert expected in result.message, result.message
+        assert planner.is_running()
+    assert "chair" in _plan(ros_graph, client, PlanCoverage.Goal(object_name="sofa"), 60).message
