@@ -16,4 +16,5 @@
     cloud_period_s: 2.0
     pose_stamp_tolerance_s: 0.002
     map_frame: map
+    export_on_exit_dir: ""
     max_stamp_difference_s: 0.02

@@ -11,6 +11,6 @@ export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42}
 export ROS_LOG_DIR=${ROS_LOG_DIR:-$ROOT/results/main/ros_log}
 # 1. the simulator: the vacuum robot drives through the apartment while dirt_map learns from its dirt sensor
 "$ROOT/cleanbot" launch "$ROOT/config/graphs/main.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"
-# 2. SLAM on the sample bag, scored against its ground truth
-"$ROOT/cleanbot" launch "$ROOT/config/graphs/main_slam.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"
+# 2. SLAM on the sample bag, scored against its ground truth; map_builder writes its maps while stopping
+"$ROOT/cleanbot" launch "$ROOT/config/graphs/main_slam.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}" --stop-timeout 120
 echo "main job done; results in $ROOT/results/main/"

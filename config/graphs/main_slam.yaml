@@ -1,22 +1,30 @@
 description: >-
-  cleanbot main job, SLAM part: the sample bag bags/sim_apartment (60 simulated TUM-layout frames) replayed in
-  lock-step through rgbd_frontend and graph_backend; at the end the optimised trajectory is written and scored
-  against the bag's ground truth (thesis ch. 3).
+  cleanbot main job, SLAM part: the sample bag bags/sim_apartment (60 simulated TUM-layout frames with wheel
+  odometry on /pose) replayed in lock-step through rgbd_frontend (visual + odometry edges), graph_backend (online,
+  iSAM2) and map_builder; at the end the trajectory is written and scored against the bag's ground truth, and the
+  maps (point cloud, OctoMap, TSDF mesh, occupancy grid) are written to results/main/sim_apartment_maps (thesis ch. 3).
 nodes:
   - name: graph_backend
     package: cleanbot_slam
     executable: graph_backend
     parameters:
       - ../graph_backend.yaml
-      - robust_kernel: huber
+      - mode: online
+        robust_kernel: huber
         kernel_parameter: 1.0
         save_trajectory_on_exit: results/main/sim_apartment_trajectory.txt
         ground_truth: bags/sim_apartment/groundtruth.txt
+  - name: map_builder
+    package: cleanbot_slam
+    executable: map_builder
+    parameters: [../map_builder.yaml, {export_on_exit_dir: results/main/sim_apartment_maps, cloud_period_s: 0.0}]
   - name: rgbd_frontend
     package: cleanbot_slam
     executable: rgbd_frontend
     parameters: [../rgbd_frontend.yaml]
+    remappings: {odom: /pose}   # the TUM robot sequences carry wheel odometry on /pose
   - name: bag_player
     package: cleanbot_slam
     executable: bag_player
-    parameters: [../bag_player.yaml, {source: bags/sim_apartment/sim_apartment.bag, lock_step: true}]
+    parameters: [../bag_player.yaml, {source: bags/sim_apartment/sim_apartment.bag, lock_step: true,
+                                      wait_for_subscribers: 2}]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -71,27 +72,19 @@ def record(args: argparse.Namespace, out=sys.stderr) -> dict:
     frames = sim.config.frames
     output = Path(args.output)
     bag_path = output / f"{args.name}.bag"
-    period = 1.0 / args.camera_rate
     stamps, truth = [], []
-    next_frame, waypoint, began = 0.0, 0, time.perf_counter()
+    began = time.perf_counter()
     with TumBagWriter(bag_path, args.compression) as bag, tqdm(total=args.frames, desc="frames", file=out) as bar:
-        while bag.counts.get("/camera/rgb/image_color", 0) < args.frames:
-            if waypoint < len(args.waypoints):
-                v, w, reached = follow_command(sim.pose, args.waypoints[waypoint], gains)
-                waypoint += reached
-                sim.set_command(v, w)
-            sim.step()
-            t = args.start_time + sim.time_s
+        for step in drive_along(sim, args.waypoints, gains, args.camera_rate, args.frames):
+            t = args.start_time + step.time_s
             stamps.append(t)
-            truth.append(sim.camera_pose())
+            truth.append(step.camera_pose)
             bag.write_odometry(t, sim.odom_pose, sim.velocity, frames.odom, frames.base)
-            if sim.time_s + 1e-9 >= next_frame:
-                next_frame += period
-                rgb, depth = sim.render()
-                bag.write_transforms(t, [Transform(frames.odom, frames.base, _planar(sim.odom_pose)),
+            if step.rgb is not None:
+                bag.write_transforms(t, [Transform(frames.odom, frames.base, planar_pose(sim.odom_pose)),
                                          Transform(frames.base, frames.camera_link, frames.base_from_camera_link()),
                                          Transform(frames.camera_link, frames.optical, frames.camera_link_from_optical())])
-                bag.write_frame(t, rgb, depth, intrinsics, frames.optical)
+                bag.write_frame(t, step.rgb, step.depth, intrinsics, frames.optical)
                 bar.update(1)
     write_tum_trajectory(output / "groundtruth.txt", stamps, truth)
     sim.close()
@@ -101,12 +94,43 @@ def record(args: argparse.Namespace, out=sys.stderr) -> dict:
     return summary
 
 
-def _planar(pose) -> np.ndarray:
+def planar_pose(pose) -> np.ndarray:
+    """(x, y, yaw) on the floor -> 4x4."""
     x, y, yaw = pose
     matrix = np.eye(4)
     matrix[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
     matrix[:2, 3] = (x, y)
     return matrix
+
+
+@dataclass
+class DriveStep:
+    time_s: float
+    camera_pose: np.ndarray        # true pose of the optical frame in the map
+    odom_pose: tuple               # (x, y, yaw) of base_link in odom, with the odometry noise
+    rgb: np.ndarray | None = None  # set on the steps a frame is due
+    depth: np.ndarray | None = None
+
+
+def drive_along(sim: VacuumSimulation, waypoints, gains: FollowerGains, camera_rate_hz: float, frames: int):
+    """Drive the simulated robot through the waypoints, yielding every simulation step and a camera frame at
+    camera_rate_hz, until `frames` frames are taken (the robot stops at the last waypoint and keeps filming).
+    The one drive loop of the recorder and the robot-SLAM benchmark."""
+    period, next_frame, waypoint, taken = 1.0 / camera_rate_hz, 0.0, 0, 0
+    while taken < frames:
+        if waypoint < len(waypoints):
+            v, w, reached = follow_command(sim.pose, waypoints[waypoint], gains)
+            waypoint += reached
+            sim.set_command(v, w)
+        else:
+            sim.set_command(0.0, 0.0)
+        sim.step()
+        step = DriveStep(sim.time_s, sim.camera_pose(), tuple(sim.odom_pose))
+        if sim.time_s + 1e-9 >= next_frame:
+            next_frame += period
+            step.rgb, step.depth = sim.render()
+            taken += 1
+        yield step
 
 
 def main(argv: list[str] | None = None) -> int:

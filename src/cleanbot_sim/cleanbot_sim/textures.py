@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-KINDS = ("posters", "noise", "stripes", "tiles", "plain")
+KINDS = ("posters", "sparse", "noise", "stripes", "tiles", "plain")
 SIZE = 256
 
 
@@ -39,16 +39,17 @@ def texture_image(kind: str, seed: int, color=(200, 200, 200)) -> np.ndarray:
     image = np.zeros((SIZE, SIZE, 3), dtype=np.float32)
     # Posters are flat shapes on a flat ground: their corners are the features, and flat colour keeps the
     # recorded bags compressible.
-    for scale in (() if kind == "posters" else (4, 16, 64)):
+    for scale in (() if kind in ("posters", "sparse") else (4, 16, 64)):
         layer = rng.uniform(-1, 1, (scale, scale, 3)).astype(np.float32)
         image += cv2.resize(layer, (SIZE, SIZE), interpolation=cv2.INTER_CUBIC) * (48.0 / np.sqrt(scale / 4))
     image += base
-    if kind == "posters":
-        for _ in range(18):
+    if kind in ("posters", "sparse"):
+        # "sparse": a few marks on a plain wall, the few salient features of the thesis's industrial hall.
+        for _ in range(18 if kind == "posters" else 10):
             x0, y0 = rng.integers(0, SIZE - 24, 2)
             w, h = rng.integers(12, 72, 2)
             cv2.rectangle(image, (int(x0), int(y0)), (int(x0 + w), int(y0 + h)), rng.uniform(0, 255, 3).tolist(), -1)
-        for _ in range(10):
+        for _ in range(10 if kind == "posters" else 4):
             centre = tuple(int(v) for v in rng.integers(0, SIZE, 2))
             cv2.circle(image, centre, int(rng.integers(4, 20)), rng.uniform(0, 255, 3).tolist(), -1)
     return np.clip(image, 0, 255).astype(np.uint8)
@@ -62,11 +63,13 @@ def texture_folder() -> Path:
 
 
 def texture_file(kind: str, seed: int, color=(200, 200, 200)) -> Path:
-    """The texture as a PNG in the texture folder, made once per kind, seed and colour."""
-    key = hashlib.sha1(f"{kind}-{seed}-{tuple(color)}".encode()).hexdigest()[:16]
+    """The texture as a PNG in the texture folder. Named by the image's content, so a file left by an older
+    version of a texture kind is never taken for the current one."""
+    image = texture_image(kind, seed, color)
+    key = hashlib.sha1(image.tobytes()).hexdigest()[:16]
     path = texture_folder() / f"{kind}-{key}.png"
     if not path.exists():
         tmp = path.with_suffix(f".{np.random.default_rng().integers(1 << 30)}.png")
-        cv2.imwrite(str(tmp), cv2.cvtColor(texture_image(kind, seed, color), cv2.COLOR_RGB2BGR))
+        cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
         tmp.replace(path)  # atomic: parallel simulators never read half a file
     return path

@@ -26,4 +26,4 @@ def test_featurepoor_variant_keeps_the_geometry_and_changes_the_look():
     rich = load_scenario("apartment", [CONFIG])
     poor = load_scenario("apartment_featurepoor", [CONFIG])
     assert poor.walls == rich.walls and poor.boxes == rich.boxes
-    assert poor.appearance.walls.texture == "plain" and rich.appearance.walls.texture == "posters"
+    assert poor.appearance.walls.texture == "sparse" and rich.appearance.walls.texture == "posters"

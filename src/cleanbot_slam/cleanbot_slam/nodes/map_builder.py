@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import threading
 import time
+from pathlib import Path as FilePath
 
 import numpy as np
 from cleanbot_msgs.srv import ExportMap
@@ -56,6 +57,7 @@ class MapBuilderNode(Node):
         self._tolerance = p("pose_stamp_tolerance_s", 0.002, "a frame takes the vertex pose stamped this close",
                             (0.0, 1.0))
         self._frame_id = p("map_frame", "map", "frame of the trajectory and the maps")
+        self._export_dir = p("export_on_exit_dir", "", "write every map kind into this folder at exit ('' = no)")
         self._pairing = RgbdPairing(p("max_stamp_difference_s", 0.02, "colour and depth pair within this", (0.0, 1.0)))
         self._intrinsics: PinholeIntrinsics | None = None
         self._frames: dict[float, tuple[np.ndarray, np.ndarray]] = {}
@@ -230,7 +232,22 @@ class MapBuilderNode(Node):
     def destroy_node(self):
         self.get_logger().info(f"received {self._received[0]} colour and {self._received[1]} depth images, "
                                f"paired {self._paired}, kept {len(self._frames)} frames")
+        if self._export_dir:
+            self._export_all(FilePath(self._export_dir))
         super().destroy_node()
+
+    def _export_all(self, folder: FilePath) -> None:
+        frames, poses = self._posed_frames()
+        if not frames or self._intrinsics is None:
+            self.get_logger().error(f"no maps written to {folder}: no frame has a pose yet")
+            return
+        for kind, name in (("point_cloud", "cloud.ply"), ("octomap", "octomap.bt"), ("mesh", "mesh.ply"),
+                           ("occupancy_grid", "grid.yaml")):
+            try:
+                what = self._export(kind, str(folder / name), frames, poses)
+                self.get_logger().info(f"wrote {what} to {folder / name}")
+            except (OSError, ValueError) as exc:
+                self.get_logger().error(f"cannot write the {kind} to {folder / name}: {exc}")
 
 
 def main(args=None):
