@@ -56,6 +56,10 @@ STAGES = ("patches", "graph", "inverse_kinematics", "solving", "trajectory")
 DEFAULT_SCENARIO = "objects"
 # csgraph drops explicit zeros of a sparse matrix as "no edge": costs are floored at this so every edge stays one.
 _SMALLEST_EDGE_COST = 1e-12
+# The solver layer's g-tour improver alone: on the chair's largest component (79 patches) it matched LKH on the
+# same-size transformation in about half the time (Curvature-GTSP 8 s vs 14 s, Joint-GTSP with 3 samples 34 s vs
+# 156 s, measured on the shared 2-core machine).
+DEFAULT_GTSP_BACKEND = "lns"
 
 Progress = Callable[[str, float], None]
 
@@ -144,7 +148,7 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
                   ik_samples: int = 3, seed: int = 0, time_limit_s: float | None = None,
                   progress: Progress | None = None, beta: float = DEFAULT_BETA,
                   patch_samples: Mapping[int, np.ndarray] | None = None,
-                  sampling_time_s: float = 0.0) -> CoveragePlan:
+                  sampling_time_s: float = 0.0, gtsp_backend: str = DEFAULT_GTSP_BACKEND) -> CoveragePlan:
     """The planner `method` on a built Euclidean graph (largest component). patch_samples: IK samples per patch
     computed beforehand (component_ik_samples, the same for every method on one graph in the benchmark); their
     sampling_time_s is then counted in the calculation time."""
@@ -178,9 +182,10 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
     else:
         nodes = EdgeEndPoses.of(graph, component)
         if method == "curvature_gtsp":
-            poses = curvature_gtsp_path(graph, nodes, beta, seed, time_limit_s)
+            poses = curvature_gtsp_path(graph, nodes, beta, seed, time_limit_s, gtsp_backend)
         else:
-            poses, joints = joint_gtsp_path(graph, arm, nodes, patch_samples, cost, seed, time_limit_s)
+            poses, joints = joint_gtsp_path(graph, arm, nodes, patch_samples, cost, seed, time_limit_s,
+                                            gtsp_backend)
     report("solving", 1.0)
     report("trajectory", 0.0)
     if method != "joint_gtsp" and len(component) > 1:
@@ -284,7 +289,8 @@ class EdgeEndPoses:
 
 
 def curvature_gtsp_path(graph: EuclideanGraph, nodes: EdgeEndPoses, beta: float, seed: int,
-                        time_limit_s: float | None) -> list[tuple[int, np.ndarray]]:
+                        time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND) \
+        -> list[tuple[int, np.ndarray]]:
     """Sec. 4.2, first step: the E-GTSP over the edge-end poses with the Eq. 4.6 cost between poses of adjacent
     patches (infinite otherwise, Eq. 4.4, then completed by shortest paths); the poses along its open path."""
     by_patch = nodes.by_patch()
@@ -301,13 +307,14 @@ def curvature_gtsp_path(graph: EuclideanGraph, nodes: EdgeEndPoses, beta: float,
     distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
                                          len(nodes.patch))
     tour = solve_gtsp(distances, [list(c) for c in nodes.clusters], closed=False, time_limit_s=time_limit_s,
-                      seed=seed)
+                      backend=backend, seed=seed)
     return [(int(nodes.patch[k]), nodes.direction[k]) for k in _expand(tour.order, predecessors)]
 
 
 def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses,
                     patch_samples: Mapping[int, np.ndarray], cost: Callable, seed: int,
-                    time_limit_s: float | None) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
+                    time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND
+                    ) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
     """Sec. 4.1.3: the E-GTSP whose nodes are the IK samples of every edge-end pose (clusters: patches) with the
     joint cost (Eq. 4.2 or 4.3) between samples of adjacent patches (Eq. 4.4); poses and joints along its path."""
     configuration, pose_of = [], []
@@ -332,7 +339,7 @@ def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses
     distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
                                          len(configuration))
     clusters = [list(samples_of_patch[int(nodes.patch[c[0]])]) for c in nodes.clusters]
-    tour = solve_gtsp(distances, clusters, closed=False, time_limit_s=time_limit_s, seed=seed)
+    tour = solve_gtsp(distances, clusters, closed=False, time_limit_s=time_limit_s, backend=backend, seed=seed)
     path = _expand(tour.order, predecessors)
     poses = [(int(nodes.patch[pose_of[v]]), nodes.direction[pose_of[v]]) for v in path]
     return poses, configuration[path]

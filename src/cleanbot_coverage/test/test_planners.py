@@ -1,0 +1,142 @@
+"""The coverage planners (Sec. 4.1.3, 4.2, 4.3) on the simulator's chair, and against brute force on small cases."""
+import dataclasses
+import itertools
+
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import floyd_warshall
+
+from cleanbot_coverage.coverage_plan import (METHODS, CoveragePlanningError, EdgeEndPoses, arm_for_scenario,
+                                             component_ik_samples, default_scenario, layered_shortest_path,
+                                             plan_coverage, plan_on_graph)
+from cleanbot_coverage.euclidean_graph import CollisionScene, build_euclidean_graph, sample_object_cloud
+from cleanbot_coverage.joint_costs import effort, task_time
+from cleanbot_coverage.surface_patches import surface_patches
+
+
+@pytest.fixture(scope="module")
+def chair():
+    scenario = default_scenario()
+    arm = arm_for_scenario(scenario)
+    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
+    cloud = sample_object_cloud(scenario, "chair", viewpoint, 0.01, 0.0, np.random.default_rng(0))
+    patches = surface_patches(cloud, viewpoint, rng=np.random.default_rng(0))
+    graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=np.random.default_rng(0))
+    return scenario, arm, graph, cloud
+
+
+def small_component(graph, size):
+    """A connected piece of `size` patches of the largest component, as a graph of its own."""
+    adjacency = graph.adjacency()
+    chosen = [int(graph.components[0][0])]
+    while len(chosen) < size:
+        frontier = [int(j) for i in chosen for j in np.flatnonzero(adjacency[i]) if int(j) not in chosen]
+        chosen.append(frontier[0])
+    keep = np.array([i in chosen and j in chosen for i, j in graph.edges])
+    return dataclasses.replace(graph, edges=graph.edges[keep], edge_lengths_m=graph.edge_lengths_m[keep],
+                               components=(np.array(sorted(chosen)),))
+
+
+def test_layered_shortest_path_matches_brute_force():
+    rng = np.random.default_rng(3)
+    layers = [rng.uniform(-3, 3, (count, 7)) for count in (3, 1, 4, 2, 3)]
+    choice = layered_shortest_path(layers, effort)
+    def total(indices):
+        return sum(effort(layers[k][a], layers[k + 1][b]) for k, (a, b) in enumerate(zip(indices, indices[1:])))
+    best = min(itertools.product(*[range(len(layer)) for layer in layers]), key=total)
+    assert total(choice) == pytest.approx(total(best))
+
+
+def test_layered_shortest_path_starts_at_the_current_joints_when_given():
+    layers = [np.array([[0.0] * 7, [1.0] * 7]), np.array([[0.0] * 7, [1.0] * 7])]
+    assert layered_shortest_path(layers, effort, start_configuration=np.ones(7)) == [1, 1]
+
+
+def test_joint_gtsp_on_a_small_graph_matches_brute_force(chair):
+    _, arm, graph, _ = chair
+    small = small_component(graph, 4)
+    samples = component_ik_samples(small, arm, small.components[0], 2, np.random.default_rng(1))
+    plan = plan_on_graph(small, arm, method="joint_gtsp", cost_function="task_time", ik_samples=2,
+                         patch_samples=samples)
+    # Brute force: the same nodes (edge-end poses x IK samples), Eq. 4.4 costs completed by Floyd-Warshall, every
+    # order of the patches and every choice of one node per patch.
+    nodes = EdgeEndPoses.of(small, small.components[0])
+    configuration, patch_of = [], []
+    for k, patch in enumerate(nodes.patch):
+        turned = arm.rotate_about_tool_z(samples[int(patch)], small.yaw_of(int(patch), nodes.direction[k]))
+        configuration += list(turned)
+        patch_of += [int(patch)] * len(turned)
+    configuration, patch_of = np.array(configuration), np.array(patch_of)
+    adjacency = small.adjacency()
+    costs = task_time(configuration[:, None], configuration[None, :], arm.limits.velocity_rad_s,
+                      arm.limits.continuous)
+    costs[~adjacency[np.ix_(patch_of, patch_of)]] = np.inf
+    completed = floyd_warshall(costs)
+    patches = [int(p) for p in small.components[0]]
+    best = np.inf
+    for order in itertools.permutations(patches):
+        for picks in itertools.product(*[np.flatnonzero(patch_of == p) for p in order]):
+            best = min(best, sum(completed[a, b] for a, b in zip(picks, picks[1:])))
+    assert plan.figures.task_time_s == pytest.approx(best, rel=1e-6)
+    assert set(plan.patch_order) == set(patches)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_plans_cover_the_component_with_joints_that_reach_the_poses_within_velocity_limits(chair, method):
+    _, arm, graph, _ = chair
+    small = small_component(graph, 12)
+    plan = plan_on_graph(small, arm, method=method, cost_function="effort", ik_samples=2, seed=2)
+    assert set(plan.patch_order) == set(int(p) for p in small.components[0])
+    assert plan.joint_positions.shape == (len(plan.tool_poses), 7) == (len(plan.patch_order), 7)
+    for q, pose in zip(plan.joint_positions, plan.tool_poses):
+        assert np.abs(arm.forward(q) - pose).max() < 2e-3
+    step = np.diff(plan.times_s)
+    assert plan.times_s[0] == 0 and (step > 0).all()
+    speed = np.abs(np.diff(plan.joint_positions, axis=0)) / step[:, None]
+    assert (speed <= arm.limits.velocity_rad_s * (1 + 1e-9)).all()
+    # Consecutive patches along the path are joined by collision-checked edges: shortcuts were expanded.
+    adjacency = small.adjacency()
+    assert all(adjacency[a, b] or a == b for a, b in zip(plan.patch_order, plan.patch_order[1:]))
+    figures = plan.figures
+    assert figures.effort_rad == pytest.approx(effort(plan.joint_positions[:-1], plan.joint_positions[1:],
+                                                      arm.limits.continuous).sum())
+    assert figures.planned_patch_count == 12 and figures.reachable_patch_count <= figures.patch_count
+
+
+def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chair):
+    _, arm, graph, _ = chair
+    samples = component_ik_samples(graph, arm, graph.components[0], 1, np.random.default_rng(0))
+    figures = {method: plan_on_graph(graph, arm, method=method, ik_samples=1, patch_samples=samples).figures
+               for method in METHODS}
+    assert figures["euclidean_tsp"].euclidean_distance_m < figures["curvature_gtsp"].euclidean_distance_m
+    assert figures["joint_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
+    assert figures["curvature_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
+
+
+def test_plan_coverage_runs_from_a_cloud_and_reports_every_stage(chair):
+    scenario, _, _, cloud = chair
+    stages = []
+    plan = plan_coverage(cloud, method="euclidean_tsp", ik_samples=1, scenario=scenario,
+                         progress=lambda stage, fraction: stages.append(stage))
+    assert plan.figures.planned_patch_count > 1 and plan.joint_names[0].startswith("r_")
+    assert [s for i, s in enumerate(stages) if s not in stages[:i]] == \
+        ["patches", "graph", "inverse_kinematics", "solving", "trajectory"]
+
+
+@pytest.mark.parametrize("cloud, message", [
+    (np.empty((0, 3)), "empty"), (np.array([[1.0, 0.0, 0.5]]), "single"),
+    (np.full((20, 3), np.nan), "NaN"), (np.random.default_rng(0).uniform(-1, 1, (30, 3)), "no valid patch")])
+def test_bad_clouds_raise_a_clear_error(chair, cloud, message):
+    with pytest.raises(CoveragePlanningError, match=message):
+        plan_coverage(cloud, method="euclidean_tsp", scenario=chair[0])
+
+
+def test_unreachable_object_and_unknown_requests_raise_a_clear_error(chair):
+    scenario, _, _, cloud = chair
+    far = cloud + np.array([5.0, 5.0, 0.0])
+    with pytest.raises(CoveragePlanningError, match="reachable"):
+        plan_coverage(far, method="euclidean_tsp", scenario=scenario)
+    with pytest.raises(CoveragePlanningError, match="unknown method"):
+        plan_coverage(cloud, method="dijkstra", scenario=scenario)
+    with pytest.raises(CoveragePlanningError, match="unknown cost function"):
+        plan_coverage(cloud, method="joint_gtsp", cost_function="energy", scenario=scenario)
