@@ -1,0 +1,157 @@
+"""Benchmark: the structure of the thesis's Tables 4.1 (chair) and 4.2 (toy car) on the simulator's two objects.
+
+    PYTHONPATH=src/cleanbot_coverage:src/cleanbot_sim:src/cleanbot_tools \
+        .venv/bin/python benchmarks/coverage_tables.py [--repetitions 10] [--objects chair toy_car] [--quick]
+
+For every object and seeded repetition the surface patches and Euclidean graph are built once (the seed changes
+the set cover's tie-breaking and the IK restarts), then for 1, 3 and 100 IK samples (sampled once per seed and
+count, the sampling time counted in every method's calculation time) and both cost functions (Eq. 4.2 effort,
+Eq. 4.3 task time) the Euclidean TSP, the Curvature-GTSP and the Joint-GTSP plan the largest component. The
+Joint-GTSP runs only up to --joint-max-samples (default 3): with 100 samples its graph has 100 nodes per edge end
+(about 100 000 on the chair), beyond the all-pairs completion and the solver here, as it was in the thesis.
+
+Printed per object, cost function and sample count: mean +- std of Euclidean distance, task time or effort, and
+calculation time, the patch and IK-sample counts, the thesis's calculation time for that row (its "max samples"
+row: 3 for the chair, 9 for the toy car, stands beside our 3) and the ratio thesis / ours.
+Writes results/benchmarks/coverage_tables.json.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import machine, versions, write_result  # noqa: E402
+
+from cleanbot_coverage.coverage_plan import (METHODS, arm_for_scenario, component_ik_samples,  # noqa: E402
+                                             default_scenario, plan_on_graph)
+from cleanbot_coverage.euclidean_graph import CollisionScene, build_euclidean_graph, sample_object_cloud  # noqa: E402
+from cleanbot_coverage.joint_costs import COST_FUNCTIONS  # noqa: E402
+from cleanbot_coverage.surface_patches import surface_patches  # noqa: E402
+
+# Calculation times [s] of Tables 4.1/4.2: THESIS_CALC_S[object][cost function][method] = (1 sample, max samples,
+# 100 samples); None where the thesis has no result (Joint-GTSP with 100 samples).
+THESIS_CALC_S = {
+    "chair": {"task_time": {"euclidean_tsp": (3.84, 3.73, 23.92), "curvature_gtsp": (114.40, 129.60, 148.42),
+                            "joint_gtsp": (118.03, 1649.11, None)},
+              "effort": {"euclidean_tsp": (4.12, 4.19, 12.01), "curvature_gtsp": (133.27, 137.88, 152.72),
+                         "joint_gtsp": (131.06, 1808.60, None)}},
+    "toy_car": {"task_time": {"euclidean_tsp": (1.06, 1.15, 4.29), "curvature_gtsp": (30.01, 30.84, 35.25),
+                              "joint_gtsp": (31.07, 1549.44, None)},
+                "effort": {"euclidean_tsp": (1.11, 1.17, 2.47), "curvature_gtsp": (32.16, 31.98, 33.50),
+                           "joint_gtsp": (26.58, 2255.48, None)}},
+}
+THESIS_SAMPLES = {"chair": (1, 3, 100), "toy_car": (1, 9, 100)}
+TABLE_ORDER = ("euclidean_tsp", "curvature_gtsp", "joint_gtsp")   # the thesis's column order
+SHORT = {"euclidean_tsp": "TSP", "curvature_gtsp": "Curvature-GTSP", "joint_gtsp": "Joint-GTSP"}
+
+
+def thesis_calc_s(name: str, cost_function: str, method: str, samples: int) -> tuple[float | None, int | None]:
+    row = {1: 0, 100: 2}.get(samples, 1)
+    return THESIS_CALC_S[name][cost_function][method][row], THESIS_SAMPLES[name][row]
+
+
+def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_counts, joint_max: int, bar) -> list:
+    runs = []
+    for seed in range(repetitions):
+        rng = np.random.default_rng(seed)
+        cloud = sample_object_cloud(scenario, name, viewpoint, 0.01, 0.0, rng)
+        patches = surface_patches(cloud, viewpoint, rng=rng)
+        graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=rng)
+        component = graph.components[0]
+        for samples in sample_counts:
+            started = time.perf_counter()
+            patch_samples = component_ik_samples(graph, arm, component, samples, np.random.default_rng(seed))
+            sampling_s = time.perf_counter() - started
+            found = float(np.mean([len(s) for s in patch_samples.values()]))
+            for cost_function in COST_FUNCTIONS:
+                for method in METHODS:
+                    bar.set_description(f"{name} seed {seed} m={samples} {cost_function} {method}")
+                    if method == "joint_gtsp" and samples > joint_max:
+                        bar.update()
+                        continue
+                    plan = plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=samples,
+                                         seed=seed, patch_samples=patch_samples, sampling_time_s=sampling_s)
+                    runs.append({"object": name, "seed": seed, "samples": samples, "mean_samples_found": found,
+                                 "cost_function": cost_function, "method": method, "path_poses": len(plan.patch_order),
+                                 **vars(plan.figures)})
+                    bar.update()
+    return runs
+
+
+def summarise(runs: list, name: str, samples: int, cost_function: str) -> list[dict]:
+    rows = []
+    for method in TABLE_ORDER:
+        chosen = [r for r in runs if (r["object"], r["samples"], r["cost_function"], r["method"])
+                  == (name, samples, cost_function, method)]
+        if not chosen:
+            continue
+        row = {"method": method, "count": len(chosen)}
+        for key in ("euclidean_distance_m", "task_time_s", "effort_rad", "calculation_time_s", "patch_count",
+                    "reachable_patch_count", "planned_patch_count", "mean_samples_found"):
+            values = np.array([r[key] for r in chosen], float)
+            row[key] = (float(values.mean()), float(values.std()))
+        row["thesis_calc_s"], row["thesis_samples"] = thesis_calc_s(name, cost_function, method, samples)
+        rows.append(row)
+    return rows
+
+
+def print_table(name: str, samples: int, cost_function: str, rows: list[dict]) -> None:
+    if not rows:
+        return
+    first = rows[0]
+    print(f"\n{name}, {cost_function}, {samples} IK samples (found {first['mean_samples_found'][0]:.1f}/patch); "
+          f"patches {first['patch_count'][0]:.0f}, reachable {first['reachable_patch_count'][0]:.0f}, planned "
+          f"{first['planned_patch_count'][0]:.0f} (means over {first['count']} seeds)")
+    figure = ("task_time_s", "Task Time [s]") if cost_function == "task_time" else ("effort_rad", "Manip. Effort")
+    print(f"  {'':22}" + "".join(f"{SHORT[r['method']]:>22}" for r in rows))
+    for key, label in (("euclidean_distance_m", "Eucl. Distance [m]"), figure,
+                       ("calculation_time_s", "Calc. Time [s]")):
+        print(f"  {label:22}" + "".join(f"{r[key][0]:13.2f} ± {r[key][1]:6.2f}" for r in rows))
+    print(f"  {'thesis Calc. [s]':22}" + "".join(
+        f"{'—':>22}" if r["thesis_calc_s"] is None else f"{r['thesis_calc_s']:12.2f} ({r['thesis_samples']:3d} smp)"
+        for r in rows))
+    print(f"  {'thesis / ours':22}" + "".join(
+        f"{'—':>22}" if r["thesis_calc_s"] is None else f"{r['thesis_calc_s'] / r['calculation_time_s'][0]:21.1f}x"
+        for r in rows))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repetitions", type=int, default=10)
+    parser.add_argument("--objects", nargs="+", default=["chair", "toy_car"], choices=["chair", "toy_car"])
+    parser.add_argument("--samples", type=int, nargs="+", default=[1, 3, 100], help="IK samples per pose")
+    parser.add_argument("--joint-max-samples", type=int, default=3, help="largest sample count for the Joint-GTSP")
+    parser.add_argument("--quick", action="store_true", help="one repetition with 1 and 3 samples (development)")
+    args = parser.parse_args()
+    if args.quick:
+        args.repetitions, args.samples = 1, [1, 3]
+    scenario = default_scenario()
+    arm = arm_for_scenario(scenario)
+    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
+    total = len(args.objects) * args.repetitions * len(args.samples) * len(COST_FUNCTIONS) * len(METHODS)
+    runs = []
+    with tqdm(total=total, file=sys.stderr) as bar:
+        for name in args.objects:
+            runs += run_object(scenario, arm, viewpoint, name, args.repetitions, args.samples,
+                               args.joint_max_samples, bar)
+    tables = {}
+    for name in args.objects:
+        for cost_function in ("task_time", "effort"):
+            for samples in args.samples:
+                rows = summarise(runs, name, samples, cost_function)
+                tables[f"{name}/{cost_function}/{samples}"] = rows
+                print_table(name, samples, cost_function, rows)
+    path = write_result("coverage_tables", {"tables": tables, "runs": runs, "arguments": vars(args),
+                                            "machine": machine(),
+                                            "versions": versions("numpy", "scipy", "pin", "coal", "elkai", "numba")})
+    print(f"\nwrote {path}")
+
+
+if __name__ == "__main__":
+    main()
