@@ -26,13 +26,12 @@ def align_rigid(model: np.ndarray, data: np.ndarray) -> tuple[np.ndarray, np.nda
 def _batch_align(model: np.ndarray, data: np.ndarray):
     """align_rigid for a batch of samples: model, data (B, K, 3) -> R (B, 3, 3), t (B, 3)."""
     mu_m, mu_d = model.mean(axis=1, keepdims=True), data.mean(axis=1, keepdims=True)
-    h = np.einsum("bki,bkj->bij", data - mu_d, model - mu_m)
+    h = np.matmul((data - mu_d).transpose(0, 2, 1), model - mu_m)
     u, _, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(u) * np.linalg.det(vt))
-    s = np.tile(np.eye(3), (len(model), 1, 1))
-    s[:, 2, 2] = d
+    s = np.broadcast_to(np.eye(3, dtype=model.dtype), h.shape).copy()
+    s[:, 2, 2] = np.sign(np.linalg.det(u) * np.linalg.det(vt))   # a reflection is no rigid motion
     rotation = u @ s @ vt
-    return rotation, mu_d[:, 0] - np.einsum("bij,bj->bi", rotation, mu_m[:, 0])
+    return rotation, mu_d[:, 0] - np.matmul(rotation, mu_m[:, 0, :, None])[:, :, 0]
 
 
 def point_covariances(points: np.ndarray, focal_px: float, pixel_sigma: float = 1.0) -> np.ndarray:
@@ -81,18 +80,26 @@ def estimate_rigid_transform(source: np.ndarray, target: np.ndarray, cov_source:
     n = len(source)
     if n < max(4, min_inliers):
         return None
-    samples = np.argsort(rng.random((iterations, n)), axis=1)[:, :4]   # 4 distinct points per hypothesis
-    rotations, translations = _batch_align(source[samples], target[samples])
+    # 4 distinct points per hypothesis: the 4 smallest of n random keys (a partial sort, O(n) per row).
+    samples = np.argpartition(rng.random((iterations, n), dtype=np.float32), 3, axis=1)[:, :4]
+    # Hypotheses are scored in float32 (millimetres against metres of range: far inside its precision), as one
+    # batched matrix product; the refits below are in float64.
+    source32, target32 = source.astype(np.float32), target.astype(np.float32)
+    rotations, translations = _batch_align(source32[samples], target32[samples])
     # Scoring all hypotheses: the rotation-invariant part of each pair's covariance (its mean variance), so one
     # batched computation serves every hypothesis; the refits below use the full anisotropic test.
     variance = (np.trace(cov_source, axis1=1, axis2=2) + np.trace(cov_target, axis1=1, axis2=2)) / 3.0
-    moved = np.einsum("bij,nj->bni", rotations, source) + translations[:, None, :]
-    scores = np.sum((target[None] - moved) ** 2, axis=2) / variance[None]
-    counts = np.count_nonzero(scores < threshold_chi2, axis=1)
+    # (B, 3, N) layout: the squared distance is then a sum of three contiguous rows, not a reduction over axes of 3.
+    residuals = np.matmul(rotations, np.ascontiguousarray(source32.T))
+    residuals += translations[:, :, None]
+    residuals -= target32.T
+    np.square(residuals, out=residuals)
+    inside = residuals[:, 0] + residuals[:, 1] + residuals[:, 2] < (threshold_chi2 * variance).astype(np.float32)
+    counts = np.count_nonzero(inside, axis=1)
     winner = int(np.argmax(counts))
     if counts[winner] < min_inliers:
         return None
-    best = np.flatnonzero(scores[winner] < threshold_chi2)
+    best = np.flatnonzero(inside[winner])
     for _ in range(2):
         rotation, translation = align_rigid(source[best], target[best])
         refit = np.flatnonzero(mahalanobis_squared(rotation, translation, source, target, cov_source, cov_target)
