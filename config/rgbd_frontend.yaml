@@ -30,5 +30,6 @@
     use_odometry: true
     base_frame: base_link
     max_odometry_gap_s: 0.1
+    odometry_wait_s: 1.0
     max_stamp_difference_s: 0.02
     map_frame: map

@@ -55,29 +55,50 @@ def folder_frames(folder: str | Path, max_frames: int = 0) -> Iterator[FolderFra
         yield FolderFrame(frame.stamp_s, frame.depth_stamp_s, load_rgb(frame.rgb_path), load_depth(frame.depth_path))
 
 
-def bag_messages(path: str | Path, topics=TUM_TOPICS) -> Iterator[BagMessage]:
-    """Every message of the wanted topics as ROS 2 CDR, in recorded order; ReplayError for unreadable bags."""
+def _open_bag(path: Path):
+    """(opened rosbags reader, is ROS 1); ReplayError for unreadable bags."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
-
-    path = Path(path)
-    ros2_store = get_typestore(Stores.ROS2_JAZZY)
     is_ros1 = path.is_file() and path.suffix == ".bag"
     try:
-        reader = AnyReader([path], default_typestore=ros1_typestore() if is_ros1 else ros2_store)
+        reader = AnyReader([path], default_typestore=ros1_typestore() if is_ros1 else get_typestore(Stores.ROS2_JAZZY))
         reader.open()
     except Exception as exc:   # rosbags raises its own errors for truncated or foreign files
         raise ReplayError(f"cannot read bag '{path}': {exc}") from None
+    return reader, is_ros1
+
+
+def _ros2_type(msgtype: str) -> str:
+    # tf/tfMessage of ROS 1 has the layout of tf2_msgs/TFMessage.
+    return "tf2_msgs/msg/TFMessage" if msgtype == "tf/msg/tfMessage" else msgtype
+
+
+def bag_topic_types(path: str | Path, topics=TUM_TOPICS) -> dict[str, str]:
+    """{topic: ROS 2 message type} of the wanted topics in a bag, read from its index (no message is read), so
+    a player can create every publisher before the replay starts."""
+    reader, _ = _open_bag(Path(path))
+    try:
+        return {c.topic: _ros2_type(c.msgtype) for c in reader.connections if c.topic in topics}
+    finally:
+        reader.close()
+
+
+def bag_messages(path: str | Path, topics=TUM_TOPICS) -> Iterator[BagMessage]:
+    """Every message of the wanted topics as ROS 2 CDR, in recorded order; ReplayError for unreadable bags."""
+    from rosbags.typesys import Stores, get_typestore
+
+    path = Path(path)
+    ros2_store = get_typestore(Stores.ROS2_JAZZY)
+    reader, is_ros1 = _open_bag(path)
     try:
         connections = [c for c in reader.connections if c.topic in topics]
         if not connections:
             raise ReplayError(f"bag '{path}' has none of the topics {', '.join(topics)}")
         try:
             for connection, timestamp, raw in reader.messages(connections):
-                msgtype = "tf2_msgs/msg/TFMessage" if connection.msgtype == "tf/msg/tfMessage" else connection.msgtype
-                # ROS 1 bytes become ROS 2 CDR directly (the Header loses its seq); tf/tfMessage has the layout
-                # of tf2_msgs/TFMessage.
+                msgtype = _ros2_type(connection.msgtype)
+                # ROS 1 bytes become ROS 2 CDR directly (the Header loses its seq).
                 cdr = bytes(ros2_store.ros1_to_cdr(raw, msgtype)) if is_ros1 else bytes(raw)
                 yield BagMessage(connection.topic, msgtype, timestamp * 1e-9, cdr)
         except ReplayError:

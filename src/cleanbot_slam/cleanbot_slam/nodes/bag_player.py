@@ -18,7 +18,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
-from cleanbot_slam.replay import ReplayError, bag_messages, camera_for_folder, folder_frames
+from cleanbot_slam.replay import ReplayError, bag_messages, bag_topic_types, camera_for_folder, folder_frames
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.images import camera_info_msg, image_to_msg
 from cleanbot_tools.node_main import run_node
@@ -67,6 +67,13 @@ class BagPlayerNode(Node):
                 raise UserError(str(exc)) from None
             self._items = self._folder_items()
         else:
+            # Every publisher exists before the first message: a subscriber that discovers a topic only when
+            # its first message is sent misses it (the first frame's odometry, for one).
+            try:
+                for topic, msgtype in bag_topic_types(self._source).items():
+                    self._publisher(topic, _message_class(msgtype))
+            except ReplayError as exc:
+                raise UserError(str(exc)) from None
             self._items = self._bag_items()
         self.finished = Future()
         self.exit_code = 0

@@ -8,6 +8,8 @@ with its odometry pose) and its visual, odometry or identity edges (Sec. 3.1.1, 
 """
 from __future__ import annotations
 
+import time
+
 from cleanbot_msgs.msg import PoseGraphUpdate
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -23,6 +25,9 @@ from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
 from cleanbot_slam.odometry_buffer import OdometryBuffer
 from cleanbot_slam.odometry_edges import OdometryMotionModel
+from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_ODOMETRY, KIND_VISUAL
+
+EDGE_KIND_NAMES = {KIND_VISUAL: "visual", KIND_ODOMETRY: "odometry", KIND_IDENTITY: "identity"}
 from cleanbot_slam.transform_tree import TransformTree
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.images import msg_to_image
@@ -72,6 +77,8 @@ class RgbdFrontendNode(Node):
         self._base_frame = p("base_frame", "base_link", "robot frame the odometry moves")
         self._odometry_gap = p("max_odometry_gap_s", 0.1, "use odometry at most this far from a frame's time",
                                (0.0, 10.0))
+        self._odometry_wait = p("odometry_wait_s", 1.0, "hold a frame this long (wall time) for its odometry and "
+                                "extrinsics while an odom publisher exists", (0.0, 60.0))
         self._max_difference = p("max_stamp_difference_s", 0.02, "colour and depth pair within this", (0.0, 1.0))
         self._frame_id = p("map_frame", "map", "frame of the vertex poses")
         reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
@@ -86,13 +93,18 @@ class RgbdFrontendNode(Node):
         self._extrinsics = TransformTree()
         self._odom_frame = ""
         self._odometry_problem_reported = False
+        self._held: list[tuple[Image, Image, float, float]] = []   # paired frames waiting for their odometry
+        self._odom_subscription = None
         if self._use_odometry:
-            self.create_subscription(Odometry, "odom", self._on_odom, QoSProfile(depth=200))
+            self._odom_subscription = self.create_subscription(Odometry, "odom", self._on_odom, QoSProfile(depth=200))
+            # Odometry, /tf and images come on separate topics: a frame may arrive before its odometry.
+            self.create_timer(0.05, self._pair)
             self.create_subscription(TFMessage, "/tf", self._on_tf, QoSProfile(depth=100))
             static = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                 reliability=ReliabilityPolicy.RELIABLE)
             self.create_subscription(TFMessage, "/tf_static", self._on_tf, static)
-        self._frames, self._edges, self._seconds = 0, 0, 0.0
+        self._frames, self._seconds = 0, 0.0
+        self._edges = {"visual": 0, "odometry": 0, "identity": 0}
 
     def _on_odom(self, msg: Odometry) -> None:
         try:
@@ -158,8 +170,27 @@ class RgbdFrontendNode(Node):
                 self._missing_info_reported = True
             self._pairing.trim()
             return
-        for rgb, depth, stamp_s in self._pairing.pairs():
-            self._process(rgb, depth, stamp_s)
+        now = time.monotonic()
+        self._held.extend((rgb, depth, stamp_s, now) for rgb, depth, stamp_s in self._pairing.pairs())
+        while self._held:
+            rgb, depth, stamp_s, since = self._held[0]
+            if not self._odometry_expected() or self._odometry_ready(stamp_s, depth.header.frame_id) \
+                    or now - since >= self._odometry_wait:
+                self._held.pop(0)
+                self._process(rgb, depth, stamp_s)
+            else:
+                break
+
+    def _odometry_expected(self) -> bool:
+        return self._odom_subscription is not None and (
+            len(self._odometry) > 0 or self.count_publishers(self._odom_subscription.topic_name) > 0)
+
+    def _odometry_ready(self, stamp_s: float, camera_frame: str) -> bool:
+        try:
+            return self._odometry.at(stamp_s, self._odometry_gap) is not None and \
+                self._extrinsics.lookup(self._base_frame, camera_frame) is not None
+        except ValueError:
+            return True   # a broken transform tree is reported when the frame is processed
 
     def _process(self, rgb_msg: Image, depth_msg: Image, stamp_s: float) -> None:
         try:
@@ -186,7 +217,8 @@ class RgbdFrontendNode(Node):
         self._publisher.publish(update_msg(result.index, result.stamp_s, result.initial_pose, result.edges,
                                            self._frame_id, result.is_keyframe, odom_camera_pose))
         self._frames += 1
-        self._edges += len(result.edges)
+        for edge in result.edges:
+            self._edges[EDGE_KIND_NAMES[edge.kind]] += 1
         self._seconds += sum(result.seconds.values())
         if result.index % 10 == 0:
             inliers = [e.inlier_count for e in result.edges]
@@ -196,7 +228,8 @@ class RgbdFrontendNode(Node):
 
     def destroy_node(self):
         if self._frames:
-            self.get_logger().info(f"{self._frames} frames, {self._edges} edges, "
+            edges = ", ".join(f"{n} {kind}" for kind, n in self._edges.items())
+            self.get_logger().info(f"{self._frames} frames, edges: {edges}; "
                                    f"{self._frames / max(self._seconds, 1e-9):.1f} frames/s")
         if self._frontend is not None:
             self._frontend.close()
