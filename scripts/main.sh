@@ -13,4 +13,7 @@ export ROS_LOG_DIR=${ROS_LOG_DIR:-$ROOT/results/main/ros_log}
 "$ROOT/cleanbot" launch "$ROOT/config/graphs/main.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"
 # 2. SLAM on the sample bag, scored against its ground truth; map_builder writes its maps while stopping
 "$ROOT/cleanbot" launch "$ROOT/config/graphs/main_slam.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}" --stop-timeout 120
+# 3. coverage of the chair by the PR2 arm: Euclidean TSP against Curvature-GTSP (thesis Tables 4.1/4.2)
+"$ROOT/cleanbot" run cleanbot_coverage compare_coverage_methods --object chair \
+  --methods euclidean_tsp curvature_gtsp --output results/main/coverage_chair.json
 echo "main job done; results in $ROOT/results/main/"

@@ -19,6 +19,7 @@ setup(
         "console_scripts": [
             "tour_solver = cleanbot_coverage.nodes.tour_solver:main",
             "coverage_planner = cleanbot_coverage.nodes.coverage_planner:main",
+            "compare_coverage_methods = cleanbot_coverage.compare_methods:main",
         ],
     },
 )
