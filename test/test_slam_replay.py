@@ -23,10 +23,29 @@ def _tum_bag_from_folder(folder, path):
     return path
 
 
-@pytest.mark.parametrize("source", ["folder", "ros1_bag"])
+def _ros2_bag_from_ros1_bag(ros1_bag, path, storage):
+    """The same messages in a ROS 2 bag (sqlite3 or mcap), as `ros2 bag record` of the TUM topics would write."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from cleanbot_slam.replay import bag_messages
+    store = get_typestore(Stores.ROS2_JAZZY)
+    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
+    connections = {}
+    with Writer(path, version=9, storage_plugin=plugin) as writer:
+        for message in bag_messages(ros1_bag):
+            if message.topic not in connections:
+                connections[message.topic] = writer.add_connection(message.topic, message.msgtype, typestore=store)
+            writer.write(connections[message.topic], int(round(message.stamp_s * 1e9)), message.cdr)
+    return path
+
+
+@pytest.mark.parametrize("source", ["folder", "ros1_bag", "ros2_sqlite3", "ros2_mcap"])
 def test_replayed_real_frames_give_a_trajectory_within_3_cm_ate(ros_graph, shared_data_dir, tmp_path, source):
     folder = shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100"
     path = folder if source == "folder" else _tum_bag_from_folder(folder, tmp_path / "fr1_xyz_first100.bag")
+    if source.startswith("ros2_"):
+        path = _ros2_bag_from_ros1_bag(path, tmp_path / f"fr1_xyz_first100_{source}", source[5:])
     ros_graph.start_node("cleanbot_slam", "graph_backend", params_file=CONFIG / "graph_backend.yaml",
                          params={"robust_kernel": "huber", "kernel_parameter": 1.0})
     ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml")
