@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 # Kinect depth noise grows with the square of the depth (Khoshelham and Elberink 2012: 1.425e-3 z^2).
@@ -58,25 +59,51 @@ def mahalanobis_squared(rotation, translation, source, target, cov_source, cov_t
     return np.einsum("ni,nij,nj->n", residual, np.linalg.inv(covariance), residual)
 
 
-def alignment_information(rotation, source, cov_source, cov_target) -> np.ndarray:
-    """Information of the transform from the aligned inliers: sum J^T C^-1 J with J = [I, -[R p]x]."""
-    moved = source @ rotation.T
-    covariance = rotation @ cov_source @ rotation.T + cov_target
-    inverse = np.linalg.inv(covariance)
-    jacobian = np.zeros((len(source), 3, 6))
+def _point_jacobians(moved: np.ndarray) -> np.ndarray:
+    """d(moved point) / d(xi) for a perturbation on the left, T <- Exp(xi) T, xi = (x, y, z, roll, pitch, yaw):
+    J = [I, -[p]x] with p the point after the full transform (rotation and translation)."""
+    jacobian = np.zeros((len(moved), 3, 6))
     jacobian[:, :, :3] = np.eye(3)
     x, y, z = moved[:, 0], moved[:, 1], moved[:, 2]
     jacobian[:, 0, 4], jacobian[:, 0, 5] = z, -y
     jacobian[:, 1, 3], jacobian[:, 1, 5] = -z, x
     jacobian[:, 2, 3], jacobian[:, 2, 4] = y, -x
-    return np.einsum("nki,nkl,nlj->ij", jacobian, inverse, jacobian)
+    return jacobian
+
+
+def alignment_information(rotation, source, cov_source, cov_target, translation) -> np.ndarray:
+    """Information of the transform from the aligned inliers: sum J^T C^-1 J with J = [I, -[R p + t]x] (the
+    translation belongs in the lever arm of a left perturbation; leaving it out skews the rotation-translation
+    coupling of long edges)."""
+    moved = source @ rotation.T + translation
+    covariance = rotation @ cov_source @ rotation.T + cov_target
+    jacobian = _point_jacobians(moved)
+    return np.matmul(np.matmul(jacobian.transpose(0, 2, 1), np.linalg.inv(covariance)), jacobian).sum(axis=0)
+
+
+def refine_mahalanobis(rotation, translation, source, target, cov_source, cov_target, iterations: int = 2):
+    """Gauss-Newton on sum r^T C^-1 r (r = target - (R source + t), C = R C_source R^T + C_target): the
+    closed form weighs every coordinate alike, but Kinect depth is several times noisier than the keypoint's
+    image position at 2 m (Sec. 3.1.1.3), so the weighted optimum moves less along the noisy axes."""
+    # The weights change with the rotation only by the update's few milliradians: computed once.
+    weight = np.linalg.inv(rotation @ cov_source @ rotation.T + cov_target)
+    for _ in range(iterations):
+        moved = source @ rotation.T + translation
+        jacobian = _point_jacobians(moved)
+        weighted_jacobian = np.matmul(jacobian.transpose(0, 2, 1), weight)   # J^T W, (N, 6, 3)
+        hessian = np.matmul(weighted_jacobian, jacobian).sum(axis=0)
+        gradient = np.matmul(weighted_jacobian, (target - moved)[:, :, None]).sum(axis=0)[:, 0]
+        step = np.linalg.solve(hessian, gradient)
+        update, _ = cv2.Rodrigues(step[3:])
+        rotation, translation = update @ rotation, update @ translation + step[:3]
+    return rotation, translation
 
 
 def estimate_rigid_transform(source: np.ndarray, target: np.ndarray, cov_source: np.ndarray, cov_target: np.ndarray,
                              rng: np.random.Generator, iterations: int = 200, min_inliers: int = 15,
                              threshold_chi2: float = CHI2_3DOF_99) -> RigidEstimate | None:
     """RANSAC on 4-point samples (all hypotheses solved in one batch), re-estimated on the best inlier set
-    (twice: the refit can gather more inliers). None when no hypothesis reaches min_inliers."""
+    (twice: the refit can gather more inliers) by the closed form refined to the Mahalanobis optimum. None when no hypothesis reaches min_inliers."""
     n = len(source)
     if n < max(4, min_inliers):
         return None
@@ -100,17 +127,23 @@ def estimate_rigid_transform(source: np.ndarray, target: np.ndarray, cov_source:
     if counts[winner] < min_inliers:
         return None
     best = np.flatnonzero(inside[winner])
+
+    def fit(inliers):
+        rotation, translation = align_rigid(source[inliers], target[inliers])
+        return refine_mahalanobis(rotation, translation, source[inliers], target[inliers], cov_source[inliers],
+                                  cov_target[inliers])
+
     for _ in range(2):
-        rotation, translation = align_rigid(source[best], target[best])
+        rotation, translation = fit(best)
         refit = np.flatnonzero(mahalanobis_squared(rotation, translation, source, target, cov_source, cov_target)
                                < threshold_chi2)
         if len(refit) < min_inliers:
             break
         best = refit
-    rotation, translation = align_rigid(source[best], target[best])
+    rotation, translation = fit(best)
     transform = np.eye(4)
     transform[:3, :3], transform[:3, 3] = rotation, translation
-    information = alignment_information(rotation, source[best], cov_source[best], cov_target[best])
+    information = alignment_information(rotation, source[best], cov_source[best], cov_target[best], translation)
     return RigidEstimate(transform, best, information)
 
 
