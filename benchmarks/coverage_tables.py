@@ -62,11 +62,12 @@ def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_cou
         rng = np.random.default_rng(seed)
         cloud = sample_object_cloud(scenario, name, viewpoint, 0.01, 0.0, rng)
         patches = surface_patches(cloud, viewpoint, rng=rng)
-        graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=rng)
-        component = graph.components[0]
+        scene = CollisionScene.from_scenario(scenario)
+        graph = build_euclidean_graph(patches, arm, scene, rng=rng)
         for samples in sample_counts:
             started = time.perf_counter()
-            patch_samples = component_ik_samples(graph, arm, component, samples, np.random.default_rng(seed))
+            patch_samples = component_ik_samples(graph, arm, np.concatenate(graph.components), samples,
+                                                 np.random.default_rng(seed))
             sampling_s = time.perf_counter() - started
             found = float(np.mean([len(s) for s in patch_samples.values()]))
             for cost_function in COST_FUNCTIONS:
@@ -76,7 +77,8 @@ def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_cou
                         bar.update()
                         continue
                     plan = plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=samples,
-                                         seed=seed, patch_samples=patch_samples, sampling_time_s=sampling_s)
+                                         seed=seed, patch_samples=patch_samples, sampling_time_s=sampling_s,
+                                         scene=scene)
                     runs.append({"object": name, "seed": seed, "samples": samples, "mean_samples_found": found,
                                  "cost_function": cost_function, "method": method, "path_poses": len(plan.patch_order),
                                  **vars(plan.figures)})
@@ -92,8 +94,9 @@ def summarise(runs: list, name: str, samples: int, cost_function: str) -> list[d
         if not chosen:
             continue
         row = {"method": method, "count": len(chosen)}
-        for key in ("euclidean_distance_m", "task_time_s", "effort_rad", "calculation_time_s", "patch_count",
-                    "reachable_patch_count", "planned_patch_count", "mean_samples_found"):
+        for key in ("euclidean_distance_m", "surface_distance_m", "task_time_s", "effort_rad", "surface_task_time_s",
+                    "surface_effort_rad", "calculation_time_s", "patch_count", "reachable_patch_count",
+                    "planned_patch_count", "mean_samples_found", "colliding_pose_count"):
             values = np.array([r[key] for r in chosen], float)
             row[key] = (float(values.mean()), float(values.std()))
         row["thesis_calc_s"], row["thesis_samples"] = thesis_calc_s(name, cost_function, method, samples)
@@ -110,7 +113,10 @@ def print_table(name: str, samples: int, cost_function: str, rows: list[dict]) -
           f"{first['planned_patch_count'][0]:.0f} (means over {first['count']} seeds)")
     figure = ("task_time_s", "Task Time [s]") if cost_function == "task_time" else ("effort_rad", "Manip. Effort")
     print(f"  {'':22}" + "".join(f"{SHORT[r['method']]:>22}" for r in rows))
-    for key, label in (("euclidean_distance_m", "Eucl. Distance [m]"), figure,
+    surface = ("surface_task_time_s", "  on the surface") if cost_function == "task_time" else \
+        ("surface_effort_rad", "  on the surface")
+    for key, label in (("surface_distance_m", "Eucl. Distance [m]"), ("euclidean_distance_m", "  executed [m]"),
+                       figure, surface, ("colliding_pose_count", "colliding poses"),
                        ("calculation_time_s", "Calc. Time [s]")):
         print(f"  {label:22}" + "".join(f"{r[key][0]:13.2f} ± {r[key][1]:6.2f}" for r in rows))
     print(f"  {'thesis Calc. [s]':22}" + "".join(

@@ -8,8 +8,10 @@ from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
-from cleanbot_coverage.convert import points_to_cloud, pose_to_matrix, trajectory_arrays
-from cleanbot_coverage.euclidean_graph import CollisionScene, GraphParameters, SpongeSweep
+from cleanbot_coverage.convert import points_to_cloud, trajectory_arrays
+from cleanbot_coverage.euclidean_graph import (CollisionScene, GraphParameters, SpongeSweep, build_euclidean_graph,
+                                               sample_object_cloud)
+from cleanbot_coverage.surface_patches import surface_patches
 from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touched_patches
 from cleanbot_sim.scenario import load_scenario
 from helpers import CONFIG
@@ -30,7 +32,7 @@ def _plan(ros_graph, client, goal: PlanCoverage.Goal, timeout_s: float, feedback
     return result.result().result
 
 
-def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_the_planned_patches(ros_graph):
+def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_95_percent_of_the_reachable_patches(ros_graph):
     ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
                          params={"scenario": "objects", "real_time_factor": 2.0})
     _start_planner(ros_graph, execute=True, use_sim_time=True)
@@ -48,9 +50,10 @@ def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_the_planne
     assert 0 < figures.reachable_patch_count <= figures.patch_count and figures.task_time_s > 0
 
     # The node's own count of the touched planned patches, and its collision verdict.
-    touched = re.search(r"sponge touched (\d+) of (\d+) planned patches", result.message)
+    touched = re.search(r"(\d+) of (\d+) reachable", result.message)
     assert touched, result.message
-    assert int(touched.group(1)) >= 0.95 * int(touched.group(2)), result.message
+    assert int(touched.group(2)) == figures.reachable_patch_count, result.message
+    assert int(touched.group(1)) >= 0.95 * figures.reachable_patch_count, result.message
     assert "no collision of the sponge" in result.message, result.message
 
     # The same, measured here from the joint states the simulator published: every planned sponge pose sits on its
@@ -65,11 +68,15 @@ def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_the_planne
     executed = recorded[arrived[0]:]
     assert np.abs(wrapped_difference(executed[-1], planned_q[-1])).max() < 1e-3, "the arm did not finish the plan"
     faces = sponge_face_poses(arm, densify_joint_path(executed, arm.limits.continuous, 0.01))
-    targets = np.array([pose_to_matrix(p) for p in result.end_effector_path.poses])
-    centres, index = np.unique(np.round(targets[:, :3, 3], 6), axis=0, return_index=True)
-    report = touched_patches(faces, centres, -targets[index, :3, 2])
-    assert report.touched_count == int(touched.group(2)), "one end-effector pose per planned patch"
-    assert report.touched_fraction >= 0.95, f"{report.touched_count} of {len(centres)} planned patches touched"
+    # The reachable patches, rebuilt as the node built them (same cloud, seed 0 for the set cover and the IK).
+    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
+    rng = np.random.default_rng(0)
+    patches = surface_patches(sample_object_cloud(scenario, "chair", viewpoint), viewpoint, rng=rng)
+    graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=rng)
+    reachable = np.flatnonzero(graph.reachable)
+    assert len(reachable) == figures.reachable_patch_count
+    report = touched_patches(faces, patches.centres[reachable], patches.normals[reachable])
+    assert report.touched_fraction >= 0.95, f"{report.touched_count} of {len(reachable)} reachable patches touched"
     sweep = SpongeSweep(arm, CollisionScene.from_scenario(scenario), GraphParameters())
     hits = {name for face in faces for name in sweep.pose_collides(face)}
     assert not hits, f"the executed sponge ran into {sorted(hits)}"

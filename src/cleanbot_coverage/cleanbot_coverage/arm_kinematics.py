@@ -355,6 +355,46 @@ class Pr2RightArm:
                 samples.append(q)
         return np.array(samples).reshape(-1, 7)
 
+    def follow_poses(self, targets: np.ndarray, start_q: np.ndarray, end_q: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint solutions along a sequence of nearby sponge poses (targets (n, 4, 4), world), leaving start_q
+        (a solution of the pose before targets[0]) towards end_q (a solution of the last target; None: stay on
+        start_q's self-motion).
+
+        The executed motion has to follow a Cartesian path (a collision-checked sweep over the surface, a
+        retreat along the normal), not the straight joint-space line between its ends. Each pose is solved with
+        the redundancy joint (REDUNDANCY_JOINT, the null-space parameter of null_space_samples) held at its value
+        interpolated linearly from start_q to end_q, warm started from the previous solution plus the same share
+        of the joint-space difference: the arm stays on one branch of the self-motion and arrives at end_q.
+        Returns (n, 7) solutions and a converged mask; a pose whose 6-joint solve fails is tried with all 7
+        joints free, and one that still fails keeps the straight joint-space interpolation (converged False)."""
+        targets = np.asarray(targets, float).reshape(-1, 4, 4)
+        start_q = np.asarray(start_q, float)
+        count = len(targets)
+        delta = np.zeros(7)
+        if end_q is not None:
+            end_q = np.asarray(end_q, float)
+            delta = end_q - start_q
+            delta[self._continuous] = wrapped_difference(start_q, end_q)[self._continuous]
+        free_all, free_six = np.ones(7, bool), np.ones(7, bool)
+        free_six[self._redundant] = False
+        solutions = np.empty((count, 7))
+        converged = np.zeros(count, bool)
+        previous = start_q
+        for k in range(count):
+            share = (k + 1) / count
+            seed = previous + delta / count
+            seed[self._redundant] = start_q[self._redundant] + share * delta[self._redundant]
+            target_base = self._to_base(targets[k])
+            q, ok = self._descend(target_base, self.normalise(seed), free_six)
+            if not ok:
+                q, ok = self._descend(target_base, self.normalise(seed), free_all)
+            if not ok:
+                q = self.normalise(start_q + share * delta)
+            solutions[k], converged[k] = q, ok
+            previous = q
+        return solutions, converged
+
     # --- the free rotation about the surface normal ------------------------------------------------
     def _check_wrist_roll_axis(self) -> bool:
         """Whether the wrist roll turns the sponge face about its own z axis, which holds for the PR2 (the roll

@@ -19,9 +19,13 @@ tour leg that takes such a shortcut is expanded back into the path through the i
 moves only along collision-checked edges.
 
 Choices the thesis leaves open:
-- Components: the largest connected component of the reachable patches is planned (planned_patch_count says how
-  many patches that is). The graph's components are joined by no checked edge, so moving between them needs a
-  transfer through free space that this surface planner does not model.
+- Components: every connected component of the reachable patches is planned on its own (Sec. 4.1.2), largest
+  first, then greedily the cheapest next entry by the method's own measure (TSP: distance between the patch
+  centres; GTSPs: the cost function between the joints), joined by collision-checked transfers (arm_motion: retreat
+  along the normal, a joint-space or Cartesian line, approach). A single patch is a tap. Figures: task time,
+  effort and euclidean_distance_m are those of the whole executed motion (dense legs and transfers, the sponge's
+  path length along the forward kinematics); surface_* are the planned paths over the surface at the planner's
+  rows (the thesis's table figures), transfer_* the share spent off the surface.
 - Open paths: the sponge has no reason to return to where it started, so every tour is an open path (closed=False
   in the solver layer); the Fig. 4.5 source is free (any first IK sample) and the sink costs nothing.
 - IK samples are computed once per patch at its reference tangent (null-space samples of Pr2RightArm) and turned
@@ -45,8 +49,9 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose
-from cleanbot_coverage.euclidean_graph import CollisionScene, EuclideanGraph, build_euclidean_graph
+from cleanbot_coverage.arm_kinematics import Pr2RightArm
+from cleanbot_coverage.arm_motion import ComponentPath, Motion, MotionBuilder, MotionParameters, motion_timing
+from cleanbot_coverage.euclidean_graph import CollisionScene, EuclideanGraph, SpongeSweep, build_euclidean_graph
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, curvature_cost, effort, joint_cost, task_time
 from cleanbot_coverage.surface_patches import surface_patches
 from cleanbot_coverage.tsp import solve_gtsp, solve_tsp
@@ -77,7 +82,21 @@ class CoverageFigures:
     calculation_time_s: float
     patch_count: int
     reachable_patch_count: int
-    planned_patch_count: int
+    planned_patch_count: int                # patches of the planned components (all reachable ones unless a
+                                            # component could not be reached by a free transfer)
+    # Added with the transfers between components (module docstring). The fields above are those of the whole
+    # executed motion; surface_* those of the planned paths over the surface alone, at the planner's rows (the
+    # solvers' objective); transfer_* the part of task time and effort spent off the surface.
+    component_count: int = 0
+    planned_component_count: int = 0
+    surface_distance_m: float = 0.0
+    surface_task_time_s: float = 0.0
+    surface_effort_rad: float = 0.0
+    transfer_task_time_s: float = 0.0
+    transfer_effort_rad: float = 0.0
+    checked_pose_count: int = 0             # sponge poses along the executed joint motion checked against the scene
+    colliding_pose_count: int = 0           # ... of which intersect a part (0 for a plan that is safe to run)
+    unconverged_waypoint_count: int = 0     # surface waypoints whose IK did not converge (joint-interpolated)
 
 
 @dataclass
@@ -92,6 +111,9 @@ class CoveragePlan:
     joint_positions: np.ndarray            # (N, 7)
     times_s: np.ndarray                    # (N,) from 0, increasing, respecting the URDF velocity limits
     figures: CoverageFigures
+    row_patch: np.ndarray | None = None    # (N,) the patch under the sponge at each row, -1 between and off patches
+    patch_normals: np.ndarray | None = None   # (P, 3) outward normals of all patches
+    reachable: np.ndarray | None = None    # (P,) bool: patches the arm reaches (the coverage target)
 
 
 # --- entry points ---------------------------------------------------------------------------------------------
@@ -138,33 +160,43 @@ def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task
         raise CoveragePlanningError(str(error)) from error
     report("patches", 1.0)
     report("graph", 0.0)
-    graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=rng)
+    scene = CollisionScene.from_scenario(scenario)
+    graph = build_euclidean_graph(patches, arm, scene, rng=rng)
     report("graph", 1.0)
     return plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=ik_samples, seed=seed,
-                         time_limit_s=time_limit_s, progress=progress)
+                         time_limit_s=time_limit_s, progress=progress, scene=scene)
 
 
 def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_function: str = "task_time",
                   ik_samples: int = 3, seed: int = 0, time_limit_s: float | None = None,
                   progress: Progress | None = None, beta: float = DEFAULT_BETA,
                   patch_samples: Mapping[int, np.ndarray] | None = None,
-                  sampling_time_s: float = 0.0, gtsp_backend: str = DEFAULT_GTSP_BACKEND) -> CoveragePlan:
-    """The planner `method` on a built Euclidean graph (largest component). patch_samples: IK samples per patch
-    computed beforehand (component_ik_samples, the same for every method on one graph in the benchmark); their
-    sampling_time_s is then counted in the calculation time."""
+                  sampling_time_s: float = 0.0, gtsp_backend: str = DEFAULT_GTSP_BACKEND,
+                  scene: CollisionScene | None = None,
+                  motion_parameters: MotionParameters = MotionParameters()) -> CoveragePlan:
+    """The planner `method` on a built Euclidean graph, every component, joined by transfers (module docstring).
+    patch_samples: IK samples per patch computed beforehand (component_ik_samples, the same for every method on one
+    graph in the benchmark); their sampling_time_s is then counted in the calculation time, and patches missing
+    from it are sampled here. scene: what transfers are checked against (default: the simulator's scenario)."""
     _check_request(method, cost_function, ik_samples)
     report = _reporter(progress)
     if not graph.reachable.any():
         raise CoveragePlanningError(f"none of the {len(graph.reachable)} surface patches is reachable by the right "
                                     f"arm from the robot's base pose")
     started = time.perf_counter()
-    component = graph.components[0]
+    if scene is None:
+        scene = CollisionScene.from_scenario(default_scenario())
+    reachable = np.concatenate(graph.components)
     report("inverse_kinematics", 0.0)
     if patch_samples is None:
-        patch_samples = component_ik_samples(graph, arm, component, ik_samples, np.random.default_rng(seed),
-                                             lambda f: report("inverse_kinematics", f))
+        patch_samples = {}
     else:
         started -= sampling_time_s
+    missing = [int(p) for p in reachable if int(p) not in patch_samples]
+    if missing:
+        patch_samples = {**patch_samples,
+                         **component_ik_samples(graph, arm, missing, ik_samples, np.random.default_rng(seed),
+                                                lambda f: report("inverse_kinematics", f))}
     report("inverse_kinematics", 1.0)
     report("solving", 0.0)
     velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
@@ -172,13 +204,38 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
     def cost(a, b):
         return joint_cost(cost_function, a, b, velocity, continuous)
 
+    paths, done = [], 0
+    for component in graph.components:
+        share = None if time_limit_s is None else time_limit_s * len(component) / len(reachable)
+        paths.append(component_path(graph, arm, method, component, patch_samples, cost, beta, seed, share,
+                                    gtsp_backend))
+        done += len(component)
+        report("solving", done / len(reachable))
+    report("trajectory", 0.0)
+    centres = graph.patches.centres
+    if method == "euclidean_tsp":   # Sec. 4.3's objective: the shortest way to the next component
+        def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
+            return float(np.linalg.norm(centres[there.poses[0][0]] - centres[here.poses[-1][0]]))
+    else:
+        def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
+            return float(cost(here.joints[-1], there.joints[0]))
+    builder = MotionBuilder(graph, arm, SpongeSweep(arm, scene, graph.parameters), motion_parameters)
+    motion, visited = builder.build(paths, entry_cost)
+    plan = _assemble(graph, arm, builder, method, cost_function, ik_samples, motion, [paths[k] for k in visited])
+    plan.figures.calculation_time_s = time.perf_counter() - started
+    report("trajectory", 1.0)
+    return plan
+
+
+def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, component, patch_samples, cost: Callable,
+                   beta: float, seed: int, time_limit_s: float | None, gtsp_backend: str) -> ComponentPath:
+    """The planner `method` on one connected component: its poses and joints. A single patch is one pose at its
+    reference tangent with its first IK sample (a tap)."""
     if len(component) == 1:
         patch = int(component[0])
-        poses = [(patch, graph.reference_tangents[patch])]
-        joints = patch_samples[patch][:1]
-    elif method == "euclidean_tsp":
-        patch_path = euclidean_tsp_path(graph, component, seed, time_limit_s)
-        poses = travel_poses(graph, patch_path)
+        return ComponentPath([(patch, graph.reference_tangents[patch])], patch_samples[patch][:1].copy())
+    if method == "euclidean_tsp":
+        poses = travel_poses(graph, euclidean_tsp_path(graph, component, seed, time_limit_s))
     else:
         nodes = EdgeEndPoses.of(graph, component)
         if method == "curvature_gtsp":
@@ -186,15 +243,10 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
         else:
             poses, joints = joint_gtsp_path(graph, arm, nodes, patch_samples, cost, seed, time_limit_s,
                                             gtsp_backend)
-    report("solving", 1.0)
-    report("trajectory", 0.0)
-    if method != "joint_gtsp" and len(component) > 1:
-        layers = [arm.rotate_about_tool_z(patch_samples[p], graph.yaw_of(p, d)) for p, d in poses]
-        joints = np.array([layers[k][i] for k, i in enumerate(layered_shortest_path(layers, cost))])
-    plan = _assemble(graph, arm, method, cost_function, ik_samples, poses, np.asarray(joints), component)
-    plan.figures.calculation_time_s = time.perf_counter() - started
-    report("trajectory", 1.0)
-    return plan
+            return ComponentPath(poses, np.asarray(joints))
+    layers = [arm.rotate_about_tool_z(patch_samples[p], graph.yaw_of(p, d)) for p, d in poses]
+    joints = np.array([layers[k][i] for k, i in enumerate(layered_shortest_path(layers, cost))])
+    return ComponentPath(poses, joints)
 
 
 # --- IK samples -------------------------------------------------------------------------------------------------
@@ -394,27 +446,49 @@ def _expand(order, predecessors: np.ndarray) -> list[int]:
     return path
 
 
-def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, method: str, cost_function: str, ik_samples: int,
-              poses: list[tuple[int, np.ndarray]], joints: np.ndarray, component) -> CoveragePlan:
-    """Tool poses, unwrapped joints, Eq. 4.3 timing and the figures of Tables 4.1/4.2 for a path of poses."""
+def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, method: str, cost_function: str,
+              ik_samples: int, motion: Motion, paths: list[ComponentPath]) -> CoveragePlan:
+    """Tool poses, unwrapped joints, Eq. 4.3 timing and the figures of Tables 4.1/4.2 for the motion."""
     continuous, velocity = arm.limits.continuous, arm.limits.velocity_rad_s
-    keep = [0] + [k for k in range(1, len(joints)) if not np.allclose(joints[k], joints[k - 1], atol=1e-12)]
-    poses, joints = [poses[k] for k in keep], np.array(joints[keep], float)
+    keep, times_s, legs_rad = motion_timing(motion, arm)
+    joints = np.array(motion.joints, float)[keep]
     joints[:, continuous] = np.unwrap(joints[:, continuous], axis=0)
-    legs_s = task_time(joints[:-1], joints[1:], velocity, continuous) if len(joints) > 1 else np.empty(0)
-    legs_rad = effort(joints[:-1], joints[1:], continuous) if len(joints) > 1 else np.empty(0)
+    row_patch = np.array(motion.row_patch, int)[keep]
+    transfer = np.array(motion.transfer, bool)[keep]
     centres = graph.patches.centres
-    patch_order = [p for p, _ in poses]
-    distance = float(np.linalg.norm(np.diff(centres[patch_order], axis=0), axis=1).sum())
-    tool_poses = np.array([surface_tool_pose(centres[p], graph.patches.normals[p], d) for p, d in poses])
-    figures = CoverageFigures(euclidean_distance_m=distance, task_time_s=float(legs_s.sum()),
+    patch_order = []
+    for patch in row_patch:
+        if patch >= 0 and (not patch_order or patch_order[-1] != patch):
+            patch_order.append(int(patch))
+    # The figures of the thesis's tables are those of the planned path over the surface (surface_*), and of the
+    # whole executed motion: dense legs plus transfers (the others).
+    surface_s = surface_rad = surface_m = 0.0
+    for path in paths:
+        if len(path.joints) > 1:
+            surface_s += float(task_time(path.joints[:-1], path.joints[1:], velocity, continuous).sum())
+            surface_rad += float(effort(path.joints[:-1], path.joints[1:], continuous).sum())
+            order = [p for p, _ in path.poses]
+            surface_m += float(np.linalg.norm(np.diff(centres[order], axis=0), axis=1).sum())
+    leg_s = np.diff(times_s)
+    faces = builder.swept_faces(joints)
+    distance = float(np.linalg.norm(np.diff(faces[:, :3, 3], axis=0), axis=1).sum())
+    colliding = int(builder.sweep.colliding_mask(faces).sum())
+    figures = CoverageFigures(euclidean_distance_m=distance, task_time_s=float(times_s[-1]),
                               effort_rad=float(legs_rad.sum()), calculation_time_s=0.0,
                               patch_count=len(graph.reachable), reachable_patch_count=int(graph.reachable.sum()),
-                              planned_patch_count=len(component))
+                              planned_patch_count=int(sum(len({p for p, _ in path.poses}) for path in paths)),
+                              component_count=len(graph.components), planned_component_count=len(paths),
+                              surface_distance_m=surface_m, surface_task_time_s=surface_s,
+                              surface_effort_rad=surface_rad,
+                              transfer_task_time_s=float(leg_s[transfer[1:]].sum()),
+                              transfer_effort_rad=float(legs_rad[transfer[1:]].sum()),
+                              checked_pose_count=len(faces), colliding_pose_count=colliding,
+                              unconverged_waypoint_count=motion.unconverged_waypoints)
     return CoveragePlan(method=method, cost_function=cost_function, ik_samples=ik_samples, patch_order=patch_order,
-                        patch_centres=centres.copy(), tool_poses=tool_poses.reshape(-1, 4, 4),
-                        joint_names=tuple(arm.limits.names), joint_positions=joints,
-                        times_s=np.concatenate([[0.0], np.cumsum(legs_s)]), figures=figures)
+                        patch_centres=centres.copy(), tool_poses=np.array(motion.targets)[keep].reshape(-1, 4, 4),
+                        joint_names=tuple(arm.limits.names), joint_positions=joints, times_s=times_s,
+                        figures=figures, row_patch=row_patch, patch_normals=graph.patches.normals.copy(),
+                        reachable=graph.reachable.copy())
 
 
 def _check_request(method: str, cost_function: str, ik_samples: int) -> None:

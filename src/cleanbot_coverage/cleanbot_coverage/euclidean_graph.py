@@ -159,6 +159,12 @@ class CollisionScene:
         """Indices of the parts whose bounding boxes overlap [low, high]."""
         return np.flatnonzero(np.all(self._low <= high, axis=1) & np.all(self._high >= low, axis=1))
 
+    def near_each(self, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+        """(n, parts) mask: the parts whose bounding boxes overlap each of the n boxes [low[k], high[k]]."""
+        low, high = np.asarray(low, float).reshape(-1, 3), np.asarray(high, float).reshape(-1, 3)
+        return (np.all(self._low[None] <= high[:, None], axis=2)
+                & np.all(self._high[None] >= low[:, None], axis=2))
+
     def colliding(self, tool: coal.CollisionGeometry, rotation: np.ndarray, position: np.ndarray,
                   candidates: np.ndarray | None = None) -> list[str]:
         """Names of the parts the tool (a coal geometry at rotation, position) intersects."""
@@ -213,6 +219,20 @@ class SpongeSweep:
             return False
         return any(self.scene.colliding(self.box, pose[:3, :3], centre, candidates)
                    for pose, centre in zip(poses, centres))
+
+    def colliding_mask(self, poses: np.ndarray) -> np.ndarray:
+        """Which of the sponge face poses (n, 4, 4) intersect a part of the scene: coal is asked only about the
+        pose-part pairs whose bounding boxes overlap (a pose near a surface is near one or two parts)."""
+        poses = np.asarray(poses, float).reshape(-1, 4, 4)
+        colliding = np.zeros(len(poses), bool)
+        if len(poses) == 0 or len(self.scene.names) == 0:
+            return colliding
+        centres = np.einsum("nij,j->ni", poses[:, :3, :3], self._centre_in_face) + poses[:, :3, 3]
+        overlap = self.scene.near_each(centres - self._reach, centres + self._reach)
+        for k in np.flatnonzero(overlap.any(axis=1)):
+            colliding[k] = bool(self.scene.colliding(self.box, poses[k, :3, :3], centres[k],
+                                                     np.flatnonzero(overlap[k])))
+        return colliding
 
     def pose_collides(self, pose: np.ndarray) -> list[str]:
         """Names of the parts the sponge at this face pose intersects."""

@@ -77,7 +77,7 @@ def test_joint_gtsp_on_a_small_graph_matches_brute_force(chair):
     for order in itertools.permutations(patches):
         for picks in itertools.product(*[np.flatnonzero(patch_of == p) for p in order]):
             best = min(best, sum(completed[a, b] for a, b in zip(picks, picks[1:])))
-    assert plan.figures.task_time_s == pytest.approx(best, rel=1e-6)
+    assert plan.figures.surface_task_time_s == pytest.approx(best, rel=1e-6)
     assert set(plan.patch_order) == set(patches)
 
 
@@ -87,7 +87,7 @@ def test_plans_cover_the_component_with_joints_that_reach_the_poses_within_veloc
     small = small_component(graph, 12)
     plan = plan_on_graph(small, arm, method=method, cost_function="effort", ik_samples=2, seed=2)
     assert set(plan.patch_order) == set(int(p) for p in small.components[0])
-    assert plan.joint_positions.shape == (len(plan.tool_poses), 7) == (len(plan.patch_order), 7)
+    assert plan.joint_positions.shape == (len(plan.tool_poses), 7) == (len(plan.row_patch), 7)
     for q, pose in zip(plan.joint_positions, plan.tool_poses):
         assert np.abs(arm.forward(q) - pose).max() < 2e-3
     step = np.diff(plan.times_s)
@@ -108,7 +108,8 @@ def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chai
     samples = component_ik_samples(graph, arm, graph.components[0], 1, np.random.default_rng(0))
     figures = {method: plan_on_graph(graph, arm, method=method, ik_samples=1, patch_samples=samples).figures
                for method in METHODS}
-    assert figures["euclidean_tsp"].euclidean_distance_m < figures["curvature_gtsp"].euclidean_distance_m
+    # Distance as in the thesis's tables: the path over the patch centres; times over the whole executed motion.
+    assert figures["euclidean_tsp"].surface_distance_m < figures["curvature_gtsp"].surface_distance_m
     assert figures["joint_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
     assert figures["curvature_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
 

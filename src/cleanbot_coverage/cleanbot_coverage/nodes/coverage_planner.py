@@ -256,22 +256,21 @@ class CoveragePlannerNode(Node):
         executed = recorded[near_start[0]:] if len(near_start) else recorded
         dense = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=0.01)
         faces = sponge_face_poses(self._arm, dense)
-        order = np.asarray(plan.patch_order, int)
-        planned, first_visit = np.unique(order, return_index=True)
-        # The sponge's z points into the surface at each visit, so the patch normal is minus the tool z there.
-        normals = -np.asarray(plan.tool_poses, float)[first_visit, :3, 2]
-        report = touched_patches(faces, np.asarray(plan.patch_centres, float)[planned], normals)
+        # The target is every reachable patch, not only those of the planned components.
+        reachable = np.flatnonzero(np.asarray(plan.reachable, bool))
+        report = touched_patches(faces, np.asarray(plan.patch_centres, float)[reachable],
+                                 np.asarray(plan.patch_normals, float)[reachable])
+        planned = np.unique(np.asarray(plan.patch_order, int))
+        planned_touched = int(np.isin(reachable[report.touched], planned).sum())
         figures = plan.figures
         hits = [self._sweep.pose_collides(face) for face in faces]
         colliding = [k for k, names in enumerate(hits) if names]
         parts = sorted({name for names in hits for name in names})
         collisions = (f"the sponge collided at {len(colliding)} of {len(faces)} executed poses ({', '.join(parts)})"
                       if colliding else f"no collision of the sponge in {len(faces)} executed poses")
-        reachable = max(1, figures.reachable_patch_count)
-        return (f"executed {len(recorded)} joint states: sponge touched {report.touched_count} of {len(planned)} "
-                f"planned patches ({100 * report.touched_fraction:.1f}%), {report.touched_count} of "
-                f"{figures.reachable_patch_count} reachable ({100 * report.touched_count / reachable:.1f}%); {collisions}")
-
+        return (f"executed {len(recorded)} joint states: sponge touched {planned_touched} of {len(planned)} "
+                f"planned patches ({100 * planned_touched / max(1, len(planned)):.1f}%), {report.touched_count} of "
+                f"{len(reachable)} reachable ({100 * report.touched_fraction:.1f}%); {collisions}")
 
 def main(args=None):
     return run_node(CoveragePlannerNode, args)

@@ -1,0 +1,335 @@
+"""The executed arm motion of a coverage plan: dense legs over the surface, and transfers between the components.
+
+A joint trajectory controller (the simulator's PR2 too, cleanbot_sim.pr2.Pr2.advance) moves in straight joint-space
+lines between the rows it is given. Between two path poses up to r = 10 cm apart such a line leaves the straight
+edge whose sweep the Euclidean graph checked for collisions (Sec. 4.1.2), and mid-leg the sponge dips into the
+surface. So the plan's rows are dense:
+
+- Surface legs: sponge poses every waypoint_spacing_m along each edge (position straight from patch centre to
+  patch centre and the normal blended, as SpongeSweep checked it; the sponge's x turned from the departure's
+  travel direction to the arrival's), solved by Pr2RightArm.follow_poses: warm started, on one branch of the
+  self-motion, arriving at the IK sample the planner chose. A leg that stays on one patch (a turn, or a change of
+  null-space sample) gets waypoints every waypoint_turn_rad / waypoint_joint_step_rad instead.
+- Transfers (the graph's components are joined by no checked edge, Sec. 4.1.2): retreat along the normal by a
+  standoff, one straight joint-space line to the same standoff above the next component's first pose, approach
+  along its normal. The sponge's sweep along the forward kinematics of the whole transfer (the joint motion
+  sampled every check_step_rad) is checked against the scene with the graph's CollisionScene / SpongeSweep; a
+  blocked transfer tries the next entry (another component, or the same one entered from its other end), then a
+  higher standoff. A component of a single patch is a tap: approach, touch (held tap_dwell_s, so that the
+  contact is more than an instant), retreat. The plan begins with an approach and ends with a retreat, both
+  counted as transfers.
+- Timing: every row pair gets the Eq. 4.3 time at the URDF velocity limits (the slowest joint at its limit), so
+  the dense rows run as fast as the arm allows along the checked path.
+
+Only the sponge is checked against the scene; the arm's links are not (the thesis's graph, too, checks the end
+effector only).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose, wrapped_difference
+from cleanbot_coverage.euclidean_graph import EuclideanGraph, SpongeSweep
+from cleanbot_coverage.joint_costs import effort, task_time
+from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses
+
+
+@dataclass(frozen=True)
+class MotionParameters:
+    """waypoint_spacing_m / waypoint_turn_rad / waypoint_joint_step_rad: the largest move, turn of the sponge and
+    joint change between two rows of a surface leg. standoffs_m: the retreat heights a transfer tries, lowest first.
+    tap_dwell_s: how long the sponge rests on a single-patch component. check_step_rad: the largest joint change
+    between two collision-checked poses of a transfer. candidates_per_standoff: how many of the cheapest entries a
+    transfer tries at each standoff but the highest (where it tries all)."""
+    waypoint_spacing_m: float = 0.01
+    waypoint_turn_rad: float = math.radians(5.0)
+    waypoint_joint_step_rad: float = 0.05
+    standoffs_m: tuple[float, ...] = (0.02, 0.05, 0.15)
+    tap_dwell_s: float = 0.1
+    check_step_rad: float = 0.01
+    candidates_per_standoff: int = 6
+
+    def __post_init__(self):
+        if min(self.waypoint_spacing_m, self.waypoint_turn_rad, self.waypoint_joint_step_rad,
+               self.check_step_rad) <= 0 or not self.standoffs_m or min(self.standoffs_m) <= 0:
+            raise ValueError("waypoint steps, check_step_rad and the standoffs must be positive")
+        if self.tap_dwell_s < 0 or self.candidates_per_standoff < 1:
+            raise ValueError("tap_dwell_s must not be negative and candidates_per_standoff at least 1")
+
+
+@dataclass
+class ComponentPath:
+    """One component's planned path: (patch, travel direction) per row and the chosen joints (m, 7)."""
+    poses: list[tuple[int, np.ndarray]]
+    joints: np.ndarray
+
+    def reversed(self) -> "ComponentPath":
+        # Eqs. 4.2, 4.3 and 4.6 are symmetric: the path run backwards costs the same.
+        return ComponentPath(self.poses[::-1], self.joints[::-1].copy())
+
+
+@dataclass
+class Motion:
+    """The rows of the executed trajectory. row_patch[k]: the patch under the sponge at row k (-1 between patches
+    and off the surface); transfer[k]: the leg arriving at row k belongs to a transfer; dwell_s[k]: extra seconds
+    the leg arriving at row k takes (a tap's rest)."""
+    targets: list[np.ndarray] = field(default_factory=list)
+    joints: list[np.ndarray] = field(default_factory=list)
+    row_patch: list[int] = field(default_factory=list)
+    transfer: list[bool] = field(default_factory=list)
+    dwell_s: list[float] = field(default_factory=list)
+    unconverged_waypoints: int = 0
+
+    def add(self, targets, joints, patches, transfer: bool, dwell_s: float = 0.0) -> None:
+        for k, (target, q, patch) in enumerate(zip(targets, joints, patches)):
+            self.targets.append(np.asarray(target, float))
+            self.joints.append(np.asarray(q, float))
+            self.row_patch.append(int(patch))
+            self.transfer.append(transfer)
+            self.dwell_s.append(dwell_s if k == 0 else 0.0)
+
+
+@dataclass(frozen=True)
+class Transfer:
+    """The rows from a component's last pose (excluded) to the next one's first pose (included)."""
+    targets: np.ndarray
+    joints: np.ndarray
+    patches: np.ndarray
+    standoff_m: float
+
+
+class MotionBuilder:
+    """Turns the planned component paths into the dense, timed, checked rows of one trajectory (module docstring)."""
+
+    def __init__(self, graph: EuclideanGraph, arm: Pr2RightArm, sweep: SpongeSweep,
+                 parameters: MotionParameters = MotionParameters()):
+        self.graph, self.arm, self.sweep, self.parameters = graph, arm, sweep, parameters
+        self._lifts: dict = {}
+
+    # --- poses ----------------------------------------------------------------------------------------------
+    def pose(self, patch: int, direction: np.ndarray) -> np.ndarray:
+        return self.graph.tool_pose(patch, direction)
+
+    def surface_leg(self, start: tuple[int, np.ndarray], start_q: np.ndarray, end: tuple[int, np.ndarray],
+                    end_q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """(targets, joints, patches, unconverged) of the rows after start up to end (included) along the edge."""
+        p = self.parameters
+        centres, normals = self.graph.patches.centres, self.graph.patches.normals
+        (a, _), (b, _) = start, end
+        start_pose, end_pose = self.pose(*start), self.pose(*end)
+        turn = math.acos(np.clip((np.trace(start_pose[:3, :3].T @ end_pose[:3, :3]) - 1) / 2, -1.0, 1.0))
+        joint_step = float(np.abs(wrapped_difference(start_q, end_q)).max())
+        steps = max(1, math.ceil(np.linalg.norm(centres[b] - centres[a]) / p.waypoint_spacing_m),
+                    math.ceil(turn / p.waypoint_turn_rad), math.ceil(joint_step / p.waypoint_joint_step_rad))
+        targets = []
+        for t in np.arange(1, steps) / steps:
+            normal = (1 - t) * normals[a] + t * normals[b]
+            x = (1 - t) * start_pose[:3, 0] + t * end_pose[:3, 0]
+            try:
+                targets.append(surface_tool_pose((1 - t) * centres[a] + t * centres[b], normal, x))
+            except ValueError:   # x turned half way round, or opposite normals: travel along the edge instead
+                targets.append(surface_tool_pose((1 - t) * centres[a] + t * centres[b], normal,
+                                                 centres[b] - centres[a] if a != b else start_pose[:3, 1]))
+        joints, converged = (self.arm.follow_poses(np.array(targets), start_q, end_q) if targets
+                             else (np.empty((0, 7)), np.empty(0, bool)))
+        targets = np.array(targets + [end_pose]).reshape(-1, 4, 4)
+        patches = np.array([-1] * (steps - 1) + [b])
+        return targets, np.vstack([joints, end_q[None]]), patches, int((~converged).sum())
+
+    def surface_rows(self, path: ComponentPath, motion: Motion) -> None:
+        """The component's path after its first pose, leg by leg. A leg whose sweep hits the scene (turning the
+        sponge while it slides, near a second surface) is redone as the graph checked it: turn on the departure
+        patch to the edge's direction, slide with that direction, turn on the arrival patch."""
+        centres = self.graph.patches.centres
+        for k in range(1, len(path.poses)):
+            (a, _), (b, _) = start, end = path.poses[k - 1], path.poses[k]
+            leg = [self.surface_leg(start, path.joints[k - 1], end, path.joints[k])]
+            if a != b and self._leg_collides(path.joints[k - 1], leg):
+                travel = centres[b] - centres[a]
+                slide_start = self.graph.solution_for(self.arm, a, travel, path.joints[k - 1])
+                slide_end = self.graph.solution_for(self.arm, b, travel, path.joints[k])
+                straight = [self.surface_leg(start, path.joints[k - 1], (a, travel), slide_start),
+                            self.surface_leg((a, travel), slide_start, (b, travel), slide_end),
+                            self.surface_leg((b, travel), slide_end, end, path.joints[k])]
+                if not self._leg_collides(path.joints[k - 1], straight):
+                    leg = straight
+                else:   # a half turn next to a second surface: lift off, turn in the air, set down (a transfer)
+                    hop = self.first_free_transfer(start, path.joints[k - 1], end, path.joints[k])
+                    if hop is not None:
+                        motion.add(hop.targets, hop.joints, hop.patches, transfer=True)
+                        continue
+            for targets, joints, patches, failed in leg:
+                motion.add(targets, joints, patches, transfer=False)
+                motion.unconverged_waypoints += failed
+
+    def can_lift(self, pose_key, q) -> bool:
+        """Whether the sponge can lift off this contact pose, at some standoff, without hitting the scene."""
+        return any(self.lift(pose_key, q, standoff) is not None for standoff in self.parameters.standoffs_m)
+
+    def first_free_transfer(self, end, end_q, start, start_q) -> Transfer | None:
+        for standoff in self.parameters.standoffs_m:
+            moved = self.transfer(end, end_q, start, start_q, standoff)
+            if moved is not None:
+                return moved
+        return None
+
+    def _leg_collides(self, start_q: np.ndarray, pieces) -> bool:
+        joints = np.vstack([start_q[None]] + [piece[1] for piece in pieces])
+        return bool(self.sweep.colliding_mask(self.swept_faces(joints)).any())
+
+    # --- lifting off and transfers --------------------------------------------------------------------------
+    def lift(self, pose_key: tuple[int, np.ndarray], q: np.ndarray, standoff_m: float
+             ) -> tuple[np.ndarray, np.ndarray] | None:
+        """(targets, joints) of the sponge lifted standoff_m off the contact pose, waypoint_spacing_m apart (the
+        contact pose itself excluded), the orientation kept: along the normal, or where that sweep hits the scene
+        (a patch next to a second surface, such as the chair's back just above the seat) half way between the
+        normal and straight up. None when neither has IK solutions all along and a free sweep."""
+        key = (pose_key[0], tuple(np.round(pose_key[1], 9)), tuple(np.round(q, 9)), standoff_m)
+        if key not in self._lifts:
+            self._lifts[key] = None
+            contact = self.pose(*pose_key)
+            normal = -contact[:3, 2]
+            upward = normal + np.array([0.0, 0.0, 1.0])
+            directions = [normal] + ([upward / np.linalg.norm(upward)] if np.linalg.norm(upward) > 0.5 else [])
+            steps = max(1, math.ceil(standoff_m / self.parameters.waypoint_spacing_m))
+            for direction in directions:
+                targets = np.repeat(contact[None], steps, axis=0)
+                targets[:, :3, 3] += np.outer(standoff_m * np.arange(1, steps + 1) / steps, direction)
+                joints, converged = self.arm.follow_poses(targets, q)
+                if converged.all() and not self.sweep.colliding_mask(
+                        self.swept_faces(np.vstack([q[None], joints]))).any():
+                    self._lifts[key] = (targets, joints)
+                    break
+        return self._lifts[key]
+
+    def transfer(self, end: tuple[int, np.ndarray], end_q: np.ndarray, start: tuple[int, np.ndarray],
+                 start_q: np.ndarray, standoff_m: float) -> Transfer | None:
+        """Retreat from end, joint-space line, approach to start; None when IK fails or the sponge's sweep along
+        the forward kinematics of the motion hits the scene."""
+        retreat = self.lift(end, end_q, standoff_m)
+        approach = self.lift(start, start_q, standoff_m)
+        if retreat is None or approach is None:
+            return None
+        # Between the lifted poses: the straight joint-space line, or where the sponge's arc along it hits the
+        # object, a straight Cartesian line (orientation slerped) solved like a surface leg.
+        for between in (np.empty((0, 4, 4)), self._cartesian_line(retreat[0][-1], approach[0][-1])):
+            middle_q = np.empty((0, 7))
+            if len(between):
+                middle_q, converged = self.arm.follow_poses(between, retreat[1][-1], approach[1][-1])
+                if not converged.all():
+                    continue
+            targets = np.concatenate([retreat[0], between, approach[0][::-1], [self.pose(*start)]])
+            joints = np.concatenate([retreat[1], middle_q, approach[1][::-1], [start_q]])
+            if not self.sweep.colliding_mask(self.swept_faces(np.vstack([end_q[None], joints]))).any():
+                break
+        else:
+            return None
+        patches = np.array([-1] * (len(joints) - 1) + [start[0]])
+        return Transfer(targets, joints, patches, standoff_m)
+
+    def _cartesian_line(self, start_pose: np.ndarray, end_pose: np.ndarray) -> np.ndarray:
+        """Poses from start_pose (excluded) to end_pose (excluded), waypoint_spacing_m / waypoint_turn_rad apart."""
+        key_rotations = Rotation.from_matrix(np.array([start_pose[:3, :3], end_pose[:3, :3]]))
+        turn = float((key_rotations[0].inv() * key_rotations[1]).magnitude())
+        steps = max(2, math.ceil(np.linalg.norm(end_pose[:3, 3] - start_pose[:3, 3]) / self.parameters.waypoint_spacing_m),
+                    math.ceil(turn / self.parameters.waypoint_turn_rad))
+        t = np.arange(1, steps) / steps
+        poses = np.repeat(np.eye(4)[None], len(t), axis=0)
+        poses[:, :3, :3] = Slerp([0.0, 1.0], key_rotations)(t).as_matrix()
+        poses[:, :3, 3] = (1 - t)[:, None] * start_pose[:3, 3] + t[:, None] * end_pose[:3, 3]
+        return poses
+
+    def swept_faces(self, joints: np.ndarray) -> np.ndarray:
+        """Sponge face poses along the straight joint-space lines between the rows, check_step_rad apart."""
+        return sponge_face_poses(self.arm, densify_joint_path(joints, self.arm.limits.continuous,
+                                                             self.parameters.check_step_rad))
+
+    def end_lift(self, pose_key, q, approach: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The plan's first approach (approach=True: rows from the standoff down to the contact) or last retreat,
+        at the lowest standoff whose sweep is free."""
+        for standoff in self.parameters.standoffs_m:
+            lifted = self.lift(pose_key, q, standoff)
+            if lifted is None:
+                continue
+            if approach:
+                return (np.concatenate([lifted[0][::-1], [self.pose(*pose_key)]]),
+                        np.vstack([lifted[1][::-1], q[None]]), np.array([-1] * len(lifted[1]) + [pose_key[0]]))
+            return lifted[0], lifted[1], np.full(len(lifted[1]), -1)
+        return None
+
+    # --- the whole trajectory ---------------------------------------------------------------------------------
+    def build(self, paths: list[ComponentPath],
+              entry_cost: Callable[[ComponentPath, ComponentPath], float]) -> tuple[Motion, list[int]]:
+        """The motion over the component paths: the first (the largest component) as planned, then greedily the
+        cheapest entry (entry_cost from the current path's end to a candidate path's start, either direction of
+        every remaining component) whose transfer is free. Returns the motion and the indices of the paths it
+        covers, in order; a component no free transfer reaches is left out."""
+        p = self.parameters
+        motion, visited = Motion(), [0]
+        current = paths[0]
+        first = self.end_lift(current.poses[0], current.joints[0], approach=True)
+        if first is None:
+            motion.add([self.pose(*current.poses[0])], current.joints[:1], [current.poses[0][0]], transfer=True)
+        else:
+            motion.add(*first, transfer=True)
+        if len(current.poses) == 1:   # a tap
+            motion.add(motion.targets[-1:], motion.joints[-1:], motion.row_patch[-1:], transfer=True,
+                       dwell_s=p.tap_dwell_s)
+        self.surface_rows(current, motion)
+        remaining = list(range(1, len(paths)))
+        while remaining:
+            # Entries whose lift is blocked at every standoff are no option; an entry whose component cannot be
+            # left again (its exit lift blocked) goes last, since from there no other component is reachable.
+            options = sorted(((not self.can_lift(candidate.poses[-1], candidate.joints[-1]),
+                               entry_cost(current, candidate), index, candidate)
+                              for index in remaining for candidate in (paths[index], paths[index].reversed())
+                              if self.can_lift(candidate.poses[0], candidate.joints[0])),
+                             key=lambda option: option[:3])
+            options = [option[1:] for option in options]
+            chosen = None
+            for level, standoff in enumerate(p.standoffs_m):
+                tries = options if level == len(p.standoffs_m) - 1 else options[:p.candidates_per_standoff]
+                for _, index, candidate in tries:
+                    moved = self.transfer(current.poses[-1], current.joints[-1], candidate.poses[0],
+                                          candidate.joints[0], standoff)
+                    if moved is not None:
+                        chosen = (index, candidate, moved)
+                        break
+                if chosen is not None:
+                    break
+            if chosen is None:
+                break
+            index, candidate, moved = chosen
+            tap = len(candidate.poses) == 1
+            motion.add(moved.targets, moved.joints, moved.patches, transfer=True)
+            if tap:   # rest on the patch: the leg arriving at the repeated contact row takes tap_dwell_s
+                motion.add(moved.targets[-1:], moved.joints[-1:], moved.patches[-1:], transfer=True,
+                           dwell_s=p.tap_dwell_s)
+            self.surface_rows(candidate, motion)
+            visited.append(index)
+            remaining.remove(index)
+            current = candidate
+        last = self.end_lift(current.poses[-1], current.joints[-1], approach=False)
+        if last is not None:
+            motion.add(*last, transfer=True)
+        return motion, visited
+
+def motion_timing(motion: Motion, arm: Pr2RightArm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(kept row indices, times_s from 0, leg efforts) of the motion: Eq. 4.3 per leg at the velocity limits plus
+    the legs' dwell; a row that repeats its predecessor without a dwell is dropped."""
+    joints = np.array(motion.joints)
+    keep = [0]
+    for k in range(1, len(joints)):
+        if motion.dwell_s[k] > 0 or not np.allclose(joints[k], joints[keep[-1]], atol=1e-12):
+            keep.append(k)
+    kept = joints[keep]
+    velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
+    legs_s = task_time(kept[:-1], kept[1:], velocity, continuous) + np.array(motion.dwell_s)[keep[1:]] \
+        if len(kept) > 1 else np.empty(0)
+    legs_rad = effort(kept[:-1], kept[1:], continuous) if len(kept) > 1 else np.empty(0)
+    return np.array(keep, int), np.concatenate([[0.0], np.cumsum(legs_s)]), legs_rad
