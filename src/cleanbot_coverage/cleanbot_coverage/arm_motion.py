@@ -141,31 +141,61 @@ class MotionBuilder:
         patches = np.array([-1] * (steps - 1) + [b])
         return targets, np.vstack([joints, end_q[None]]), patches, int((~converged).sum())
 
-    def surface_rows(self, path: ComponentPath, motion: Motion) -> None:
-        """The component's path after its first pose, leg by leg. A leg whose sweep hits the scene (turning the
-        sponge while it slides, near a second surface) is redone as the graph checked it: turn on the departure
-        patch to the edge's direction, slide with that direction, turn on the arrival patch."""
+    def turned(self, pose_key: tuple[int, np.ndarray], q: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """The joints q of the sponge on pose_key's patch, travelling along pose_key's direction, turned about the
+        normal to travel along direction (a wrist roll: Pr2RightArm.rotate_about_tool_z)."""
+        patch, current = pose_key
+        return self.arm.rotate_about_tool_z(q, self.graph.yaw_of(patch, direction) - self.graph.yaw_of(patch, current))
+
+    def surface_rows(self, path: ComponentPath, motion: Motion) -> ComponentPath:
+        """The component's path after its first pose, leg by leg; returns the path as executed. A leg whose sweep
+        hits the scene (turning the sponge while it slides, near a second surface) is redone
+
+        1. as the graph checked it: turn on the departure patch to the edge's direction, slide with that
+           direction, turn on the arrival patch;
+        2. else arriving with the sponge's x flipped: the face is a rectangle centred on the tool frame, so x and -x
+           wipe the same footprint, and a half turn about the normal (which passes through the sponge lying
+           across the edge, e.g. upright on the chair's back, its end in the seat) becomes almost no turn. The
+           flip is a wrist roll of pi carried along the rest of the path: the legs after it keep the planned
+           joint differences, so their Eq. 4.2/4.3 costs and their sweeps are the planned ones;
+        3. else lifted off, turned in the air and set down (a transfer)."""
         centres = self.graph.patches.centres
+        poses, joints = [path.poses[0]], [path.joints[0]]
+        flipped = False
         for k in range(1, len(path.poses)):
-            (a, _), (b, _) = start, end = path.poses[k - 1], path.poses[k]
-            leg = [self.surface_leg(start, path.joints[k - 1], end, path.joints[k])]
-            if a != b and self._leg_collides(path.joints[k - 1], leg):
+            start, start_q = poses[-1], joints[-1]
+            end, end_q = path.poses[k], path.joints[k]
+            if flipped:
+                end, end_q = (end[0], -end[1]), self.arm.rotate_about_tool_z(end_q, math.pi)
+            (a, _), (b, _) = start, end
+            leg = [self.surface_leg(start, start_q, end, end_q)]
+            if a != b and self._leg_collides(start_q, leg):
                 travel = centres[b] - centres[a]
-                slide_start = self.graph.solution_for(self.arm, a, travel, path.joints[k - 1])
-                slide_end = self.graph.solution_for(self.arm, b, travel, path.joints[k])
-                straight = [self.surface_leg(start, path.joints[k - 1], (a, travel), slide_start),
+                slide_start = self.turned(start, start_q, travel)
+                slide_end = self.turned(end, end_q, travel)
+                straight = [self.surface_leg(start, start_q, (a, travel), slide_start),
                             self.surface_leg((a, travel), slide_start, (b, travel), slide_end),
-                            self.surface_leg((b, travel), slide_end, end, path.joints[k])]
-                if not self._leg_collides(path.joints[k - 1], straight):
+                            self.surface_leg((b, travel), slide_end, end, end_q)]
+                flipped_end = (b, -end[1])
+                flipped_q = self.arm.rotate_about_tool_z(end_q, math.pi)
+                flip = [self.surface_leg(start, start_q, flipped_end, flipped_q)]
+                if not self._leg_collides(start_q, straight):
                     leg = straight
-                else:   # a half turn next to a second surface: lift off, turn in the air, set down (a transfer)
-                    hop = self.first_free_transfer(start, path.joints[k - 1], end, path.joints[k])
+                elif not self._leg_collides(start_q, flip):
+                    leg, end, end_q, flipped = flip, flipped_end, flipped_q, not flipped
+                else:
+                    hop = self.first_free_transfer(start, start_q, end, end_q)
                     if hop is not None:
                         motion.add(hop.targets, hop.joints, hop.patches, transfer=True)
+                        poses.append(end)
+                        joints.append(end_q)
                         continue
-            for targets, joints, patches, failed in leg:
-                motion.add(targets, joints, patches, transfer=False)
+            for targets, leg_joints, patches, failed in leg:
+                motion.add(targets, leg_joints, patches, transfer=False)
                 motion.unconverged_waypoints += failed
+            poses.append(end)
+            joints.append(end_q)
+        return ComponentPath(poses, np.array(joints).reshape(-1, 7))
 
     def can_lift(self, pose_key, q) -> bool:
         """Whether the sponge can lift off this contact pose, at some standoff, without hitting the scene."""
@@ -280,7 +310,7 @@ class MotionBuilder:
         if len(current.poses) == 1:   # a tap
             motion.add(motion.targets[-1:], motion.joints[-1:], motion.row_patch[-1:], transfer=True,
                        dwell_s=p.tap_dwell_s)
-        self.surface_rows(current, motion)
+        current = self.surface_rows(current, motion)
         remaining = list(range(1, len(paths)))
         while remaining:
             # Entries whose lift is blocked at every standoff are no option; an entry whose component cannot be
@@ -310,10 +340,9 @@ class MotionBuilder:
             if tap:   # rest on the patch: the leg arriving at the repeated contact row takes tap_dwell_s
                 motion.add(moved.targets[-1:], moved.joints[-1:], moved.patches[-1:], transfer=True,
                            dwell_s=p.tap_dwell_s)
-            self.surface_rows(candidate, motion)
+            current = self.surface_rows(candidate, motion)
             visited.append(index)
             remaining.remove(index)
-            current = candidate
         last = self.end_lift(current.poses[-1], current.joints[-1], approach=False)
         if last is not None:
             motion.add(*last, transfer=True)
