@@ -4,8 +4,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cleanbot_coverage.arm_kinematics import (IkSettings, Pr2RightArm, reference_tangent, surface_tool_pose,
-                                              wrapped_difference)
+from cleanbot_coverage.arm_kinematics import (REDUNDANCY_JOINT, RIGHT_ARM_JOINTS, IkSettings, Pr2RightArm,
+                                              reference_tangent, surface_tool_pose, wrapped_difference)
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.manipulation import Sponge
 from cleanbot_sim.pr2 import Pr2
@@ -157,3 +157,56 @@ def test_the_reach_bound_never_rejects_a_reachable_pose(arm):
     for target in _reachable_targets(arm, 200, seed=9):
         assert arm.within_reach(target)
     assert not arm.within_reach(surface_tool_pose([1.8, -0.45, 0.55], [0, 0, 1], [1, 0, 0]))
+
+
+def test_follow_poses_slides_and_turns_the_sponge_on_one_branch_of_the_self_motion(arm):
+    # A surface leg as arm_motion builds it: 6 cm along the sponge's x in 1 cm steps, turning 30 degrees about its
+    # z, from a configuration well inside the joint limits (the wrist flexed half way).
+    start_q = arm.middle_configuration()
+    start_q[RIGHT_ARM_JOINTS.index("r_elbow_flex_joint")] = -1.2
+    start_q[RIGHT_ARM_JOINTS.index("r_wrist_flex_joint")] = -1.0
+    start = arm.forward(start_q)
+    targets = []
+    for k, angle in enumerate(np.radians(np.linspace(5, 30, 6))):
+        target = start.copy()
+        target[:3, 3] += 0.01 * (k + 1) * start[:3, 0]
+        target[:3, :3] = start[:3, :3] @ np.array([[np.cos(angle), -np.sin(angle), 0],
+                                                   [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+        targets.append(target)
+    targets = np.array(targets)
+    joints, converged = arm.follow_poses(targets, start_q)
+    assert joints.shape == (6, 7) and converged.all()
+    for q, target in zip(joints, targets):
+        assert _errors_ok(arm, q, target) and arm.limits.within(q)
+    # Without end_q the redundancy joint stays where it started, so the arm neither jumps branch nor drifts.
+    redundant = RIGHT_ARM_JOINTS.index(REDUNDANCY_JOINT)
+    assert np.allclose(joints[:, redundant], start_q[redundant])
+    steps = np.abs(wrapped_difference(np.vstack([start_q, joints[:-1]]), joints)).max(axis=1)
+    assert steps.max() < 0.15, steps
+
+
+def test_follow_poses_arrives_at_the_given_end_configuration(arm):
+    # Targets along the straight joint-space line between two configurations: the solutions are that line, the
+    # redundancy joint interpolated from start to end, and the last one is end_q itself.
+    start_q = arm.solve(surface_tool_pose([0.55, -0.35, 0.7], [-1, 0, 0], [0, 1, 0]), np.random.default_rng(1))
+    assert start_q is not None
+    end_q = start_q + np.array([0.08, -0.1, 0.12, 0.06, -0.05, 0.1, -0.2])
+    assert arm.limits.within(end_q)
+    line = start_q + np.outer(np.arange(1, 9) / 8, end_q - start_q)
+    joints, converged = arm.follow_poses(np.array([arm.forward(q) for q in line]), start_q, end_q)
+    assert converged.all()
+    assert np.abs(wrapped_difference(joints, line)).max() < 1e-3
+    assert np.abs(wrapped_difference(joints[-1], end_q)).max() < 1e-3
+
+
+def test_follow_poses_marks_an_unreachable_pose_and_interpolates_the_joints_there(arm):
+    start = surface_tool_pose([0.5, -0.3, 0.6], [-1, 0, 0], [0, 1, 0])
+    start_q = arm.solve(start, np.random.default_rng(0))
+    far = surface_tool_pose([1.8, -0.45, 0.55], [0, 0, 1], [1, 0, 0])   # beyond the stretched arm
+    near = surface_tool_pose([0.5, -0.29, 0.6], [-1, 0, 0], [0, 1, 0])
+    end_q = start_q.copy()
+    end_q[0] += 0.2
+    joints, converged = arm.follow_poses(np.array([near, far]), start_q, end_q)
+    assert converged.tolist() == [True, False]
+    assert _errors_ok(arm, joints[0], near)
+    assert np.allclose(joints[1], arm.normalise(end_q))
