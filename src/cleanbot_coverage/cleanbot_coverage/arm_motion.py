@@ -10,6 +10,9 @@ surface. So the plan's rows are dense:
   travel direction to the arrival's), solved by Pr2RightArm.follow_poses: warm started, on one branch of the
   self-motion, arriving at the IK sample the planner chose. A leg that stays on one patch (a turn, or a change of
   null-space sample) gets waypoints every waypoint_turn_rad / waypoint_joint_step_rad instead.
+  A leg whose sweep hits the scene is redone sliding with the edge's direction, else arriving with the sponge's x
+  flipped (the thesis's x along the travel direction, up to the face's symmetry: a wrist roll of pi carried along
+  the rest of the path, see surface_rows), else as a lift-off transfer.
 - Transfers (the graph's components are joined by no checked edge, Sec. 4.1.2): retreat along the normal by a
   standoff, one straight joint-space line to the same standoff above the next component's first pose, approach
   along its normal. The sponge's sweep along the forward kinematics of the whole transfer (the joint motion

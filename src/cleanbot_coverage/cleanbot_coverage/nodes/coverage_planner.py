@@ -3,14 +3,17 @@
 Action plan_coverage (cleanbot_msgs/PlanCoverage). The goal's cloud (world frame, i.e. the simulator's `map`)
 is planned when it holds points; an empty cloud with an object_name plans that scenario object as the head camera
 sees it. An empty method, cost_function or ik_samples = 0 take the node's defaults. Feedback: the planner's stage
-and progress. Result: the sponge poses (end_effector_path), the timed joint trajectory and the figures of Tables
-4.1/4.2; a goal the planner cannot serve (empty, single-point or all-NaN cloud, no valid patch, nothing reachable,
-unknown object, method or cost function) ends with success = false and the reason in message.
+and progress (then "execution"). Result: the sponge poses (end_effector_path), the timed joint trajectory over
+the connected components of the reachable patches that checked transfers reach (the surface legs and the checked transfers between the
+components, cleanbot_coverage.arm_motion) and the figures of Tables 4.1/4.2 of that whole motion; a goal the
+planner cannot serve (empty, single-point or all-NaN cloud, no valid patch, nothing reachable, unknown object,
+method or cost function) ends with success = false and the reason in message.
 
 With execute = true the trajectory then runs on arm_controller/execute_trajectory (the simulator's PR2), preceded
-by a joint-space approach from the arm's current /joint_states, and the joint states received meanwhile decide
-which planned patches the sponge face touched (cleanbot_coverage.touch) and whether the sponge ran into the
-object or the scene on the way; the message reports both.
+by a joint-space approach from the arm's current /joint_states. The joint states received after the approach
+decide which patches the sponge face touched (cleanbot_coverage.touch), counted against the planned patches and
+against all reachable patches (the coverage target, the reachable surface of Sec. 4.1.2), and whether any sponge pose along that motion
+intersects the object or the scene (the graph's SpongeSweep); the message reports both.
 """
 from __future__ import annotations
 
