@@ -27,6 +27,7 @@
     odometry_planar_sigma_rad: 0.01
     keyframe_translation_m: 0.0
     keyframe_rotation_rad: 0.0
+    odometry_gate_chi2: 22.5
     use_odometry: true
     base_frame: base_link
     max_odometry_gap_s: 0.1

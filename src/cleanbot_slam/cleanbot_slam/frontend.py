@@ -44,6 +44,10 @@ class FrontendConfig:
     # only keyframes are geodesic and random loop-closure candidates.
     keyframe_translation_m: float = 0.0
     keyframe_rotation_rad: float = 0.0
+    # With odometry at both frames, a visual edge whose motion disagrees with the odometry's by more than this
+    # Mahalanobis distance (squared, under the odometry covariance) is a false match and dropped (0: no gate).
+    # 22.5 is the chi-square(6) 0.999 quantile.
+    odometry_gate_chi2: float = 22.5
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,8 @@ class RgbdFrontend:
         self.neighbours: dict[int, set[int]] = {}
         self.keyframes: set[int] = set()
         self._last_odometry: tuple[int, OdometrySample] | None = None
+        self._odometry_at: dict[int, OdometrySample] = {}
+        self.gated_edges = 0
 
     def close(self) -> None:
         self._pool.shutdown()
@@ -126,6 +132,8 @@ class RgbdFrontend:
         extracted = time.perf_counter()
         edges = self._visual_edges(frame) if self.config.use_visual and len(points) else []
         matched = time.perf_counter()
+        if odometry is not None and self.config.odometry_gate_chi2 > 0:
+            edges = [e for e in edges if self._agrees_with_odometry(e, odometry)]
         if odometry is not None and self._last_odometry is not None:
             previous, sample = self._last_odometry
             edges.append(odometry_edge(previous, frame.index, sample.base_pose, odometry.base_pose,
@@ -138,6 +146,7 @@ class RgbdFrontend:
         self.poses.append(pose)
         if odometry is not None:
             self._last_odometry = (frame.index, odometry)
+            self._odometry_at[frame.index] = odometry
         keyframe = self._is_keyframe(frame.index, pose)
         if keyframe:
             self.keyframes.add(frame.index)
@@ -146,6 +155,22 @@ class RgbdFrontend:
             self.neighbours.setdefault(e.from_id, set()).add(frame.index)
         return FrameResult(frame.index, frame.stamp_s, pose, edges, len(points), keyframe, odometry,
                            {"extract": extracted - begin, "match": matched - extracted})
+
+    def _agrees_with_odometry(self, edge: Edge, odometry: OdometrySample) -> bool:
+        """Odometry gate for a visual edge (robot SLAM, Sec. 3.2.4): repetitive patterns match wrongly with many
+        inliers, and one such edge pulls the whole graph; the odometry between the two frames says where the camera
+        can have gone."""
+        old = self._odometry_at.get(edge.from_id)
+        if old is None:
+            return True
+        predicted = odometry_edge(edge.from_id, edge.to_id, old.base_pose, odometry.base_pose,
+                                  odometry.base_from_camera, self.config.odometry)
+        error = np.linalg.inv(predicted.relative) @ edge.relative
+        vector = np.concatenate([error[:3, 3], _rotation_vector(error[:3, :3])])
+        if vector @ predicted.information @ vector <= self.config.odometry_gate_chi2:
+            return True
+        self.gated_edges += 1
+        return False
 
     def _visual_edges(self, frame: FrameData) -> list[Edge]:
         keyframes = self.keyframes if self._keyframes_enabled else None
@@ -193,3 +218,8 @@ class RgbdFrontend:
             return None
         information = information_in_local_frame(estimate.transform, estimate.information)
         return Edge(old.index, new.index, estimate.transform, information, KIND_VISUAL, len(estimate.inliers))
+
+
+def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+    return Rotation.from_matrix(rotation).as_rotvec()

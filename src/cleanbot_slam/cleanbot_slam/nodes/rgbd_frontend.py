@@ -72,7 +72,9 @@ class RgbdFrontendNode(Node):
                 p("odometry_planar_sigma_rad", 0.01, "deviation of roll and pitch for a floor robot", (1e-9, 10.0))),
             keyframe_translation_m=p("keyframe_translation_m", 0.0,
                                      "new keyframe after this translation (0 and rotation 0: every frame)", (0.0, 100.0)),
-            keyframe_rotation_rad=p("keyframe_rotation_rad", 0.0, "new keyframe after this rotation", (0.0, 10.0)))
+            keyframe_rotation_rad=p("keyframe_rotation_rad", 0.0, "new keyframe after this rotation", (0.0, 10.0)),
+            odometry_gate_chi2=p("odometry_gate_chi2", 22.5, "drop visual edges this far (squared Mahalanobis) "
+                                 "from the odometry's motion (0: keep all)", (0.0, 1e9)))
         self._use_odometry = p("use_odometry", True, "add odometry edges when odom and the extrinsics arrive")
         self._base_frame = p("base_frame", "base_link", "robot frame the odometry moves")
         self._odometry_gap = p("max_odometry_gap_s", 0.1, "use odometry at most this far from a frame's time",
@@ -229,7 +231,9 @@ class RgbdFrontendNode(Node):
     def destroy_node(self):
         if self._frames:
             edges = ", ".join(f"{n} {kind}" for kind, n in self._edges.items())
-            self.get_logger().info(f"{self._frames} frames, edges: {edges}; "
+            gated = self._frontend.gated_edges if self._frontend is not None else 0
+            self.get_logger().info(f"{self._frames} frames, edges: {edges} ({gated} visual edges dropped by the "
+                                   f"odometry gate); "
                                    f"{self._frames / max(self._seconds, 1e-9):.1f} frames/s")
         if self._frontend is not None:
             self._frontend.close()
