@@ -10,10 +10,11 @@ def test_the_table_compares_tsp_and_curvature_gtsp_on_the_toy_car(tmp_path, caps
     printed = capsys.readouterr().out
     assert "euclidean_tsp" in printed and "curvature_gtsp" in printed and "task time s" in printed
     rows = {r["method"]: r for r in json.loads(out.read_text())["rows"]}
-    assert rows["euclidean_tsp"]["planned_patch_count"] == rows["curvature_gtsp"]["planned_patch_count"] > 0
-    # Sec. 4.3: the TSP minimises the Euclidean path; the GTSP the task time (Eq. 4.3).
-    assert rows["euclidean_tsp"]["euclidean_distance_m"] <= rows["curvature_gtsp"]["euclidean_distance_m"]
-    assert rows["curvature_gtsp"]["task_time_s"] < rows["euclidean_tsp"]["task_time_s"]
+    # Both methods plan the same patches and graph; which of them each reaches, and the comparison of the
+    # methods, is test_planners.py's.
+    for row in rows.values():
+        assert row["patch_count"] == rows["euclidean_tsp"]["patch_count"] > 0 and row["planned_patch_count"] > 0
+        assert row["surface_task_time_s"] > 0 and row["colliding_pose_count"] == 0
 
 
 def test_an_unknown_object_is_a_one_line_error(capsys):
