@@ -10,9 +10,9 @@ surface. So the plan's rows are dense:
   travel direction to the arrival's), solved by Pr2RightArm.follow_poses: warm started, on one branch of the
   self-motion, arriving at the IK sample the planner chose. A leg that stays on one patch (a turn, or a change of
   null-space sample) gets waypoints every waypoint_turn_rad / waypoint_joint_step_rad instead.
-  A leg whose sweep hits the scene is redone sliding with the edge's direction, else arriving with the sponge's x
-  flipped (the thesis's x along the travel direction, up to the face's symmetry: a wrist roll of pi carried along
-  the rest of the path, see surface_rows), else as a lift-off transfer.
+  A leg whose sweep hits the scene is redone sliding with the edge's direction, else as a lift-off transfer, else
+  arriving with the sponge's x flipped (the thesis's x along the travel direction, up to the face's symmetry: a
+  wrist roll of pi carried along the rest of the path, see surface_rows).
 - Transfers (the graph's components are joined by no checked edge, Sec. 4.1.2): retreat along the normal by a
   standoff, one straight joint-space line to the same standoff above the next component's first pose, approach
   along its normal. The sponge's sweep along the forward kinematics of the whole transfer (the joint motion
@@ -156,12 +156,14 @@ class MotionBuilder:
 
         1. as the graph checked it: turn on the departure patch to the edge's direction, slide with that
            direction, turn on the arrival patch;
-        2. else arriving with the sponge's x flipped: the face is a rectangle centred on the tool frame, so x and -x
+        2. else lifted off, turned in the air and set down (a transfer);
+        3. else arriving with the sponge's x flipped: the face is a rectangle centred on the tool frame, so x and -x
            wipe the same footprint, and a half turn about the normal (which passes through the sponge lying
-           across the edge, e.g. upright on the chair's back, its end in the seat) becomes almost no turn. The
-           flip is a wrist roll of pi carried along the rest of the path: the legs after it keep the planned
-           joint differences, so their Eq. 4.2/4.3 costs and their sweeps are the planned ones;
-        3. else lifted off, turned in the air and set down (a transfer)."""
+           across the edge, e.g. upright on the chair's back, its end in the seat, where the lift is blocked too)
+           becomes almost no turn. The flip is a wrist roll of pi carried along the rest of the path: the legs
+           after it keep the planned joint differences, so their Eq. 4.2/4.3 costs and their sweeps are the
+           planned ones. It comes last because it also turns the component's exit, from which build() chose the
+           transfers on (on the toy car, flipping where a lift was free left a 10-patch component unreached)."""
         centres = self.graph.patches.centres
         poses, joints = [path.poses[0]], [path.joints[0]]
         flipped = False
@@ -179,13 +181,8 @@ class MotionBuilder:
                 straight = [self.surface_leg(start, start_q, (a, travel), slide_start),
                             self.surface_leg((a, travel), slide_start, (b, travel), slide_end),
                             self.surface_leg((b, travel), slide_end, end, end_q)]
-                flipped_end = (b, -end[1])
-                flipped_q = self.arm.rotate_about_tool_z(end_q, math.pi)
-                flip = [self.surface_leg(start, start_q, flipped_end, flipped_q)]
                 if not self._leg_collides(start_q, straight):
                     leg = straight
-                elif not self._leg_collides(start_q, flip):
-                    leg, end, end_q, flipped = flip, flipped_end, flipped_q, not flipped
                 else:
                     hop = self.first_free_transfer(start, start_q, end, end_q)
                     if hop is not None:
@@ -193,6 +190,11 @@ class MotionBuilder:
                         poses.append(end)
                         joints.append(end_q)
                         continue
+                    flipped_end = (b, -end[1])
+                    flipped_q = self.arm.rotate_about_tool_z(end_q, math.pi)
+                    flip = [self.surface_leg(start, start_q, flipped_end, flipped_q)]
+                    if not self._leg_collides(start_q, flip):
+                        leg, end, end_q, flipped = flip, flipped_end, flipped_q, not flipped
             for targets, leg_joints, patches, failed in leg:
                 motion.add(targets, leg_joints, patches, transfer=False)
                 motion.unconverged_waypoints += failed
