@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from cleanbot_sim.manipulation import Sponge
 from cleanbot_sim.pr2 import HEAD_CAMERA_AHEAD_M, HEAD_CAMERA_LINK, RIGHT_ARM_JOINTS, TOOL_LINK, pr2_urdf
@@ -144,6 +145,7 @@ class Pr2RightArm:
         self._revolute_q = np.array([j.idx_q for j, c in zip(joints, continuous) if not c], int)
         self._continuous_q = np.array([j.idx_q for j, c in zip(joints, continuous) if c], int)
         self._continuous = continuous
+        self._joint_q = np.array([j.idx_q for j in joints], np.int64)
         lower = np.array([-np.pi if c else model.lowerPositionLimit[j.idx_q] for j, c in zip(joints, continuous)])
         upper = np.array([np.pi if c else model.upperPositionLimit[j.idx_q] for j, c in zip(joints, continuous)])
         velocity = np.array([model.velocityLimit[j.idx_v] for j in joints])
@@ -167,10 +169,7 @@ class Pr2RightArm:
     # --- configurations ----------------------------------------------------------------------
     def _pin_configuration(self, q: np.ndarray) -> np.ndarray:
         config = np.empty(self.model.nq)
-        config[self._revolute_q] = q[~self._continuous]
-        angles = q[self._continuous]
-        config[self._continuous_q] = np.cos(angles)
-        config[self._continuous_q + 1] = np.sin(angles)
+        _fill_pin_configuration(q, self._continuous, self._joint_q, config)
         return config
 
     def normalise(self, q: np.ndarray) -> np.ndarray:
@@ -250,25 +249,24 @@ class Pr2RightArm:
         """Damped least squares from q over the free joints, projected onto the limits each step."""
         s, model, data, frame = self.settings, self.model, self.data, self._frame
         target_rotation, target_position = target_base[:3, :3], target_base[:3, 3]
-        damping = s.damping * np.eye(6)
-        q = q.copy()
+        position_tolerance_sq, rotation_tolerance_sq = s.position_tolerance_m ** 2, s.rotation_tolerance_rad ** 2
+        free_index = np.flatnonzero(free)
+        limits = self.limits
+        q = np.array(q, float)     # updated in place
+        config = np.empty(model.nq)
+        error = np.empty(6)
+        # An iteration is a few microseconds of pinocchio; the numpy calls around it (masking, a 6x6 solve,
+        # clipping) cost several times that, so the update and the configuration conversion are compiled.
         for _ in range(s.max_iterations):
-            jacobian = pin.computeFrameJacobian(model, data, self._pin_configuration(q), frame,
-                                                pin.LOCAL_WORLD_ALIGNED)
+            _fill_pin_configuration(q, self._continuous, self._joint_q, config)
+            jacobian = pin.computeFrameJacobian(model, data, config, frame, pin.LOCAL_WORLD_ALIGNED)
             placement = data.oMf[frame]
-            position_error = target_position - placement.translation
-            rotation_error = _rotation_error(target_rotation, placement.rotation)
-            if (position_error @ position_error < s.position_tolerance_m ** 2
-                    and rotation_error @ rotation_error < s.rotation_tolerance_rad ** 2):
+            error[:3] = target_position - placement.translation
+            error[3:] = _rotation_error(target_rotation, placement.rotation)
+            if error[:3] @ error[:3] < position_tolerance_sq and error[3:] @ error[3:] < rotation_tolerance_sq:
                 return q, True
-            jacobian = jacobian[:, free]
-            error = np.concatenate([position_error, rotation_error])
-            step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping, error)
-            largest = np.abs(step).max()
-            if largest > s.max_step_rad:
-                step *= s.max_step_rad / largest
-            q[free] += step
-            q = self.normalise(q)
+            _damped_least_squares_step(jacobian, error, free_index, s.damping, s.max_step_rad, q,
+                                       limits.lower, limits.upper, limits.continuous)
         return q, False
 
     def _to_base(self, target: np.ndarray) -> np.ndarray:
@@ -344,16 +342,20 @@ class Pr2RightArm:
         else:
             spacing = min(centred_spacing_rad, width / count)
             values = (low + high) / 2 + (np.arange(count) - (count - 1) / 2) * spacing
-        samples: list[np.ndarray] = []
+        # Kept samples fill the front of one array, so a candidate is compared with all of them in one numpy
+        # operation (a Python loop over the earlier samples made the check O(m^2) calls and dominated m = 100).
+        samples = np.empty((count, 7))
+        kept = 0
         for value in values:
             nearest = traced[int(steps[np.argmin(np.abs(first[r] + steps * s.trace_step_rad - value))])]
             start = nearest.copy()
             start[r] = value
             q, converged = self._descend(target_base, start, free)
-            if converged and not any(np.all(np.abs(wrapped_difference(q, other)) < s.distinct_rad)
-                                     for other in samples):
-                samples.append(q)
-        return np.array(samples).reshape(-1, 7)
+            if converged and not np.any(np.all(np.abs(wrapped_difference(samples[:kept], q)) < s.distinct_rad,
+                                               axis=1)):
+                samples[kept] = q
+                kept += 1
+        return samples[:kept].copy()
 
     def follow_poses(self, targets: np.ndarray, start_q: np.ndarray, end_q: np.ndarray | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:
@@ -415,6 +417,68 @@ class Pr2RightArm:
         q = np.array(q, float)
         q[..., self._wrist_roll] = (q[..., self._wrist_roll] + angle_rad + np.pi) % (2 * np.pi) - np.pi
         return q
+
+
+@njit(cache=True)
+def _fill_pin_configuration(q, continuous, joint_q, config):
+    """pinocchio's configuration of the 7 angles: a revolute joint's angle at its index, a continuous joint's
+    (cos, sin) at its index and the next."""
+    for joint in range(q.shape[0]):
+        if continuous[joint]:
+            config[joint_q[joint]] = math.cos(q[joint])
+            config[joint_q[joint] + 1] = math.sin(q[joint])
+        else:
+            config[joint_q[joint]] = q[joint]
+
+
+@njit(cache=True)
+def _damped_least_squares_step(jacobian, error, free_index, damping, max_step_rad, q, lower, upper, continuous):
+    """One damped least squares update of q in place over the free joints: step = J^T (J J^T + damping I)^-1 e,
+    scaled so no joint moves more than max_step_rad, then the continuous joints wrapped to [-pi, pi) and the
+    others clamped to their limits (Pr2RightArm.normalise)."""
+    free = free_index.shape[0]
+    reduced = np.empty((6, free))
+    for row in range(6):
+        for k in range(free):
+            reduced[row, k] = jacobian[row, free_index[k]]
+    # J J^T + damping I is symmetric positive definite: Cholesky, then two triangular solves.
+    cholesky = np.zeros((6, 6))
+    for i in range(6):
+        for j in range(i + 1):
+            total = damping if i == j else 0.0
+            for k in range(free):
+                total += reduced[i, k] * reduced[j, k]
+            for k in range(j):
+                total -= cholesky[i, k] * cholesky[j, k]
+            cholesky[i, j] = math.sqrt(total) if i == j else total / cholesky[j, j]
+    solution = np.empty(6)
+    for i in range(6):
+        total = error[i]
+        for k in range(i):
+            total -= cholesky[i, k] * solution[k]
+        solution[i] = total / cholesky[i, i]
+    for i in range(5, -1, -1):
+        total = solution[i]
+        for k in range(i + 1, 6):
+            total -= cholesky[k, i] * solution[k]
+        solution[i] = total / cholesky[i, i]
+    step = np.empty(free)
+    largest = 0.0
+    for k in range(free):
+        total = 0.0
+        for row in range(6):
+            total += reduced[row, k] * solution[row]
+        step[k] = total
+        largest = max(largest, abs(total))
+    scale = max_step_rad / largest if largest > max_step_rad else 1.0
+    for k in range(free):
+        joint = free_index[k]
+        value = q[joint] + scale * step[k]
+        if continuous[joint]:
+            value = (value + math.pi) % (2 * math.pi) - math.pi
+        else:
+            value = min(max(value, lower[joint]), upper[joint])
+        q[joint] = value
 
 
 def _z_rotation(angle: float) -> np.ndarray:

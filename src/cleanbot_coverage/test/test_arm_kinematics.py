@@ -210,3 +210,22 @@ def test_follow_poses_marks_an_unreachable_pose_and_interpolates_the_joints_ther
     assert converged.tolist() == [True, False]
     assert _errors_ok(arm, joints[0], near)
     assert np.allclose(joints[1], arm.normalise(end_q))
+
+
+def test_the_compiled_damped_least_squares_step_is_the_textbook_update_projected_onto_the_limits(arm):
+    from cleanbot_coverage.arm_kinematics import _damped_least_squares_step
+    rng = np.random.default_rng(7)
+    limits = arm.limits
+    for free in (np.ones(7, bool), np.arange(7) != RIGHT_ARM_JOINTS.index(REDUNDANCY_JOINT)):
+        for _ in range(20):
+            jacobian, error = rng.normal(size=(6, 7)), rng.normal(scale=0.05, size=6)
+            q = arm.random_configuration(rng)
+            reduced = jacobian[:, free]
+            step = reduced.T @ np.linalg.solve(reduced @ reduced.T + 1e-4 * np.eye(6), error)
+            step *= min(1.0, 0.4 / np.abs(step).max())
+            expected = q.copy()
+            expected[free] += step
+            expected = arm.normalise(expected)
+            _damped_least_squares_step(jacobian, error, np.flatnonzero(free), 1e-4, 0.4, q, limits.lower,
+                                       limits.upper, limits.continuous)
+            np.testing.assert_allclose(wrapped_difference(expected, q), 0.0, atol=1e-9)
