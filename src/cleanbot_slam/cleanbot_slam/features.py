@@ -2,6 +2,8 @@
 Lowe's ratio test. SURF is patented and missing from every PyPI build of OpenCV, so it is not offered."""
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import cv2
@@ -10,16 +12,24 @@ import numpy as np
 FEATURE_TYPES = ("orb", "sift", "akaze")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)   # compared (and hashed) by identity: the matcher keeps an index per frame
 class Features:
     keypoints_uv: np.ndarray     # (N, 2) float32 pixel coordinates
     descriptors: np.ndarray      # (N, D) uint8 (binary) or float32
     binary: bool
 
 
+# ORB on the full-resolution image only: a keypoint found on pyramid level L sits on that level's pixel grid,
+# 1.2^L pixels coarse in the image, and the 3D point and the transform inherit the error. Between the frames a
+# frontend matches, the scale changes little (consecutive frames, loop closures seen from similar distances), so
+# all 1000 keypoints go where they are most precise (on the 100 real frames: ATE 0.0153 m with 8 levels,
+# 0.0152 m with 2, 0.0149 m with 1, and extraction 8 -> 4 ms).
+ORB_PYRAMID_LEVELS = 1
+
+
 def make_detector(kind: str = "orb", max_features: int = 1000):
     if kind == "orb":
-        return cv2.ORB_create(nfeatures=max_features)
+        return cv2.ORB_create(nfeatures=max_features, nlevels=ORB_PYRAMID_LEVELS)
     if kind == "sift":
         return cv2.SIFT_create(nfeatures=max_features)
     if kind == "akaze":
@@ -41,22 +51,43 @@ def extract(detector, rgb: np.ndarray, binary: bool) -> Features:
 
 
 class Matcher:
-    """FLANN: LSH for binary descriptors, KD-trees for float ones; Lowe's ratio test on the two nearest."""
+    """FLANN: LSH for binary descriptors, KD-trees for float ones; Lowe's ratio test on the two nearest.
+    A frame is matched against each of the next dozen frames (Sec. 3.1.1.4), so its index is built once, the
+    first time it is a candidate, and kept for the most recently used frames (saves about a quarter of each
+    match's time; the bound keeps a long run's memory flat)."""
+
+    INDEX_CACHE_FRAMES = 32
 
     def __init__(self, binary: bool, ratio: float = 0.8):
         if binary:
-            index = dict(algorithm=6, table_number=6, key_size=12, multi_probe_level=1)   # LSH
+            self._index_params = dict(algorithm=6, table_number=6, key_size=12, multi_probe_level=1)   # LSH
         else:
-            index = dict(algorithm=1, trees=4)                                            # KD-tree
-        self._flann = cv2.FlannBasedMatcher(index, dict(checks=32))
+            self._index_params = dict(algorithm=1, trees=4)                                            # KD-tree
         self.ratio = ratio
+        self._indices: OrderedDict[Features, cv2.FlannBasedMatcher] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def _index_of(self, train: Features) -> cv2.FlannBasedMatcher:
+        with self._lock:
+            index = self._indices.get(train)
+            if index is not None:
+                self._indices.move_to_end(train)
+                return index
+        index = cv2.FlannBasedMatcher(self._index_params, dict(checks=32))
+        index.add([train.descriptors])
+        index.train()
+        with self._lock:
+            self._indices[train] = index
+            if len(self._indices) > self.INDEX_CACHE_FRAMES:
+                self._indices.popitem(last=False)
+        return index
 
     def match(self, query: Features, train: Features) -> np.ndarray:
         """(M, 2) index pairs (query, train) that pass the ratio test."""
         if len(query.descriptors) < 2 or len(train.descriptors) < 2:
             return np.empty((0, 2), int)
         pairs = []
-        for candidates in self._flann.knnMatch(query.descriptors, train.descriptors, k=2):
+        for candidates in self._index_of(train).knnMatch(query.descriptors, k=2):
             if len(candidates) == 2 and candidates[0].distance < self.ratio * candidates[1].distance:
                 pairs.append((candidates[0].queryIdx, candidates[0].trainIdx))
         return np.array(pairs, dtype=int).reshape(-1, 2)
