@@ -22,8 +22,8 @@ class Features:
 # ORB on the full-resolution image only: a keypoint found on pyramid level L sits on that level's pixel grid,
 # 1.2^L pixels coarse in the image, and the 3D point and the transform inherit the error. Between the frames a
 # frontend matches, the scale changes little (consecutive frames, loop closures seen from similar distances), so
-# all 1000 keypoints go where they are most precise (on the 100 real frames: ATE 0.0153 m with 8 levels,
-# 0.0152 m with 2, 0.0149 m with 1, and extraction 8 -> 4 ms).
+# all 1000 keypoints go where they are most precise (on the 100 real frames, 3 seeds: ATE 0.0159 m with 8 levels,
+# 0.0141 m with 1; extraction 8 -> 4 ms).
 ORB_PYRAMID_LEVELS = 1
 
 
