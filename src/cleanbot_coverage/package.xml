@@ -9,7 +9,12 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>cleanbot_msgs</exec_depend>
   <exec_depend>cleanbot_tools</exec_depend>
+  <exec_depend>cleanbot_sim</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -12,10 +12,11 @@ import numpy as np
 from builtin_interfaces.msg import Duration
 from cleanbot_msgs.action import PlanCoverage
 from cleanbot_msgs.msg import CoverageFigures
-from geometry_msgs.msg import Pose, PoseArray
-from scipy.spatial.transform import Rotation
+from geometry_msgs.msg import PoseArray
 from sensor_msgs.msg import PointCloud2, PointField
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from cleanbot_tools.transforms import matrix_to_pose
 
 # The frame the simulator's PR2 world lives in (its /tf root); coverage clouds and plans are expressed in it.
 WORLD_FRAME = "map"
@@ -90,22 +91,6 @@ def seconds_to_duration(seconds: float) -> Duration:
 
 def duration_to_seconds(duration: Duration) -> float:
     return duration.sec + duration.nanosec * 1e-9
-
-
-def matrix_to_pose(matrix: np.ndarray) -> Pose:
-    pose = Pose()
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in matrix[:3, 3])
-    x, y, z, w = Rotation.from_matrix(matrix[:3, :3]).as_quat()
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = float(x), float(y), float(z), float(w)
-    return pose
-
-
-def pose_to_matrix(pose: Pose) -> np.ndarray:
-    matrix = np.eye(4)
-    q = pose.orientation
-    matrix[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
-    matrix[:3, 3] = pose.position.x, pose.position.y, pose.position.z
-    return matrix
 
 
 def joint_trajectory(joint_names, times_s: np.ndarray, joint_positions: np.ndarray) -> JointTrajectory:

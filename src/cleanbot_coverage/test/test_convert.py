@@ -6,7 +6,8 @@ import pytest
 from sensor_msgs.msg import PointCloud2, PointField
 
 from cleanbot_coverage.convert import (cloud_to_points, duration_to_seconds, plan_to_result, points_to_cloud,
-                                       pose_to_matrix, seconds_to_duration, trajectory_arrays)
+                                       seconds_to_duration, trajectory_arrays)
+from cleanbot_tools.transforms import pose_to_matrix
 
 
 def _packed_cloud(points, *, big_endian=False, dtype="f4", point_step=32, offsets=(4, 12, 20), height=1,
