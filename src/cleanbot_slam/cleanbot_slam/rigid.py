@@ -10,6 +10,8 @@ import numpy as np
 # Kinect depth noise grows with the square of the depth (Khoshelham and Elberink 2012: 1.425e-3 z^2).
 DEPTH_NOISE_PER_M2 = 1.425e-3
 CHI2_3DOF_99 = 11.345
+RANSAC_BATCH = 50           # hypotheses scored per batch
+RANSAC_CONFIDENCE = 0.99    # wanted probability of having drawn one all-inlier sample
 
 
 def align_rigid(model: np.ndarray, data: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,48 +101,70 @@ def refine_mahalanobis(rotation, translation, source, target, cov_source, cov_ta
     return rotation, translation
 
 
-def estimate_rigid_transform(source: np.ndarray, target: np.ndarray, cov_source: np.ndarray, cov_target: np.ndarray,
-                             rng: np.random.Generator, iterations: int = 200, min_inliers: int = 15,
-                             threshold_chi2: float = CHI2_3DOF_99) -> RigidEstimate | None:
-    """RANSAC on 4-point samples (all hypotheses solved in one batch), re-estimated on the best inlier set
-    (twice: the refit can gather more inliers) by the closed form refined to the Mahalanobis optimum. None when no hypothesis reaches min_inliers."""
-    n = len(source)
-    if n < max(4, min_inliers):
-        return None
+def _score_hypotheses(source32, target32, limit, rng, count: int) -> np.ndarray:
+    """(count, N) inlier masks of `count` hypotheses, each the closed form on 4 distinct random pairs.
+    In float32 (millimetres against metres of range: far inside its precision), as one batched matrix product."""
     # 4 distinct points per hypothesis: the 4 smallest of n random keys (a partial sort, O(n) per row).
-    samples = np.argpartition(rng.random((iterations, n), dtype=np.float32), 3, axis=1)[:, :4]
-    # Hypotheses are scored in float32 (millimetres against metres of range: far inside its precision), as one
-    # batched matrix product; the refits below are in float64.
-    source32, target32 = source.astype(np.float32), target.astype(np.float32)
+    samples = np.argpartition(rng.random((count, len(source32)), dtype=np.float32), 3, axis=1)[:, :4]
     rotations, translations = _batch_align(source32[samples], target32[samples])
-    # Scoring all hypotheses: the rotation-invariant part of each pair's covariance (its mean variance), so one
-    # batched computation serves every hypothesis; the refits below use the full anisotropic test.
-    variance = (np.trace(cov_source, axis1=1, axis2=2) + np.trace(cov_target, axis1=1, axis2=2)) / 3.0
     # (B, 3, N) layout: the squared distance is then a sum of three contiguous rows, not a reduction over axes of 3.
     residuals = np.matmul(rotations, np.ascontiguousarray(source32.T))
     residuals += translations[:, :, None]
     residuals -= target32.T
     np.square(residuals, out=residuals)
-    inside = residuals[:, 0] + residuals[:, 1] + residuals[:, 2] < (threshold_chi2 * variance).astype(np.float32)
-    counts = np.count_nonzero(inside, axis=1)
-    winner = int(np.argmax(counts))
-    if counts[winner] < min_inliers:
+    return residuals[:, 0] + residuals[:, 1] + residuals[:, 2] < limit
+
+
+def estimate_rigid_transform(source: np.ndarray, target: np.ndarray, cov_source: np.ndarray, cov_target: np.ndarray,
+                             rng: np.random.Generator, iterations: int = 200, min_inliers: int = 15,
+                             threshold_chi2: float = CHI2_3DOF_99) -> RigidEstimate | None:
+    """RANSAC on 4-point samples (up to `iterations`, solved in batches), re-estimated on the best inlier set
+    (twice: the refit can gather more inliers) by the closed form refined to the Mahalanobis optimum.
+    None when no hypothesis reaches min_inliers."""
+    n = len(source)
+    if n < max(4, min_inliers):
         return None
-    best = np.flatnonzero(inside[winner])
+    # Scoring hypotheses: the rotation-invariant part of each pair's covariance (its mean variance), so one
+    # batched computation serves every hypothesis; the refits below use the full anisotropic test.
+    variance = (np.trace(cov_source, axis1=1, axis2=2) + np.trace(cov_target, axis1=1, axis2=2)) / 3.0
+    limit = (threshold_chi2 * variance).astype(np.float32)
+    source32, target32 = source.astype(np.float32), target.astype(np.float32)
+    # Hypotheses in batches, stopping once the best inlier fraction w makes a clean 4-point sample all but
+    # certain to have been drawn (1 - (1 - w^4)^drawn >= 99%): pairs of consecutive frames, with most matches
+    # inliers, need a few dozen hypotheses instead of all of them.
+    best_inside, best_count, drawn = None, -1, 0
+    while drawn < iterations:
+        batch = min(RANSAC_BATCH, iterations - drawn)
+        inside = _score_hypotheses(source32, target32, limit, rng, batch)
+        counts = np.count_nonzero(inside, axis=1)
+        winner = int(np.argmax(counts))
+        if counts[winner] > best_count:
+            best_inside, best_count = inside[winner], int(counts[winner])
+        drawn += batch
+        clean_sample = (best_count / n) ** 4
+        if clean_sample >= 1.0 or (clean_sample > 0.0 and
+                                   drawn >= np.log(1.0 - RANSAC_CONFIDENCE) / np.log1p(-clean_sample)):
+            break
+    if best_count < min_inliers:
+        return None
+    best = np.flatnonzero(best_inside)
 
     def fit(inliers):
         rotation, translation = align_rigid(source[inliers], target[inliers])
         return refine_mahalanobis(rotation, translation, source[inliers], target[inliers], cov_source[inliers],
                                   cov_target[inliers])
 
+    fitted_to = None
     for _ in range(2):
         rotation, translation = fit(best)
+        fitted_to = best
         refit = np.flatnonzero(mahalanobis_squared(rotation, translation, source, target, cov_source, cov_target)
                                < threshold_chi2)
-        if len(refit) < min_inliers:
+        if len(refit) < min_inliers or np.array_equal(refit, best):
             break
         best = refit
-    rotation, translation = fit(best)
+    if fitted_to is not best:   # the inlier set grew since the last fit
+        rotation, translation = fit(best)
     transform = np.eye(4)
     transform[:3, :3], transform[:3, 3] = rotation, translation
     information = alignment_information(rotation, source[best], cov_source[best], cov_target[best], translation)

@@ -60,3 +60,34 @@ def test_candidates_are_predecessors_then_geodesic_then_random_and_all_earlier()
     assert set(chosen[8:10]) <= {1, 2, 3}   # reached through the loop closure within two hops
     assert select_candidates(0, {}, policy, rng) == []
     assert select_candidates(3, {0: {1}, 1: {0, 2}, 2: {1}}, policy, rng) == [2, 1, 0]
+
+
+def test_mahalanobis_refinement_beats_the_closed_form_when_depth_noise_dominates():
+    from cleanbot_slam.rigid import align_rigid, refine_mahalanobis
+    rng = np.random.default_rng(3)
+    closed_errors, refined_errors = [], []
+    for _ in range(20):
+        source, truth = _scene(rng, 150)
+        target = source @ truth[:3, :3].T + truth[:3, 3]
+        cov_source, cov_target = point_covariances(source, 525.0), point_covariances(target, 525.0)
+        # noise drawn from the covariances themselves: along z several times larger than across at 2-3 m
+        source = source + rng.normal(size=source.shape) * np.sqrt(np.diagonal(cov_source, axis1=1, axis2=2))
+        target = target + rng.normal(size=target.shape) * np.sqrt(np.diagonal(cov_target, axis1=1, axis2=2))
+        rotation, translation = align_rigid(source, target)
+        closed_errors.append(np.linalg.norm(translation - truth[:3, 3]))
+        rotation, translation = refine_mahalanobis(rotation, translation, source, target, cov_source, cov_target)
+        refined_errors.append(np.linalg.norm(translation - truth[:3, 3]))
+    assert np.mean(refined_errors) < 0.8 * np.mean(closed_errors)
+
+
+def test_matcher_finds_the_same_true_pairs_again_from_its_kept_index():
+    from cleanbot_slam.features import Features, Matcher
+    rng = np.random.default_rng(4)
+    train = rng.integers(0, 256, (300, 32), dtype=np.uint8)
+    query = train.copy()
+    query[:, 0] ^= 1   # one flipped bit: every query's nearest is its own row
+    new, old = Features(np.zeros((300, 2), np.float32), query, True), Features(np.zeros((300, 2), np.float32), train, True)
+    matcher = Matcher(True, 0.8)
+    first, second = matcher.match(new, old), matcher.match(new, old)
+    assert np.array_equal(first, second)
+    assert len(first) > 250 and np.all(first[:, 0] == first[:, 1])
