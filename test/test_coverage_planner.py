@@ -33,12 +33,16 @@ def _plan(ros_graph, client, goal: PlanCoverage.Goal, timeout_s: float, feedback
 
 
 def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_95_percent_of_the_reachable_patches(ros_graph):
+    # /joint_states as dense as the plan's 1 cm rows (400 Hz): the touches and collisions are judged on the
+    # states between which the motion is taken as straight in joint space, and at the default 50 Hz one state
+    # spans about seven rows, whose chord cuts into the chair where the sponge turns.
     ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
-                         params={"scenario": "objects", "real_time_factor": 2.0})
+                         params={"scenario": "objects", "real_time_factor": 1.0, "rate_hz": 400.0,
+                                 "joint_states_rate_hz": 400.0})
     _start_planner(ros_graph, execute=True, use_sim_time=True)
     node = ros_graph.context.node("coverage_probe")
     states, feedback = [], []
-    node.create_subscription(JointState, "/joint_states", states.append, 200)
+    node.create_subscription(JointState, "/joint_states", states.append, 2000)
     client = ActionClient(node, PlanCoverage, "/plan_coverage")
     ros_graph.wait_for(lambda: states, 60, "joint states of the PR2")
 

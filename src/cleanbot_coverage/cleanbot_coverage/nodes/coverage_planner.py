@@ -89,7 +89,8 @@ class CoveragePlannerNode(Node):
         self._joint_lock = threading.Lock()
         self._latest_arm: np.ndarray | None = None
         self._recorded: list[np.ndarray] | None = None
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 50)
+        # A deep queue: at 400 Hz (the execution test) no state is lost while a callback runs.
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 1000)
         self._arm_client = ActionClient(self, ExecuteTrajectory, "arm_controller/execute_trajectory")
         # The execute callback blocks its thread; the second thread serves joint states and the arm's answers.
         self.executor_threads = 2
