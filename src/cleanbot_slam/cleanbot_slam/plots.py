@@ -19,6 +19,14 @@ FIGURE_SIZE_IN = (6.4, 4.8)
 DPI = 100
 
 
+def _finish(figure, axes, path) -> None:
+    """Grid, legend and layout shared by every plot, then the atomic PNG write."""
+    axes.grid(True, linewidth=0.3)
+    axes.legend(loc="best", fontsize="small")
+    figure.tight_layout()
+    _save_png(figure, path)
+
+
 def _save_png(figure: Figure, path: str | Path) -> Path:
     path = Path(path)
     with atomic_path(path) as tmp:
@@ -52,10 +60,7 @@ def plot_trajectory_top_view(path: str | Path, gt_stamps, gt_poses, est_stamps, 
     axes.set_xlabel("x (m)")
     axes.set_ylabel("y (m)")
     axes.set_title(f"{label}: ATE RMSE {ate.rmse_m:.5f} m over {ate.pairs} poses")
-    axes.grid(True, linewidth=0.3)
-    axes.legend(loc="best", fontsize="small")
-    figure.tight_layout()
-    _save_png(figure, path)
+    _finish(figure, axes, path)
     return ate
 
 
@@ -76,8 +81,5 @@ def plot_error_over_time(path: str | Path, gt_stamps, gt_poses, est_stamps, est_
     axes.set_xlabel(f"time since {ate.stamps[0]:.3f} s (s)")
     axes.set_ylabel("error (m)")
     axes.set_title(f"{label}: ATE mean {ate.mean_m:.5f} m, max {ate.max_m:.5f} m")
-    axes.grid(True, linewidth=0.3)
-    axes.legend(loc="best", fontsize="small")
-    figure.tight_layout()
-    _save_png(figure, path)
+    _finish(figure, axes, path)
     return ate
