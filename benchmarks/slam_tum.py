@@ -1,6 +1,6 @@
 """Benchmark: RGB-D SLAM on the 100 real TUM fr1/xyz frames, ORB and SIFT, repeated with fixed seeds.
 
-    .venv/bin/python benchmarks/slam_tum.py [--repetitions 10] [--features orb sift] [--data ../shared/data]
+    .venv/bin/python benchmarks/slam_tum.py [--repetitions 10] [--features orb orb:1 sift] [--data ../shared/data]
 
 Each repetition runs the whole pipeline offline in lock-step (every frame through the frontend, one
 optimisation at the end, as the thesis evaluates; the same core the nodes run, without DDS) with seed = repetition.
@@ -35,9 +35,13 @@ def run_one_feature_type(kind: str, repetitions: int, folder: Path) -> dict:
     from cleanbot_slam.tum import read_tum_trajectory
 
     ground_truth = read_tum_trajectory(folder / "groundtruth.txt")
+    # "orb:L" is ORB with L pyramid levels (the frontend's default is 8).
+    feature_type, _, levels = kind.partition(":")
+    extra = {"orb_pyramid_levels": int(levels)} if levels else {}
     ates, fps, backend = [], [], []
     for seed in tqdm(range(repetitions), desc=kind, file=sys.stderr):
-        result = run_tum_folder(folder, PinholeIntrinsics(*FR1), FrontendConfig(feature_type=kind, seed=seed), "huber", 1.0)
+        config = FrontendConfig(feature_type=feature_type, seed=seed, **extra)
+        result = run_tum_folder(folder, PinholeIntrinsics(*FR1), config, "huber", 1.0)
         ates.append(absolute_trajectory_error(*ground_truth, result.stamps, result.poses).rmse_m)
         fps.append(result.frames / result.frontend_s)
         backend.append(result.backend_s)
@@ -50,7 +54,8 @@ def run_one_feature_type(kind: str, repetitions: int, folder: Path) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repetitions", type=int, default=10)
-    parser.add_argument("--features", nargs="+", default=["orb", "sift"])
+    parser.add_argument("--features", nargs="+", default=["orb", "orb:1", "sift"],
+                        help="feature types; orb:L is ORB with L pyramid levels")
     parser.add_argument("--data", default=os.environ.get("CLEANBOT_DATA", str(Path(__file__).resolve().parents[1] / ".." / "shared" / "data")))
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()

@@ -3,6 +3,7 @@
   ros__parameters:
     feature_type: orb
     max_features: 1000
+    orb_pyramid_levels: 8
     ratio: 0.8
     min_depth_m: 0.3
     max_depth_m: 5.0

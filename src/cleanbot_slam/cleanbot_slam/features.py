@@ -19,17 +19,19 @@ class Features:
     binary: bool
 
 
-# ORB on the full-resolution image only: a keypoint found on pyramid level L sits on that level's pixel grid,
-# 1.2^L pixels coarse in the image, and the 3D point and the transform inherit the error. Between the frames a
-# frontend matches, the scale changes little (consecutive frames, loop closures seen from similar distances), so
-# all 1000 keypoints go where they are most precise (on the 100 real frames, 3 seeds: ATE 0.0159 m with 8 levels,
-# 0.0141 m with 1; extraction 8 -> 4 ms).
-ORB_PYRAMID_LEVELS = 1
+# ORB pyramid levels. A keypoint found on level L sits on that level's pixel grid, 1.2^L pixels coarse, and the 3D
+# point inherits the error: on the 100 real TUM frames (3 seeds) ATE 0.0159 m with 8 levels, 0.0141 m with 1
+# (extraction 8 -> 4 ms). But one level gives up scale invariance, and on the simulator's smooth renderings it
+# finds few matches (sample bag, 30 frames: 292 visual edges with 8 levels, 167 with 3, 39 with 1), so the
+# default stays OpenCV's 8 and the TUM benchmark reports both.
+ORB_PYRAMID_LEVELS = 8
 
 
-def make_detector(kind: str = "orb", max_features: int = 1000):
+def make_detector(kind: str = "orb", max_features: int = 1000, orb_pyramid_levels: int = ORB_PYRAMID_LEVELS):
     if kind == "orb":
-        return cv2.ORB_create(nfeatures=max_features, nlevels=ORB_PYRAMID_LEVELS)
+        if orb_pyramid_levels < 1:
+            raise ValueError(f"ORB needs at least one pyramid level, got {orb_pyramid_levels}")
+        return cv2.ORB_create(nfeatures=max_features, nlevels=orb_pyramid_levels)
     if kind == "sift":
         return cv2.SIFT_create(nfeatures=max_features)
     if kind == "akaze":

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cleanbot_slam.candidates import CandidatePolicy, select_candidates
-from cleanbot_slam.features import Features, Matcher, extract, make_detector
+from cleanbot_slam.features import ORB_PYRAMID_LEVELS, Features, Matcher, extract, make_detector
 from cleanbot_slam.odometry_edges import OdometryMotionModel, odometry_edge
 from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_VISUAL, Edge
 from cleanbot_slam.rigid import estimate_rigid_transform, information_in_local_frame, point_covariances
@@ -27,6 +27,7 @@ class PinholeIntrinsics:
 class FrontendConfig:
     feature_type: str = "orb"
     max_features: int = 1000
+    orb_pyramid_levels: int = ORB_PYRAMID_LEVELS
     ratio: float = 0.8
     min_depth_m: float = 0.3
     max_depth_m: float = 5.0
@@ -85,7 +86,7 @@ class FrameResult:
 class RgbdFrontend:
     def __init__(self, intrinsics: PinholeIntrinsics, config: FrontendConfig = FrontendConfig()):
         self.k, self.config = intrinsics, config
-        self._detector = make_detector(config.feature_type, config.max_features)
+        self._detector = make_detector(config.feature_type, config.max_features, config.orb_pyramid_levels)
         self._binary = config.feature_type in ("orb", "akaze")
         self._matcher = Matcher(self._binary, config.ratio)
         self._rng = np.random.default_rng(config.seed)

@@ -45,6 +45,8 @@ class RgbdFrontendNode(Node):
         self._config = FrontendConfig(
             feature_type=feature_type,
             max_features=p("max_features", 1000, "features per frame", (10, 100000)),
+            orb_pyramid_levels=p("orb_pyramid_levels", 8, "ORB pyramid levels (1: most precise keypoints on the TUM "
+                                 "frames, but no scale invariance)", (1, 16)),
             ratio=p("ratio", 0.8, "Lowe's ratio test threshold", (0.1, 1.0)),
             min_depth_m=p("min_depth_m", 0.3, "nearest valid depth", (0.0, 100.0)),
             max_depth_m=p("max_depth_m", 5.0, "farthest valid depth", (0.1, 100.0)),
