@@ -18,7 +18,7 @@ nodes:
     package: cleanbot_slam
     executable: map_builder
     parameters: [../map_builder.yaml, {export_on_exit_dir: results/main/sim_apartment_maps, cloud_period_s: 0.0,
-                                       octomap_resolution_m: 0.05, mesh_voxel_m: 0.03, max_range_m: 3.5}]
+                                       octomap_resolution_m: 0.04, mesh_voxel_m: 0.03, max_range_m: 3.5}]
   - name: rgbd_frontend
     package: cleanbot_slam
     executable: rgbd_frontend

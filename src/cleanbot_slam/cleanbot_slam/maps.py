@@ -115,7 +115,8 @@ def occupancy_grid(tree, resolution_m: float, min_z_m: float, max_z_m: float) ->
     leaves = []
     for leaf in tree.begin_leafs():
         centre, size = leaf.getCoordinate(), leaf.getSize()
-        if centre[2] + size / 2 >= min_z_m and centre[2] - size / 2 <= max_z_m:
+        # Strict overlap: a floor voxel whose top face is exactly at min_z_m is floor, not an obstacle.
+        if centre[2] + size / 2 > min_z_m + 1e-9 and centre[2] - size / 2 < max_z_m - 1e-9:
             leaves.append((centre[0], centre[1], size, tree.isNodeOccupied(leaf)))
     if not leaves:
         return np.full((0, 0), UNKNOWN, np.int8), (0.0, 0.0)

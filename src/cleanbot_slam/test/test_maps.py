@@ -77,3 +77,16 @@ def test_occupancy_grid_projects_the_height_band_of_a_ray_cast_wall(tmp_path):
     assert "image: map.pgm" in (tmp_path / "map.yaml").read_text()
     with pytest.raises(ValueError, match=".yaml"):
         write_occupancy_grid(grid, origin, 0.05, tmp_path / "map.png")
+
+
+def test_the_floor_is_not_an_obstacle_when_its_voxels_end_at_the_band():
+    """Voxels of 5 cm on a floor at z = 0 end exactly at the band's 5 cm floor: they are floor, not obstacles."""
+    import octomap as om
+    from cleanbot_slam.maps import OCCUPIED, occupancy_grid
+    tree = om.OcTree(0.05)
+    xs, ys = np.meshgrid(np.linspace(0.5, 2.0, 31), np.linspace(-0.5, 0.5, 21))
+    floor = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.01)], axis=1)
+    tree.insertPointCloud(floor, np.array([0.0, 0.0, 0.3]), maxrange=5.0)
+    tree.updateInnerOccupancy()
+    grid, _ = occupancy_grid(tree, 0.05, 0.05, 0.5)
+    assert not (grid == OCCUPIED).any()
