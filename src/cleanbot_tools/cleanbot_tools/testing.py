@@ -201,6 +201,9 @@ class RosGraph:
             if predicate():
                 return True
             dead = [p for p in self.processes if not p.is_running() and not p.stopped]
+            # A node may end between the two looks (a player that finishes is what the predicate waits for).
+            if dead and predicate():
+                return True
             if dead:
                 raise AssertionError(f"{dead[0].name} exited with status {dead[0].process.returncode} while waiting "
                                      f"for {what}\n{self.logs()}")
