@@ -7,6 +7,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 
 from cleanbot_coverage.convert import (cloud_to_points, duration_to_seconds, plan_to_result, points_to_cloud,
                                        seconds_to_duration, trajectory_arrays)
+from cleanbot_coverage.coverage_plan import CoverageFigures
 from cleanbot_tools.transforms import pose_to_matrix
 
 
@@ -74,23 +75,12 @@ def test_durations_split_into_seconds_and_nanoseconds():
 
 
 @dataclass
-class _Figures:
-    euclidean_distance_m: float = 1.5
-    task_time_s: float = 20.0
-    effort_rad: float = 7.25
-    calculation_time_s: float = 0.5
-    patch_count: int = 40
-    reachable_patch_count: int = 30
-    planned_patch_count: int = 28
-
-
-@dataclass
 class _Plan:
     tool_poses: np.ndarray
     joint_names: tuple
     joint_positions: np.ndarray
     times_s: np.ndarray
-    figures: _Figures
+    figures: CoverageFigures
 
 
 def test_plan_becomes_pose_array_timed_trajectory_and_figures():
@@ -101,7 +91,8 @@ def test_plan_becomes_pose_array_timed_trajectory_and_figures():
         pose[:3, :3] = q * np.sign(np.linalg.det(q))
         pose[:3, 3] = rng.normal(size=3)
     names = tuple(f"joint_{k}" for k in range(7))
-    plan = _Plan(poses, names, rng.normal(size=(3, 7)), np.array([0.5, 1.25, 3.0]), _Figures())
+    plan = _Plan(poses, names, rng.normal(size=(3, 7)), np.array([0.5, 1.25, 3.0]),
+                 CoverageFigures(1.5, 20.0, 7.25, 0.5, 40, 30, 28))
     result = plan_to_result(plan)
     assert result.success and result.end_effector_path.header.frame_id == "map"
     for pose, msg in zip(poses, result.end_effector_path.poses):
