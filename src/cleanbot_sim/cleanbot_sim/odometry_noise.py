@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cleanbot_slam.odometry_edges import decompose_motion, wrap_angle
+
 
 @dataclass(frozen=True)
 class OdometryNoise:
@@ -24,21 +26,14 @@ class OdometryNoise:
             raise ValueError("odometry noise alphas must be non-negative")
 
 
-def _wrap(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
-
-
 def noisy_odometry_step(odom_pose, true_from, true_to, noise: OdometryNoise, rng: np.random.Generator):
     """Advance the odometry pose by the true motion true_from -> true_to, perturbed by the motion model."""
-    dx, dy = true_to[0] - true_from[0], true_to[1] - true_from[1]
-    translation = math.hypot(dx, dy)
-    rot1 = _wrap(math.atan2(dy, dx) - true_from[2]) if translation > 1e-9 else 0.0
-    rot2 = _wrap(true_to[2] - true_from[2] - rot1)
-    # Backwards motion: measure rot1 against the reversed heading so rotations stay small.
-    if abs(rot1) > math.pi / 2:
-        rot1 = _wrap(rot1 - math.pi)
-        rot2 = _wrap(true_to[2] - true_from[2] - rot1)
-        translation = -translation
+    heading = true_from[2]
+    dx_world, dy_world = true_to[0] - true_from[0], true_to[1] - true_from[1]
+    # The motion in the start pose's frame, split as the SLAM frontend's covariance splits it.
+    rot1, translation, rot2 = decompose_motion(math.cos(heading) * dx_world + math.sin(heading) * dy_world,
+                                               -math.sin(heading) * dx_world + math.cos(heading) * dy_world,
+                                               true_to[2] - true_from[2])
 
     def sample(variance: float) -> float:
         return float(rng.normal(0.0, math.sqrt(variance))) if variance > 0 else 0.0
@@ -50,4 +45,4 @@ def noisy_odometry_step(odom_pose, true_from, true_to, noise: OdometryNoise, rng
     x, y, theta = odom_pose
     x += trans_hat * math.cos(theta + rot1_hat)
     y += trans_hat * math.sin(theta + rot1_hat)
-    return x, y, _wrap(theta + rot1_hat + rot2_hat)
+    return x, y, wrap_angle(theta + rot1_hat + rot2_hat)

@@ -37,21 +37,25 @@ class OdometryMotionModel:
             raise ValueError("odometry deviations must be positive")
 
 
-def _wrap(angle: float) -> float:
+def wrap_angle(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
-def planar_increment(base_from: np.ndarray, base_to: np.ndarray) -> tuple[float, float, float]:
-    """(rot1, trans, rot2) of the motion base_from -> base_to (poses of base_link in odom); backwards driving
-    gives a negative translation so the rotations stay small, as in the simulator's noise model."""
-    relative = np.linalg.inv(base_from) @ base_to
-    dx, dy = relative[0, 3], relative[1, 3]
-    dyaw = math.atan2(relative[1, 0], relative[0, 0])
+def decompose_motion(dx: float, dy: float, dyaw: float) -> tuple[float, float, float]:
+    """(rot1, trans, rot2) of a planar motion given in the start pose's frame (the odometry motion model);
+    backwards driving gives a negative translation so the rotations stay small. The simulator's odometry noise
+    and the SLAM covariance both use this one decomposition."""
     translation = math.hypot(dx, dy)
     rot1 = math.atan2(dy, dx) if translation > 1e-9 else 0.0
     if abs(rot1) > math.pi / 2:
-        rot1, translation = _wrap(rot1 - math.pi), -translation
-    return rot1, translation, _wrap(dyaw - rot1)
+        rot1, translation = wrap_angle(rot1 - math.pi), -translation
+    return rot1, translation, wrap_angle(dyaw - rot1)
+
+
+def planar_increment(base_from: np.ndarray, base_to: np.ndarray) -> tuple[float, float, float]:
+    """(rot1, trans, rot2) of the motion base_from -> base_to (poses of base_link in odom)."""
+    relative = np.linalg.inv(base_from) @ base_to
+    return decompose_motion(relative[0, 3], relative[1, 3], math.atan2(relative[1, 0], relative[0, 0]))
 
 
 def motion_covariance(base_from: np.ndarray, base_to: np.ndarray, model: OdometryMotionModel) -> np.ndarray:
