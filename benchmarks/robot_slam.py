@@ -60,27 +60,23 @@ def record_sequence(scenario_name: str, waypoints, frames: int, camera_rate: flo
 
 def calibrate_motion_model(sequence, extrinsics, start_alpha: float = 0.01):
     """Scale the alphas so consecutive-frame odometry errors have chi-square mean 3 (covariance ~ alpha)."""
-    from scipy.spatial.transform import Rotation
-
     from cleanbot_slam.odometry_edges import OdometryMotionModel, odometry_edge
+    from cleanbot_slam.rigid import squared_mahalanobis
 
     model = OdometryMotionModel(*[start_alpha] * 4)
     distances = []
     for (_, _, _, odom_a, truth_a), (_, _, _, odom_b, truth_b) in zip(sequence, sequence[1:]):
         edge = odometry_edge(0, 1, odom_a, odom_b, extrinsics, model)
-        error = np.linalg.inv(edge.relative) @ (np.linalg.inv(truth_a) @ truth_b)
-        vector = np.concatenate([error[:3, 3], Rotation.from_matrix(error[:3, :3]).as_rotvec()])
-        distances.append(vector @ edge.information @ vector)
+        distances.append(squared_mahalanobis(edge.relative, np.linalg.inv(truth_a) @ truth_b, edge.information))
     alpha = start_alpha * float(np.mean(distances)) / 3.0
     return replace(model, alpha1=alpha, alpha2=alpha, alpha3=alpha, alpha4=alpha)
 
 
 def calibrate_pixel_sigma(sequence, camera, grid=(0.5, 1.0, 1.5, 2.0, 3.0)) -> float:
     """The keypoint noise whose consecutive-frame visual edges have errors with the chi-square(6) median 5.35."""
-    from scipy.spatial.transform import Rotation
-
     from cleanbot_slam.frontend import FrontendConfig, PinholeIntrinsics, RgbdFrontend
     from cleanbot_slam.pose_graph import KIND_VISUAL
+    from cleanbot_slam.rigid import squared_mahalanobis
 
     medians = {}
     for sigma in grid:
@@ -91,9 +87,7 @@ def calibrate_pixel_sigma(sequence, camera, grid=(0.5, 1.0, 1.5, 2.0, 3.0)) -> f
             for edge in frontend.add_frame(stamp, rgb, depth).edges:
                 if edge.kind == KIND_VISUAL and edge.to_id - edge.from_id == 1:
                     true_motion = np.linalg.inv(sequence[edge.from_id][4]) @ truth
-                    error = np.linalg.inv(edge.relative) @ true_motion
-                    vector = np.concatenate([error[:3, 3], Rotation.from_matrix(error[:3, :3]).as_rotvec()])
-                    distances.append(vector @ edge.information @ vector)
+                    distances.append(squared_mahalanobis(edge.relative, true_motion, edge.information))
         frontend.close()
         medians[sigma] = float(np.median(distances)) if distances else np.inf
     return min(grid, key=lambda sigma: abs(np.log(medians[sigma] / 5.35)))

@@ -12,7 +12,8 @@ from cleanbot_slam.candidates import CandidatePolicy, select_candidates
 from cleanbot_slam.features import ORB_PYRAMID_LEVELS, Features, Matcher, extract, make_detector
 from cleanbot_slam.odometry_edges import OdometryMotionModel, odometry_edge
 from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_VISUAL, Edge
-from cleanbot_slam.rigid import estimate_rigid_transform, information_in_local_frame, point_covariances
+from cleanbot_slam.rigid import (estimate_rigid_transform, information_in_local_frame, point_covariances,
+                                 squared_mahalanobis)
 
 
 @dataclass(frozen=True)
@@ -166,9 +167,7 @@ class RgbdFrontend:
             return True
         predicted = odometry_edge(edge.from_id, edge.to_id, old.base_pose, odometry.base_pose,
                                   odometry.base_from_camera, self.config.odometry)
-        error = np.linalg.inv(predicted.relative) @ edge.relative
-        vector = np.concatenate([error[:3, 3], _rotation_vector(error[:3, :3])])
-        if vector @ predicted.information @ vector <= self.config.odometry_gate_chi2:
+        if squared_mahalanobis(predicted.relative, edge.relative, predicted.information) <= self.config.odometry_gate_chi2:
             return True
         self.gated_edges += 1
         return False
@@ -220,7 +219,3 @@ class RgbdFrontend:
         information = information_in_local_frame(estimate.transform, estimate.information)
         return Edge(old.index, new.index, estimate.transform, information, KIND_VISUAL, len(estimate.inliers))
 
-
-def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-    return Rotation.from_matrix(rotation).as_rotvec()

@@ -191,3 +191,12 @@ def adjoint(transform: np.ndarray) -> np.ndarray:
     result[:3, 3:] = _skew(translation) @ rotation
     result[3:, 3:] = rotation
     return result
+
+
+def squared_mahalanobis(expected: np.ndarray, measured: np.ndarray, information: np.ndarray) -> float:
+    """How far a measured relative pose is from an expected one under the expected's 6x6 information, with the
+    error expected^-1 measured as (translation, rotation vector) in the (x, y, z, roll, pitch, yaw) edge order."""
+    from scipy.spatial.transform import Rotation
+    error = np.linalg.inv(expected) @ measured
+    vector = np.concatenate([error[:3, 3], Rotation.from_matrix(error[:3, :3]).as_rotvec()])
+    return float(vector @ information @ vector)
