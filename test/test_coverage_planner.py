@@ -52,6 +52,7 @@ def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_95_percent
     assert {f.feedback.stage for f in feedback} >= {"patches", "graph", "solving", "execution"}
     figures = result.figures
     assert 0 < figures.reachable_patch_count <= figures.patch_count and figures.task_time_s > 0
+    assert figures.colliding_pose_count == 0 and 0 < figures.surface_task_time_s < figures.task_time_s
 
     # The node's own count of the touched planned patches, and its collision verdict.
     touched = re.search(r"(\d+) of (\d+) reachable", result.message)

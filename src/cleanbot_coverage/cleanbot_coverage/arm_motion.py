@@ -12,7 +12,9 @@ surface. So the plan's rows are dense:
   null-space sample) gets waypoints every waypoint_turn_rad / waypoint_joint_step_rad instead.
   A leg whose sweep hits the scene is redone sliding with the edge's direction, else as a lift-off transfer, else
   arriving with the sponge's x flipped (the thesis's x along the travel direction, up to the face's symmetry: a
-  wrist roll of pi carried along the rest of the path, see surface_rows).
+  wrist roll of pi carried along the rest of the path, see surface_rows). A leg that none of these makes free ends
+  the component's motion there: the rest of its path becomes a piece of its own, reached by a transfer like a
+  component (or left out like one), so that no executed row collides.
 - Transfers (the graph's components are joined by no checked edge, Sec. 4.1.2): retreat along the normal by a
   standoff, one straight joint-space line to the same standoff above the next component's first pose, approach
   along its normal. The sponge's sweep along the forward kinematics of the whole transfer (the joint motion
@@ -150,9 +152,10 @@ class MotionBuilder:
         patch, current = pose_key
         return self.arm.rotate_about_tool_z(q, self.graph.yaw_of(patch, direction) - self.graph.yaw_of(patch, current))
 
-    def surface_rows(self, path: ComponentPath, motion: Motion) -> ComponentPath:
-        """The component's path after its first pose, leg by leg; returns the path as executed. A leg whose sweep
-        hits the scene (turning the sponge while it slides, near a second surface) is redone
+    def surface_rows(self, path: ComponentPath, motion: Motion) -> tuple[ComponentPath, ComponentPath | None]:
+        """The component's path after its first pose, leg by leg; returns the path as executed and the rest of the
+        planned path that could not be executed from there (None when all of it was). A leg whose sweep hits the
+        scene (turning the sponge while it slides, near a second surface) is redone
 
         1. as the graph checked it: turn on the departure patch to the edge's direction, slide with that
            direction, turn on the arrival patch;
@@ -163,7 +166,9 @@ class MotionBuilder:
            becomes almost no turn. The flip is a wrist roll of pi carried along the rest of the path: the legs
            after it keep the planned joint differences, so their Eq. 4.2/4.3 costs and their sweeps are the
            planned ones. It comes last because it also turns the component's exit, from which build() chose the
-           transfers on (on the toy car, flipping where a lift was free left a 10-patch component unreached)."""
+           transfers on (on the toy car, flipping where a lift was free left a 10-patch component unreached);
+        4. else the motion stops before the leg, and the planned path from the leg's arrival on is returned as
+           the rest (unflipped: it starts afresh from a transfer)."""
         centres = self.graph.patches.centres
         poses, joints = [path.poses[0]], [path.joints[0]]
         flipped = False
@@ -193,14 +198,16 @@ class MotionBuilder:
                     flipped_end = (b, -end[1])
                     flipped_q = self.arm.rotate_about_tool_z(end_q, math.pi)
                     flip = [self.surface_leg(start, start_q, flipped_end, flipped_q)]
-                    if not self._leg_collides(start_q, flip):
-                        leg, end, end_q, flipped = flip, flipped_end, flipped_q, not flipped
+                    if self._leg_collides(start_q, flip):
+                        return (ComponentPath(poses, np.array(joints).reshape(-1, 7)),
+                                ComponentPath(path.poses[k:], path.joints[k:].copy()))
+                    leg, end, end_q, flipped = flip, flipped_end, flipped_q, not flipped
             for targets, leg_joints, patches, failed in leg:
                 motion.add(targets, leg_joints, patches, transfer=False)
                 motion.unconverged_waypoints += failed
             poses.append(end)
             joints.append(end_q)
-        return ComponentPath(poses, np.array(joints).reshape(-1, 7))
+        return ComponentPath(poses, np.array(joints).reshape(-1, 7)), None
 
     def can_lift(self, pose_key, q) -> bool:
         """Whether the sponge can lift off this contact pose, at some standoff, without hitting the scene."""
@@ -302,11 +309,14 @@ class MotionBuilder:
               entry_cost: Callable[[ComponentPath, ComponentPath], float]) -> tuple[Motion, list[int]]:
         """The motion over the component paths: the first (the largest component) as planned, then greedily the
         cheapest entry (entry_cost from the current path's end to a candidate path's start, either direction of
-        every remaining component) whose transfer is free. Returns the motion and the indices of the paths it
-        covers, in order; a component no free transfer reaches is left out."""
+        every remaining piece) whose transfer is free. A path whose motion stops at a blocked leg (surface_rows)
+        leaves the rest as one more piece. Returns the motion and, per executed piece in order, the index of the
+        path it belongs to; a piece no free transfer reaches is left out."""
         p = self.parameters
+        pieces = list(paths)
+        owner = list(range(len(paths)))   # the path each piece belongs to
         motion, visited = Motion(), [0]
-        current = paths[0]
+        current = pieces[0]
         first = self.end_lift(current.poses[0], current.joints[0], approach=True)
         if first is None:
             motion.add([self.pose(*current.poses[0])], current.joints[:1], [current.poses[0][0]], transfer=True)
@@ -315,14 +325,23 @@ class MotionBuilder:
         if len(current.poses) == 1:   # a tap
             motion.add(motion.targets[-1:], motion.joints[-1:], motion.row_patch[-1:], transfer=True,
                        dwell_s=p.tap_dwell_s)
-        current = self.surface_rows(current, motion)
-        remaining = list(range(1, len(paths)))
+        remaining = list(range(1, len(pieces)))
+
+        def execute(piece: ComponentPath, index: int) -> ComponentPath:
+            executed, rest = self.surface_rows(piece, motion)
+            if rest is not None:
+                pieces.append(rest)
+                owner.append(owner[index])
+                remaining.append(len(pieces) - 1)
+            return executed
+
+        current = execute(current, 0)
         while remaining:
             # Entries whose lift is blocked at every standoff are no option; an entry whose component cannot be
             # left again (its exit lift blocked) goes last, since from there no other component is reachable.
             options = sorted(((not self.can_lift(candidate.poses[-1], candidate.joints[-1]),
                                entry_cost(current, candidate), index, candidate)
-                              for index in remaining for candidate in (paths[index], paths[index].reversed())
+                              for index in remaining for candidate in (pieces[index], pieces[index].reversed())
                               if self.can_lift(candidate.poses[0], candidate.joints[0])),
                              key=lambda option: option[:3])
             options = [option[1:] for option in options]
@@ -345,9 +364,9 @@ class MotionBuilder:
             if tap:   # rest on the patch: the leg arriving at the repeated contact row takes tap_dwell_s
                 motion.add(moved.targets[-1:], moved.joints[-1:], moved.patches[-1:], transfer=True,
                            dwell_s=p.tap_dwell_s)
-            current = self.surface_rows(candidate, motion)
-            visited.append(index)
             remaining.remove(index)
+            current = execute(candidate, index)
+            visited.append(owner[index])
         last = self.end_lift(current.poses[-1], current.joints[-1], approach=False)
         if last is not None:
             motion.add(*last, transfer=True)

@@ -117,7 +117,13 @@ def figures_msg(figures) -> CoverageFigures:
     return CoverageFigures(euclidean_distance_m=finite(figures.euclidean_distance_m),
                            task_time_s=finite(figures.task_time_s), effort_rad=finite(figures.effort_rad),
                            calculation_time_s=finite(figures.calculation_time_s),
-                           patch_count=int(figures.patch_count), reachable_patch_count=int(figures.reachable_patch_count))
+                           patch_count=int(figures.patch_count), reachable_patch_count=int(figures.reachable_patch_count),
+                           surface_distance_m=finite(figures.surface_distance_m),
+                           surface_task_time_s=finite(figures.surface_task_time_s),
+                           surface_effort_rad=finite(figures.surface_effort_rad),
+                           motion_time_s=finite(figures.motion_time_s),
+                           planned_patch_count=int(figures.planned_patch_count),
+                           colliding_pose_count=int(figures.colliding_pose_count))
 
 
 def plan_to_result(plan, frame_id: str = WORLD_FRAME, stamp=None) -> PlanCoverage.Result:

@@ -35,8 +35,10 @@ Choices the thesis leaves open:
   that interpolating between consecutive rows moves the short way, and times_s gives each leg the Eq. 4.3 time
   at the URDF velocity limits.
 
-calculation_time_s is the thesis's "time needed for solving for a coverage path given the Euclidean graph": IK
-sampling, cost construction, solving and the trajectory, not the patches and graph.
+calculation_time_s is the thesis's "time needed for solving for a coverage path given the Euclidean graph" (Sec.
+4.4): IK sampling, cost construction, the tour solver and the layered shortest path, for every component, not the
+patches and graph. motion_time_s is what this implementation adds after it and the thesis does not count: the dense
+IK legs, the transfers between the components and the collision checks of the executed motion (arm_motion).
 """
 from __future__ import annotations
 
@@ -75,18 +77,22 @@ class CoveragePlanningError(ValueError):
 
 @dataclass
 class CoverageFigures:
-    """The figures of Tables 4.1/4.2 for one plan. Distances, times and effort are those of the planned path."""
+    """The figures of Tables 4.1/4.2 for one plan.
+
+    euclidean_distance_m, task_time_s and effort_rad are those of the whole executed motion (dense legs and
+    transfers); surface_* those of the solver's paths over the surface, every component with two or more patches,
+    at the planner's rows: the thesis's table figures and the solvers' objective, over the same patches for every
+    method on one graph. calculation_time_s is the thesis's calculation time, motion_time_s the motion building
+    after it (module docstring); transfer_* the part of task time and effort spent off the surface."""
     euclidean_distance_m: float
     task_time_s: float
     effort_rad: float
     calculation_time_s: float
     patch_count: int
     reachable_patch_count: int
-    planned_patch_count: int                # patches of the planned components (all reachable ones unless a
+    planned_patch_count: int                # patches the executed motion visits (all reachable ones unless a
                                             # component could not be reached by a free transfer)
-    # Added with the transfers between components (module docstring). The fields above are those of the whole
-    # executed motion; surface_* those of the planned paths over the surface alone, at the planner's rows (the
-    # solvers' objective); transfer_* the part of task time and effort spent off the surface.
+    motion_time_s: float = 0.0
     component_count: int = 0
     planned_component_count: int = 0
     surface_distance_m: float = 0.0
@@ -114,6 +120,7 @@ class CoveragePlan:
     row_patch: np.ndarray | None = None    # (N,) the patch under the sponge at each row, -1 between and off patches
     patch_normals: np.ndarray | None = None   # (P, 3) outward normals of all patches
     reachable: np.ndarray | None = None    # (P,) bool: patches the arm reaches (the coverage target)
+    surface_paths: list[ComponentPath] | None = None   # the solver's path of every component (figures.surface_*)
 
 
 # --- entry points ---------------------------------------------------------------------------------------------
@@ -211,7 +218,9 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
                                     gtsp_backend))
         done += len(component)
         report("solving", done / len(reachable))
+    calculation_time_s = time.perf_counter() - started
     report("trajectory", 0.0)
+    motion_started = time.perf_counter()
     centres = graph.patches.centres
     if method == "euclidean_tsp":   # Sec. 4.3's objective: the shortest way to the next component
         def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
@@ -221,8 +230,9 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
             return float(cost(here.joints[-1], there.joints[0]))
     builder = MotionBuilder(graph, arm, SpongeSweep(arm, scene, graph.parameters), motion_parameters)
     motion, visited = builder.build(paths, entry_cost)
-    plan = _assemble(graph, arm, builder, method, cost_function, ik_samples, motion, [paths[k] for k in visited])
-    plan.figures.calculation_time_s = time.perf_counter() - started
+    plan = _assemble(graph, arm, builder, method, cost_function, ik_samples, motion, paths, len(set(visited)))
+    plan.figures.calculation_time_s = calculation_time_s
+    plan.figures.motion_time_s = time.perf_counter() - motion_started
     report("trajectory", 1.0)
     return plan
 
@@ -447,7 +457,7 @@ def _expand(order, predecessors: np.ndarray) -> list[int]:
 
 
 def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, method: str, cost_function: str,
-              ik_samples: int, motion: Motion, paths: list[ComponentPath]) -> CoveragePlan:
+              ik_samples: int, motion: Motion, paths: list[ComponentPath], planned_components: int) -> CoveragePlan:
     """Tool poses, unwrapped joints, Eq. 4.3 timing and the figures of Tables 4.1/4.2 for the motion."""
     continuous, velocity = arm.limits.continuous, arm.limits.velocity_rad_s
     keep, times_s, legs_rad = motion_timing(motion, arm)
@@ -460,8 +470,9 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, m
     for patch in row_patch:
         if patch >= 0 and (not patch_order or patch_order[-1] != patch):
             patch_order.append(int(patch))
-    # The figures of the thesis's tables are those of the planned path over the surface (surface_*), and of the
-    # whole executed motion: dense legs plus transfers (the others).
+    # The figures of the thesis's tables are those of the solver's paths over the surface (surface_*), every
+    # component's whether or not the motion reaches it, so that every method is measured on the same patches; the
+    # others are those of the whole executed motion: dense legs plus transfers.
     surface_s = surface_rad = surface_m = 0.0
     for path in paths:
         if len(path.joints) > 1:
@@ -476,8 +487,8 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, m
     figures = CoverageFigures(euclidean_distance_m=distance, task_time_s=float(times_s[-1]),
                               effort_rad=float(legs_rad.sum()), calculation_time_s=0.0,
                               patch_count=len(graph.reachable), reachable_patch_count=int(graph.reachable.sum()),
-                              planned_patch_count=int(sum(len({p for p, _ in path.poses}) for path in paths)),
-                              component_count=len(graph.components), planned_component_count=len(paths),
+                              planned_patch_count=len(set(patch_order)),
+                              component_count=len(graph.components), planned_component_count=planned_components,
                               surface_distance_m=surface_m, surface_task_time_s=surface_s,
                               surface_effort_rad=surface_rad,
                               transfer_task_time_s=float(leg_s[transfer[1:]].sum()),
@@ -488,7 +499,7 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, m
                         patch_centres=centres.copy(), tool_poses=np.array(motion.targets)[keep].reshape(-1, 4, 4),
                         joint_names=tuple(arm.limits.names), joint_positions=joints, times_s=times_s,
                         figures=figures, row_patch=row_patch, patch_normals=graph.patches.normals.copy(),
-                        reachable=graph.reachable.copy())
+                        reachable=graph.reachable.copy(), surface_paths=list(paths))
 
 
 def _check_request(method: str, cost_function: str, ik_samples: int) -> None:

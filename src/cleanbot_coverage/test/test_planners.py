@@ -114,6 +114,37 @@ def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chai
     assert figures["curvature_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
 
 
+def test_surface_figures_of_every_method_are_measured_over_every_component(chair):
+    _, arm, graph, _ = chair
+    samples = component_ik_samples(graph, arm, np.concatenate(graph.components), 1, np.random.default_rng(0))
+    for method in METHODS:
+        plan = plan_on_graph(graph, arm, method=method, ik_samples=1, patch_samples=samples)
+        planned = [{p for p, _ in path.poses} for path in plan.surface_paths]
+        assert planned == [set(int(p) for p in component) for component in graph.components], method
+        velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
+        assert plan.figures.surface_task_time_s == pytest.approx(sum(
+            task_time(path.joints[:-1], path.joints[1:], velocity, continuous).sum() for path in plan.surface_paths))
+        # The executed motion visits no patch outside the plan, and the calculation leaves the motion out.
+        assert set(plan.patch_order) <= set(int(p) for p in np.concatenate(graph.components))
+        assert plan.figures.calculation_time_s > 0 and plan.figures.motion_time_s > 0
+
+
+@pytest.mark.parametrize("method", ["curvature_gtsp", "joint_gtsp"])
+def test_no_executed_pose_collides_where_no_fallback_frees_a_leg(chair, method):
+    # Seed 2's chair has a leg (on the backrest, by the seat) that neither sliding, lifting nor flipping makes free:
+    # the motion stops before it and reaches the rest of the path by a transfer (it ran 93 poses into the chair).
+    scenario, arm, _, _ = chair
+    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
+    rng = np.random.default_rng(2)
+    cloud = sample_object_cloud(scenario, "chair", viewpoint, 0.01, 0.0, rng)
+    scene = CollisionScene.from_scenario(scenario)
+    graph = build_euclidean_graph(surface_patches(cloud, viewpoint, rng=rng), arm, scene, rng=rng)
+    samples = component_ik_samples(graph, arm, np.concatenate(graph.components), 1, np.random.default_rng(2))
+    plan = plan_on_graph(graph, arm, method=method, ik_samples=1, seed=2, patch_samples=samples, scene=scene)
+    assert plan.figures.colliding_pose_count == 0 and plan.figures.checked_pose_count > len(plan.joint_positions)
+    assert plan.figures.planned_patch_count >= 0.8 * plan.figures.reachable_patch_count
+
+
 def test_plan_coverage_runs_from_a_cloud_and_reports_every_stage(chair):
     scenario, _, _, cloud = chair
     stages = []

@@ -158,8 +158,10 @@ class CoveragePlannerNode(Node):
         result = plan_to_result(plan, stamp=self.get_clock().now().to_msg())
         result.message = (f"{method}/{cost_function}, {ik_samples} IK samples, {what}: {figures.patch_count} patches, "
                           f"{figures.reachable_patch_count} reachable, {figures.planned_patch_count} planned; "
-                          f"task time {figures.task_time_s:.2f} s, effort {figures.effort_rad:.2f} rad, "
-                          f"path {figures.euclidean_distance_m:.3f} m, calculated in {figures.calculation_time_s:.2f} s")
+                          f"on the surface: task time {figures.surface_task_time_s:.2f} s, effort "
+                          f"{figures.surface_effort_rad:.2f} rad, path {figures.surface_distance_m:.3f} m; executed: "
+                          f"{figures.task_time_s:.2f} s, {figures.effort_rad:.2f} rad, {figures.euclidean_distance_m:.3f} m; "
+                          f"calculated in {figures.calculation_time_s:.2f} s, motion built in {figures.motion_time_s:.2f} s")
         self.get_logger().info(result.message)
         if self._execute:
             executed, text = self._execute_plan(goal_handle, plan)
