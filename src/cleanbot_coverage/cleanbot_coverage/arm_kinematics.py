@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from cleanbot_coverage.serial_chain import SerialChain, descend, self_motion_samples
 from cleanbot_sim.manipulation import Sponge
 from cleanbot_sim.pr2 import HEAD_CAMERA_AHEAD_M, HEAD_CAMERA_LINK, RIGHT_ARM_JOINTS, TOOL_LINK, pr2_urdf
 
@@ -152,6 +153,9 @@ class Pr2RightArm:
         self.limits = ArmLimits(RIGHT_ARM_JOINTS, lower, upper, continuous, velocity)
         self._redundant = RIGHT_ARM_JOINTS.index(REDUNDANCY_JOINT)
         self._wrist_roll = RIGHT_ARM_JOINTS.index(WRIST_ROLL_JOINT)
+        # The IK's inner loop runs compiled on the same chain (serial_chain), checked against pinocchio here.
+        self._chain = SerialChain.from_pinocchio(model, self._frame)
+        self._chain.check_against(model, self._frame, self._pin_configuration, np.random.default_rng(0))
 
         yaw = self.base_xy_yaw[2]
         world_from_base = np.eye(4)
@@ -194,9 +198,8 @@ class Pr2RightArm:
 
     # --- forward kinematics --------------------------------------------------------------------
     def forward(self, q: np.ndarray) -> np.ndarray:
-        """World pose (4x4) of the sponge face."""
-        pin.framesForwardKinematics(self.model, self.data, self._pin_configuration(np.asarray(q, float)))
-        return self.world_from_base @ self.data.oMf[self._frame].homogeneous
+        """World pose (4x4) of the sponge face at joints q (7,), or poses (N, 4, 4) at joint rows q (N, 7)."""
+        return self.world_from_base @ self._chain.forward(q)
 
     def gripper_pose(self, q: np.ndarray) -> np.ndarray:
         """World pose (4x4) of r_gripper_tool_frame, the frame the simulator reports as the tool pose."""
@@ -246,28 +249,16 @@ class Pr2RightArm:
 
     # --- inverse kinematics --------------------------------------------------------------------
     def _descend(self, target_base: np.ndarray, q: np.ndarray, free: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Damped least squares from q over the free joints, projected onto the limits each step."""
-        s, model, data, frame = self.settings, self.model, self.data, self._frame
-        target_rotation, target_position = target_base[:3, :3], target_base[:3, 3]
-        position_tolerance_sq, rotation_tolerance_sq = s.position_tolerance_m ** 2, s.rotation_tolerance_rad ** 2
-        free_index = np.flatnonzero(free)
-        limits = self.limits
+        """Damped least squares from q over the free joints, projected onto the limits each step (compiled:
+        serial_chain.descend)."""
+        s, chain, limits = self.settings, self._chain, self.limits
         q = np.array(q, float)     # updated in place
-        config = np.empty(model.nq)
-        error = np.empty(6)
-        # An iteration is a few microseconds of pinocchio; the numpy calls around it (masking, a 6x6 solve,
-        # clipping) cost several times that, so the update and the configuration conversion are compiled.
-        for _ in range(s.max_iterations):
-            _fill_pin_configuration(q, self._continuous, self._joint_q, config)
-            jacobian = pin.computeFrameJacobian(model, data, config, frame, pin.LOCAL_WORLD_ALIGNED)
-            placement = data.oMf[frame]
-            error[:3] = target_position - placement.translation
-            error[3:] = _rotation_error(target_rotation, placement.rotation)
-            if error[:3] @ error[:3] < position_tolerance_sq and error[3:] @ error[3:] < rotation_tolerance_sq:
-                return q, True
-            _damped_least_squares_step(jacobian, error, free_index, s.damping, s.max_step_rad, q,
-                                       limits.lower, limits.upper, limits.continuous)
-        return q, False
+        converged = descend(np.ascontiguousarray(target_base[:3, :3]), np.ascontiguousarray(target_base[:3, 3]), q,
+                            np.flatnonzero(free), chain.placement_rotation, chain.placement_translation, chain.axis,
+                            chain.tool_rotation, chain.tool_translation, limits.lower, limits.upper,
+                            limits.continuous, s.damping, s.max_step_rad, s.position_tolerance_m,
+                            s.rotation_tolerance_rad, s.max_iterations)
+        return q, bool(converged)
 
     def _to_base(self, target: np.ndarray) -> np.ndarray:
         target = np.asarray(target, float)
@@ -316,45 +307,13 @@ class Pr2RightArm:
         if first is None:
             return np.empty((0, 7))
         target_base = self._to_base(target)
-        r, s = self._redundant, self.settings
-        free = np.ones(7, bool)
-        free[r] = False
-        traced = {0: first}
-        for direction in (1, -1):
-            q, k = first, 0
-            while True:
-                value = first[r] + direction * (k + 1) * s.trace_step_rad
-                if not self.limits.lower[r] <= value <= self.limits.upper[r]:
-                    break
-                start = q.copy()
-                start[r] = value
-                q_next, converged = self._descend(target_base, start, free)
-                if not converged:
-                    break
-                k += 1
-                q = traced[direction * k] = q_next
-        steps = np.array(sorted(traced))
-        low = first[r] + steps[0] * s.trace_step_rad
-        high = first[r] + steps[-1] * s.trace_step_rad
-        width = high - low
-        if placement == "uniform":
-            values = low + (np.arange(count) + 0.5) * width / count
-        else:
-            spacing = min(centred_spacing_rad, width / count)
-            values = (low + high) / 2 + (np.arange(count) - (count - 1) / 2) * spacing
-        # Kept samples fill the front of one array, so a candidate is compared with all of them in one numpy
-        # operation (a Python loop over the earlier samples made the check O(m^2) calls and dominated m = 100).
-        samples = np.empty((count, 7))
-        kept = 0
-        for value in values:
-            nearest = traced[int(steps[np.argmin(np.abs(first[r] + steps * s.trace_step_rad - value))])]
-            start = nearest.copy()
-            start[r] = value
-            q, converged = self._descend(target_base, start, free)
-            if converged and not np.any(np.all(np.abs(wrapped_difference(samples[:kept], q)) < s.distinct_rad,
-                                               axis=1)):
-                samples[kept] = q
-                kept += 1
+        s, chain, limits = self.settings, self._chain, self.limits
+        samples, kept = self_motion_samples(
+            np.ascontiguousarray(target_base[:3, :3]), np.ascontiguousarray(target_base[:3, 3]), first,
+            self._redundant, s.trace_step_rad, count, placement == "uniform", centred_spacing_rad, s.distinct_rad,
+            chain.placement_rotation, chain.placement_translation, chain.axis, chain.tool_rotation,
+            chain.tool_translation, limits.lower, limits.upper, limits.continuous, s.damping, s.max_step_rad,
+            s.position_tolerance_m, s.rotation_tolerance_rad, s.max_iterations)
         return samples[:kept].copy()
 
     def follow_poses(self, targets: np.ndarray, start_q: np.ndarray, end_q: np.ndarray | None = None
@@ -429,56 +388,6 @@ def _fill_pin_configuration(q, continuous, joint_q, config):
             config[joint_q[joint] + 1] = math.sin(q[joint])
         else:
             config[joint_q[joint]] = q[joint]
-
-
-@njit(cache=True)
-def _damped_least_squares_step(jacobian, error, free_index, damping, max_step_rad, q, lower, upper, continuous):
-    """One damped least squares update of q in place over the free joints: step = J^T (J J^T + damping I)^-1 e,
-    scaled so no joint moves more than max_step_rad, then the continuous joints wrapped to [-pi, pi) and the
-    others clamped to their limits (Pr2RightArm.normalise)."""
-    free = free_index.shape[0]
-    reduced = np.empty((6, free))
-    for row in range(6):
-        for k in range(free):
-            reduced[row, k] = jacobian[row, free_index[k]]
-    # J J^T + damping I is symmetric positive definite: Cholesky, then two triangular solves.
-    cholesky = np.zeros((6, 6))
-    for i in range(6):
-        for j in range(i + 1):
-            total = damping if i == j else 0.0
-            for k in range(free):
-                total += reduced[i, k] * reduced[j, k]
-            for k in range(j):
-                total -= cholesky[i, k] * cholesky[j, k]
-            cholesky[i, j] = math.sqrt(total) if i == j else total / cholesky[j, j]
-    solution = np.empty(6)
-    for i in range(6):
-        total = error[i]
-        for k in range(i):
-            total -= cholesky[i, k] * solution[k]
-        solution[i] = total / cholesky[i, i]
-    for i in range(5, -1, -1):
-        total = solution[i]
-        for k in range(i + 1, 6):
-            total -= cholesky[k, i] * solution[k]
-        solution[i] = total / cholesky[i, i]
-    step = np.empty(free)
-    largest = 0.0
-    for k in range(free):
-        total = 0.0
-        for row in range(6):
-            total += reduced[row, k] * solution[row]
-        step[k] = total
-        largest = max(largest, abs(total))
-    scale = max_step_rad / largest if largest > max_step_rad else 1.0
-    for k in range(free):
-        joint = free_index[k]
-        value = q[joint] + scale * step[k]
-        if continuous[joint]:
-            value = (value + math.pi) % (2 * math.pi) - math.pi
-        else:
-            value = min(max(value, lower[joint]), upper[joint])
-        q[joint] = value
 
 
 def _z_rotation(angle: float) -> np.ndarray:

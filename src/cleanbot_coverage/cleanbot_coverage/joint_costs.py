@@ -7,7 +7,9 @@
     curvature_cost       Eq. 4.6: (1 - beta) ||x1 - x2|| + beta Phi(R1, R2)
 
 All take batches: configurations as (..., 7) arrays and broadcast like numpy, so a (a, 1, 7) against a (1, b, 7)
-array gives the (a, b) matrix of costs between two layers or clusters.
+array gives the (a, b) matrix of costs between two layers or clusters. effort and task_time are compiled
+generalised ufuncs (numba.guvectorize) over the same Eq. 4.1: the layered graph of 100 IK samples per pose asks for
+a million of them per plan, where numpy's ten passes over (a, b, 7) temporaries took most of a second.
 
 Eq. 4.1 takes the short way round for every joint. That holds only for the PR2's continuous joints (forearm
 roll, wrist roll): a bounded joint cannot pass through its limit, and the upper-arm roll spans 4.7 rad, so the
@@ -15,7 +17,10 @@ short way round can cross it. `continuous` says which joints wrap; the others mo
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import guvectorize, njit
 
 COST_FUNCTIONS = ("effort", "task_time")
 # The thesis's weight between Euclidean distance and rotation in Eq. 4.6 (Sec. 4.4), favouring smooth curvature.
@@ -32,19 +37,52 @@ def joint_displacement(a: np.ndarray, b: np.ndarray, continuous: np.ndarray | No
     return np.where(np.asarray(continuous, bool), wrapped, difference)
 
 
+@njit(cache=True)
+def _displacement(a: float, b: float, wraps: bool) -> float:
+    """Eq. 4.1 for one joint, as joint_displacement."""
+    difference = abs(b - a)
+    if not wraps:
+        return difference
+    turned = difference % (2 * math.pi)
+    return min(turned, 2 * math.pi - turned)
+
+
+@guvectorize(["void(float64[:], float64[:], boolean[:], float64[:])"], "(n),(n),(n)->()", cache=True)
+def _effort(a, b, continuous, out):
+    total = 0.0
+    for joint in range(a.shape[0]):
+        total += _displacement(a[joint], b[joint], continuous[joint])
+    out[0] = total
+
+
+@guvectorize(["void(float64[:], float64[:], float64[:], boolean[:], float64[:])"], "(n),(n),(n),(n)->()",
+             cache=True)
+def _task_time(a, b, velocity, continuous, out):
+    slowest = 0.0
+    for joint in range(a.shape[0]):
+        slowest = max(slowest, _displacement(a[joint], b[joint], continuous[joint]) / velocity[joint])
+    out[0] = slowest
+
+
+def _wrapping(continuous, joints: int) -> np.ndarray:
+    return np.ones(joints, bool) if continuous is None else np.asarray(continuous, bool)
+
+
 def effort(a: np.ndarray, b: np.ndarray, continuous: np.ndarray | None = None) -> np.ndarray:
     """Eq. 4.2: the manipulation effort of moving from a to b, sum_m Delta q_m (rad)."""
-    return joint_displacement(a, b, continuous).sum(axis=-1)
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return _effort(a, b, _wrapping(continuous, a.shape[-1]))
 
 
 def task_time(a: np.ndarray, b: np.ndarray, velocity_rad_s: np.ndarray,
               continuous: np.ndarray | None = None) -> np.ndarray:
     """Eq. 4.3: the time of moving from a to b with every joint at most at its velocity limit omega_m,
     max_m Delta q_m / omega_m (s); joints move together, so the slowest one sets the time."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
     velocity = np.asarray(velocity_rad_s, float)
-    if velocity.shape[-1:] != np.shape(a)[-1:] or not (velocity > 0).all():
+    if velocity.shape[-1:] != a.shape[-1:] or not (velocity > 0).all():
         raise ValueError(f"need one positive velocity limit per joint, got {velocity}")
-    return (joint_displacement(a, b, continuous) / velocity).max(axis=-1)
+    return _task_time(a, b, velocity, _wrapping(continuous, a.shape[-1]))
 
 
 def joint_cost(name: str, a: np.ndarray, b: np.ndarray, velocity_rad_s: np.ndarray,

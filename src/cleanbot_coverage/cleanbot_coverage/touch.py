@@ -71,7 +71,7 @@ def densify_joint_path(joint_positions: np.ndarray, continuous: np.ndarray, max_
 
 def sponge_face_poses(arm: Pr2RightArm, joint_positions: np.ndarray) -> np.ndarray:
     """World poses (M, 4, 4) of the sponge face at each configuration."""
-    return np.array([arm.forward(q) for q in np.asarray(joint_positions, float)]).reshape(-1, 4, 4)
+    return arm.forward(np.asarray(joint_positions, float).reshape(-1, 7)).reshape(-1, 4, 4)
 
 
 def touched_patches(face_poses: np.ndarray, patch_centres: np.ndarray, patch_normals: np.ndarray | None = None,

@@ -213,7 +213,7 @@ def test_follow_poses_marks_an_unreachable_pose_and_interpolates_the_joints_ther
 
 
 def test_the_compiled_damped_least_squares_step_is_the_textbook_update_projected_onto_the_limits(arm):
-    from cleanbot_coverage.arm_kinematics import _damped_least_squares_step
+    from cleanbot_coverage.serial_chain import damped_least_squares_step
     rng = np.random.default_rng(7)
     limits = arm.limits
     for free in (np.ones(7, bool), np.arange(7) != RIGHT_ARM_JOINTS.index(REDUNDANCY_JOINT)):
@@ -226,6 +226,6 @@ def test_the_compiled_damped_least_squares_step_is_the_textbook_update_projected
             expected = q.copy()
             expected[free] += step
             expected = arm.normalise(expected)
-            _damped_least_squares_step(jacobian, error, np.flatnonzero(free), 1e-4, 0.4, q, limits.lower,
+            damped_least_squares_step(jacobian, error, np.flatnonzero(free), 1e-4, 0.4, q, limits.lower,
                                        limits.upper, limits.continuous)
             np.testing.assert_allclose(wrapped_difference(expected, q), 0.0, atol=1e-9)

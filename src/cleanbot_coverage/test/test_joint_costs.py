@@ -54,3 +54,15 @@ def test_curvature_cost_weights_distance_and_rotation_by_beta():
     assert cost == pytest.approx(0.1 * 0.1 + 0.9 * 0.5)
     with pytest.raises(ValueError, match="beta"):
         curvature_cost([0, 0, 0], np.eye(3), [0.1, 0, 0], r2, beta=1.0)
+
+
+def test_compiled_effort_and_task_time_are_the_sum_and_maximum_of_eq_4_1():
+    rng = np.random.default_rng(2)
+    a, b = rng.uniform(-7, 7, (40, 1, 7)), rng.uniform(-7, 7, (1, 30, 7))
+    continuous = np.array([False, False, False, False, True, False, True])
+    velocity = rng.uniform(0.5, 3.0, 7)
+    displacement = joint_displacement(a, b, continuous)
+    np.testing.assert_allclose(effort(a, b, continuous), displacement.sum(axis=-1), rtol=1e-13)
+    np.testing.assert_allclose(task_time(a, b, velocity, continuous), (displacement / velocity).max(axis=-1),
+                               rtol=1e-13)
+    np.testing.assert_allclose(effort(a[0, 0], b[0, 0]), joint_displacement(a[0, 0], b[0, 0]).sum(), rtol=1e-13)
