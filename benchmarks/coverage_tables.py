@@ -4,16 +4,19 @@
         .venv/bin/python benchmarks/coverage_tables.py [--repetitions 10] [--objects chair toy_car] [--quick]
 
 For every object and seeded repetition the surface patches and Euclidean graph are built once (the seed changes
-the set cover's tie-breaking and the IK restarts), then for 1, 3 and 100 IK samples (sampled once per seed and
-count, the sampling time counted in every method's calculation time) and both cost functions (Eq. 4.2 effort,
-Eq. 4.3 task time) the Euclidean TSP, the Curvature-GTSP and the Joint-GTSP plan the largest component. The
-Joint-GTSP runs only up to --joint-max-samples (default 3): with 100 samples its graph has 100 nodes per edge end
-(about 100 000 on the chair), beyond the all-pairs completion and the solver here, as it was in the thesis.
+the set cover's tie-breaking and the IK restarts), then for the thesis's sample counts (chair 1, 3, 100; toy car
+1, 9, 100; sampled once per seed and count, the sampling time counted in every method's calculation time) and both
+cost functions (Eq. 4.2 effort, Eq. 4.3 task time) the Euclidean TSP, the Curvature-GTSP and the Joint-GTSP plan
+every component of the reachable patches, and the motion is built and checked. The Joint-GTSP runs only up to
+--joint-max-samples (default 9): with 100 samples its graph has 100 nodes per edge end (about 100 000 on the
+chair), beyond the all-pairs completion and the solver here, as it was in the thesis.
 
-Printed per object, cost function and sample count: mean +- std of Euclidean distance, task time or effort, and
-calculation time, the patch and IK-sample counts, the thesis's calculation time for that row (its "max samples"
-row: 3 for the chair, 9 for the toy car, stands beside our 3) and the ratio thesis / ours.
-Writes results/benchmarks/coverage_tables.json.
+Printed per object, cost function and sample count, mean +- std over the seeds: the thesis's figures (Euclidean
+distance, task time or effort of the solver's paths over the surface, the same patches for every method;
+calculation time, i.e. solving given the Euclidean graph: IK samples, costs, solver, layered shortest path), then
+what this implementation adds (the executed motion's task time or effort with its dense legs and transfers, the
+motion building time, the planned and reachable patches, the colliding sponge poses), the thesis's calculation
+time for the row and the ratio thesis / ours. Writes results/benchmarks/coverage_tables.json.
 """
 from __future__ import annotations
 
@@ -95,8 +98,8 @@ def summarise(runs: list, name: str, samples: int, cost_function: str) -> list[d
             continue
         row = {"method": method, "count": len(chosen)}
         for key in ("euclidean_distance_m", "surface_distance_m", "task_time_s", "effort_rad", "surface_task_time_s",
-                    "surface_effort_rad", "calculation_time_s", "patch_count", "reachable_patch_count",
-                    "planned_patch_count", "mean_samples_found", "colliding_pose_count"):
+                    "surface_effort_rad", "calculation_time_s", "motion_time_s", "patch_count",
+                    "reachable_patch_count", "planned_patch_count", "mean_samples_found", "colliding_pose_count"):
             values = np.array([r[key] for r in chosen], float)
             row[key] = (float(values.mean()), float(values.std()))
         row["thesis_calc_s"], row["thesis_samples"] = thesis_calc_s(name, cost_function, method, samples)
@@ -109,15 +112,16 @@ def print_table(name: str, samples: int, cost_function: str, rows: list[dict]) -
         return
     first = rows[0]
     print(f"\n{name}, {cost_function}, {samples} IK samples (found {first['mean_samples_found'][0]:.1f}/patch); "
-          f"patches {first['patch_count'][0]:.0f}, reachable {first['reachable_patch_count'][0]:.0f}, planned "
-          f"{first['planned_patch_count'][0]:.0f} (means over {first['count']} seeds)")
-    figure = ("task_time_s", "Task Time [s]") if cost_function == "task_time" else ("effort_rad", "Manip. Effort")
+          f"patches {first['patch_count'][0]:.0f}, reachable {first['reachable_patch_count'][0]:.0f} "
+          f"(means over {first['count']} seeds)")
+    if cost_function == "task_time":
+        surface, executed = ("surface_task_time_s", "Task Time [s]"), ("task_time_s", "  executed [s]")
+    else:
+        surface, executed = ("surface_effort_rad", "Manip. Effort"), ("effort_rad", "  executed")
     print(f"  {'':22}" + "".join(f"{SHORT[r['method']]:>22}" for r in rows))
-    surface = ("surface_task_time_s", "  on the surface") if cost_function == "task_time" else \
-        ("surface_effort_rad", "  on the surface")
-    for key, label in (("surface_distance_m", "Eucl. Distance [m]"), ("euclidean_distance_m", "  executed [m]"),
-                       figure, surface, ("colliding_pose_count", "colliding poses"),
-                       ("calculation_time_s", "Calc. Time [s]")):
+    for key, label in (("surface_distance_m", "Eucl. Distance [m]"), surface, ("calculation_time_s", "Calc. Time [s]"),
+                       executed, ("motion_time_s", "  motion built [s]"), ("planned_patch_count", "  patches executed"),
+                       ("colliding_pose_count", "  colliding poses")):
         print(f"  {label:22}" + "".join(f"{r[key][0]:13.2f} ± {r[key][1]:6.2f}" for r in rows))
     print(f"  {'thesis Calc. [s]':22}" + "".join(
         f"{'—':>22}" if r["thesis_calc_s"] is None else f"{r['thesis_calc_s']:12.2f} ({r['thesis_samples']:3d} smp)"
@@ -131,25 +135,28 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repetitions", type=int, default=10)
     parser.add_argument("--objects", nargs="+", default=["chair", "toy_car"], choices=["chair", "toy_car"])
-    parser.add_argument("--samples", type=int, nargs="+", default=[1, 3, 100], help="IK samples per pose")
-    parser.add_argument("--joint-max-samples", type=int, default=3, help="largest sample count for the Joint-GTSP")
+    parser.add_argument("--samples", type=int, nargs="+", default=None,
+                        help="IK samples per pose (default: the thesis's, chair 1 3 100, toy car 1 9 100)")
+    parser.add_argument("--joint-max-samples", type=int, default=9, help="largest sample count for the Joint-GTSP")
     parser.add_argument("--quick", action="store_true", help="one repetition with 1 and 3 samples (development)")
     args = parser.parse_args()
     if args.quick:
         args.repetitions, args.samples = 1, [1, 3]
+    sample_counts = {name: args.samples or list(THESIS_SAMPLES[name]) for name in args.objects}
     scenario = default_scenario()
     arm = arm_for_scenario(scenario)
     viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
-    total = len(args.objects) * args.repetitions * len(args.samples) * len(COST_FUNCTIONS) * len(METHODS)
+    total = sum(args.repetitions * len(sample_counts[name]) * len(COST_FUNCTIONS) * len(METHODS)
+                for name in args.objects)
     runs = []
     with tqdm(total=total, file=sys.stderr) as bar:
         for name in args.objects:
-            runs += run_object(scenario, arm, viewpoint, name, args.repetitions, args.samples,
+            runs += run_object(scenario, arm, viewpoint, name, args.repetitions, sample_counts[name],
                                args.joint_max_samples, bar)
     tables = {}
     for name in args.objects:
         for cost_function in ("task_time", "effort"):
-            for samples in args.samples:
+            for samples in sample_counts[name]:
                 rows = summarise(runs, name, samples, cost_function)
                 tables[f"{name}/{cost_function}/{samples}"] = rows
                 print_table(name, samples, cost_function, rows)

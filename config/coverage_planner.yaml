@@ -8,6 +8,7 @@
     ik_samples: 3
     seed: 0
     time_limit_s: 0.0
+    gtsp_restarts: 1
     execute: false
     approach_speed_fraction: 0.5
     execution_time_scale: 1.001

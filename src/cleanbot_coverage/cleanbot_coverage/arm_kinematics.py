@@ -295,14 +295,19 @@ class Pr2RightArm:
         The redundancy is parameterised by the upper-arm roll (REDUNDANCY_JOINT): from the first solution the
         manifold is traced in steps of trace_step_rad in both directions (6-joint IK with that joint fixed, warm
         started from the previous step) until IK fails or the joint limit is reached. The samples are then placed
-        on that interval as the thesis did (Sec. 4.4): "centred" puts them around its middle, centred_spacing_rad
-        apart (the thesis's few samples "around the center of the configuration space"); "uniform" spreads them
-        evenly over all of it (its 100 samples). With count = 1 the single sample is the middle of the interval.
+        on that interval as the thesis did (Sec. 4.4): "centred" puts them centred_spacing_rad apart around the
+        middle of the joint's range (the thesis's few samples "around the center of the configuration space", so
+        that neighbouring patches get like configurations), the window shifted into the interval where it sticks
+        out; "uniform" spreads them evenly over all of the interval (its 100 samples). Around the middle of each
+        pose's own interval instead, the chair's plans took 4-22 % more task time and effort (1 and 3 samples,
+        seeds 0 and 1, every method).
         """
         if count < 1:
             raise ValueError(f"count must be at least 1, got {count}")
         if placement not in ("centred", "uniform"):
             raise ValueError(f"placement is 'centred' or 'uniform', got '{placement}'")
+        r = self._redundant
+        centre = (self.limits.lower[r] + self.limits.upper[r]) / 2
         first = self.solve(target, rng, seed)
         if first is None:
             return np.empty((0, 7))
@@ -310,7 +315,8 @@ class Pr2RightArm:
         s, chain, limits = self.settings, self._chain, self.limits
         samples, kept = self_motion_samples(
             np.ascontiguousarray(target_base[:3, :3]), np.ascontiguousarray(target_base[:3, 3]), first,
-            self._redundant, s.trace_step_rad, count, placement == "uniform", centred_spacing_rad, s.distinct_rad,
+            self._redundant, s.trace_step_rad, count, placement == "uniform", centre, centred_spacing_rad,
+            s.distinct_rad,
             chain.placement_rotation, chain.placement_translation, chain.axis, chain.tool_rotation,
             chain.tool_translation, limits.lower, limits.upper, limits.continuous, s.damping, s.max_step_rad,
             s.position_tolerance_m, s.rotation_tolerance_rad, s.max_iterations)

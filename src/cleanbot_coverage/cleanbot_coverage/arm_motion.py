@@ -16,8 +16,9 @@ surface. So the plan's rows are dense:
   the component's motion there: the rest of its path becomes a piece of its own, reached by a transfer like a
   component (or left out like one), so that no executed row collides.
 - Transfers (the graph's components are joined by no checked edge, Sec. 4.1.2): retreat along the normal by a
-  standoff, one straight joint-space line to the same standoff above the next component's first pose, approach
-  along its normal. The sponge's sweep along the forward kinematics of the whole transfer (the joint motion
+  standoff, one straight joint-space line to the same standoff above the next component's first pose (else a
+  straight Cartesian line, else up to via_heights_m above the higher end, across and down: round the chair seat's
+  edge to its front face, where both straight lines cut through the seat), approach along its normal. The sponge's sweep along the forward kinematics of the whole transfer (the joint motion
   sampled every check_step_rad) is checked against the scene with the graph's CollisionScene / SpongeSweep; a
   blocked transfer tries the next entry (another component, or the same one entered from its other end), then a
   higher standoff. A component of a single patch is a tap: approach, touch (held tap_dwell_s, so that the
@@ -50,7 +51,8 @@ class MotionParameters:
     joint change between two rows of a surface leg. standoffs_m: the retreat heights a transfer tries, lowest first.
     tap_dwell_s: how long the sponge rests on a single-patch component. check_step_rad: the largest joint change
     between two collision-checked poses of a transfer. candidates_per_standoff: how many of the cheapest entries a
-    transfer tries at each standoff but the highest (where it tries all)."""
+    transfer tries at each standoff but the highest (where it tries all). via_heights_m: how high above the higher
+    of its lifted ends a transfer goes round where the straight lines between them are blocked, lowest first."""
     waypoint_spacing_m: float = 0.01
     waypoint_turn_rad: float = math.radians(5.0)
     waypoint_joint_step_rad: float = 0.05
@@ -58,11 +60,14 @@ class MotionParameters:
     tap_dwell_s: float = 0.1
     check_step_rad: float = 0.01
     candidates_per_standoff: int = 6
+    via_heights_m: tuple[float, ...] = (0.1, 0.25)
 
     def __post_init__(self):
         if min(self.waypoint_spacing_m, self.waypoint_turn_rad, self.waypoint_joint_step_rad,
                self.check_step_rad) <= 0 or not self.standoffs_m or min(self.standoffs_m) <= 0:
             raise ValueError("waypoint steps, check_step_rad and the standoffs must be positive")
+        if min(self.via_heights_m, default=1.0) <= 0:
+            raise ValueError("via_heights_m must be positive")
         if self.tap_dwell_s < 0 or self.candidates_per_standoff < 1:
             raise ValueError("tap_dwell_s must not be negative and candidates_per_standoff at least 1")
 
@@ -112,9 +117,13 @@ class MotionBuilder:
     """Turns the planned component paths into the dense, timed, checked rows of one trajectory (module docstring)."""
 
     def __init__(self, graph: EuclideanGraph, arm: Pr2RightArm, sweep: SpongeSweep,
-                 parameters: MotionParameters = MotionParameters()):
+                 parameters: MotionParameters = MotionParameters(), home_configurations=()):
+        """home_configurations: joints away from the object through which a transfer goes where no direct one is
+        free, first choice first (plan_on_graph: hovering above the object, then the scenario's arm_start)."""
         self.graph, self.arm, self.sweep, self.parameters = graph, arm, sweep, parameters
+        self.homes = [arm.normalise(np.asarray(q, float)) for q in home_configurations]
         self._lifts: dict = {}
+        self._home_routes: dict = {}
 
     # --- poses ----------------------------------------------------------------------------------------------
     def pose(self, patch: int, direction: np.ndarray) -> np.ndarray:
@@ -258,8 +267,14 @@ class MotionBuilder:
         if retreat is None or approach is None:
             return None
         # Between the lifted poses: the straight joint-space line, or where the sponge's arc along it hits the
-        # object, a straight Cartesian line (orientation slerped) solved like a surface leg.
-        for between in (np.empty((0, 4, 4)), self._cartesian_line(retreat[0][-1], approach[0][-1])):
+        # object, a straight Cartesian line (orientation slerped) solved like a surface leg, or the raised route.
+        def routes():
+            yield np.empty((0, 4, 4))
+            yield self._cartesian_line(retreat[0][-1], approach[0][-1])
+            for height in self.parameters.via_heights_m:
+                yield self._raised_line(retreat[0][-1], approach[0][-1], height)
+
+        for between in routes():
             middle_q = np.empty((0, 7))
             if len(between):
                 middle_q, converged = self.arm.follow_poses(between, retreat[1][-1], approach[1][-1])
@@ -274,6 +289,41 @@ class MotionBuilder:
         patches = np.array([-1] * (len(joints) - 1) + [start[0]])
         return Transfer(targets, joints, patches, standoff_m)
 
+    def home_route(self, pose_key: tuple[int, np.ndarray], q: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(lift targets, lift joints, home) of the first home reached from this contact pose by the lowest free
+        lift and one joint-space line, the sweep free; None when no home is."""
+        key = (pose_key[0], tuple(np.round(pose_key[1], 9)), tuple(np.round(q, 9)))
+        if key not in self._home_routes:
+            self._home_routes[key] = None
+            for home in self.homes:
+                for standoff in self.parameters.standoffs_m:
+                    lifted = self.lift(pose_key, q, standoff)
+                    if lifted is not None and not self.sweep.colliding_mask(
+                            self.swept_faces(np.vstack([q[None], lifted[1], home[None]]))).any():
+                        self._home_routes[key] = (lifted[0], lifted[1], home)
+                        break
+                if self._home_routes[key] is not None:
+                    break
+        return self._home_routes[key]
+
+    def transfer_via_home(self, end: tuple[int, np.ndarray], end_q: np.ndarray, start: tuple[int, np.ndarray],
+                          start_q: np.ndarray) -> Transfer | None:
+        """Retreat from end to a home configuration and on from there to start (home_route both ways, through a
+        home both reach); None when there is no such home."""
+        out, back = self.home_route(end, end_q), self.home_route(start, start_q)
+        if out is None or back is None:
+            return None
+        if not np.array_equal(out[2], back[2]):   # different first homes: go through the one start reaches
+            route = np.vstack([end_q[None], out[1], back[2][None]])
+            if self.sweep.colliding_mask(self.swept_faces(route)).any():
+                return None
+        home = back[2]
+        joints = np.concatenate([out[1], [home], back[1][::-1], [start_q]])
+        targets = np.concatenate([out[0], [self.arm.forward(home)], back[0][::-1], [self.pose(*start)]])
+        return Transfer(targets, joints, np.array([-1] * (len(joints) - 1) + [start[0]]),
+                        float(self.parameters.standoffs_m[-1]))
+
     def _cartesian_line(self, start_pose: np.ndarray, end_pose: np.ndarray) -> np.ndarray:
         """Poses from start_pose (excluded) to end_pose (excluded), waypoint_spacing_m / waypoint_turn_rad apart."""
         key_rotations = Rotation.from_matrix(np.array([start_pose[:3, :3], end_pose[:3, :3]]))
@@ -285,6 +335,16 @@ class MotionBuilder:
         poses[:, :3, :3] = Slerp([0.0, 1.0], key_rotations)(t).as_matrix()
         poses[:, :3, 3] = (1 - t)[:, None] * start_pose[:3, 3] + t[:, None] * end_pose[:3, 3]
         return poses
+
+    def _raised_line(self, start_pose: np.ndarray, end_pose: np.ndarray, height_m: float) -> np.ndarray:
+        """Poses from start_pose (excluded) straight up to height_m above the higher of the two ends, across
+        (orientation slerped) and down to end_pose (excluded)."""
+        top = max(start_pose[2, 3], end_pose[2, 3]) + height_m
+        above_start, above_end = start_pose.copy(), end_pose.copy()
+        above_start[2, 3] = above_end[2, 3] = top
+        return np.concatenate([self._cartesian_line(start_pose, above_start), [above_start],
+                               self._cartesian_line(above_start, above_end), [above_end],
+                               self._cartesian_line(above_end, end_pose)])
 
     def swept_faces(self, joints: np.ndarray) -> np.ndarray:
         """Sponge face poses along the straight joint-space lines between the rows, check_step_rad apart."""
@@ -338,13 +398,15 @@ class MotionBuilder:
         current = execute(current, 0)
         while remaining:
             # Entries whose lift is blocked at every standoff are no option; an entry whose component cannot be
-            # left again (its exit lift blocked) goes last, since from there no other component is reachable.
+            # left again (its exit lift blocked) goes last, since from there no other component is reachable, and
+            # before it those whose exit has no way home (such as a tap on a chair leg under the seat).
             options = sorted(((not self.can_lift(candidate.poses[-1], candidate.joints[-1]),
+                               self.home_route(candidate.poses[-1], candidate.joints[-1]) is None,
                                entry_cost(current, candidate), index, candidate)
                               for index in remaining for candidate in (pieces[index], pieces[index].reversed())
                               if self.can_lift(candidate.poses[0], candidate.joints[0])),
-                             key=lambda option: option[:3])
-            options = [option[1:] for option in options]
+                             key=lambda option: option[:4])
+            options = [option[2:] for option in options]
             chosen = None
             for level, standoff in enumerate(p.standoffs_m):
                 tries = options if level == len(p.standoffs_m) - 1 else options[:p.candidates_per_standoff]
@@ -356,6 +418,13 @@ class MotionBuilder:
                         break
                 if chosen is not None:
                     break
+            if chosen is None:   # stuck here: through the home configuration, cheapest entry first
+                for _, index, candidate in options:
+                    moved = self.transfer_via_home(current.poses[-1], current.joints[-1], candidate.poses[0],
+                                                   candidate.joints[0])
+                    if moved is not None:
+                        chosen = (index, candidate, moved)
+                        break
             if chosen is None:
                 break
             index, candidate, moved = chosen

@@ -51,7 +51,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from cleanbot_coverage.arm_kinematics import Pr2RightArm
+from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose
 from cleanbot_coverage.arm_motion import ComponentPath, Motion, MotionBuilder, MotionParameters, motion_timing
 from cleanbot_coverage.euclidean_graph import CollisionScene, EuclideanGraph, SpongeSweep, build_euclidean_graph
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, curvature_cost, effort, joint_cost, task_time
@@ -67,6 +67,10 @@ _SMALLEST_EDGE_COST = 1e-12
 # same-size transformation in about half the time (Curvature-GTSP 8 s vs 14 s, Joint-GTSP with 3 samples 34 s vs
 # 156 s, measured on the shared 2-core machine).
 DEFAULT_GTSP_BACKEND = "lns"
+# Independent runs of that improver per GTSP. On the chair (seeds 0, 1; 1, 3 and 100 IK samples) four runs changed
+# the surface task time by -6 % to +5 % (the Curvature-GTSP's objective is Eq. 4.6, not the time) and the
+# Joint-GTSP's by under 1 %, at 3.5 times the calculation time of one.
+DEFAULT_GTSP_RESTARTS = 1
 
 Progress = Callable[[str, float], None]
 
@@ -145,13 +149,13 @@ def arm_for_scenario(scenario) -> Pr2RightArm:
 
 def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task_time", ik_samples: int = 3,
                   scenario=None, viewpoint=None, seed: int = 0, time_limit_s: float | None = None,
-                  progress: Progress | None = None) -> CoveragePlan:
+                  gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, progress: Progress | None = None) -> CoveragePlan:
     """A coverage plan of the cloud (N x 3, world frame) for the PR2 right arm of the scenario (default: the
     simulator's "objects" scenario), seen from viewpoint (default: the PR2 head camera).
 
     seed drives the set cover's tie-breaking, the IK restarts and sampling, and the solver. time_limit_s bounds the
     tour solver. progress(stage, fraction) is called with the stages of STAGES. CoveragePlanningError on a cloud
-    or request no plan can be made from."""
+    or request no plan can be made from. gtsp_restarts: independent runs of the GTSP improver (the GTSP methods)."""
     _check_request(method, cost_function, ik_samples)
     points = _check_cloud(points)
     report = _reporter(progress)
@@ -171,7 +175,8 @@ def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task
     graph = build_euclidean_graph(patches, arm, scene, rng=rng)
     report("graph", 1.0)
     return plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=ik_samples, seed=seed,
-                         time_limit_s=time_limit_s, progress=progress, scene=scene)
+                         time_limit_s=time_limit_s, progress=progress, scene=scene, gtsp_restarts=gtsp_restarts,
+                         home_configuration=np.asarray(scenario.pr2.arm_start, float))
 
 
 def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_function: str = "task_time",
@@ -179,20 +184,25 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
                   progress: Progress | None = None, beta: float = DEFAULT_BETA,
                   patch_samples: Mapping[int, np.ndarray] | None = None,
                   sampling_time_s: float = 0.0, gtsp_backend: str = DEFAULT_GTSP_BACKEND,
-                  scene: CollisionScene | None = None,
-                  motion_parameters: MotionParameters = MotionParameters()) -> CoveragePlan:
+                  gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, scene: CollisionScene | None = None,
+                  motion_parameters: MotionParameters = MotionParameters(),
+                  home_configuration: np.ndarray | None = None) -> CoveragePlan:
     """The planner `method` on a built Euclidean graph, every component, joined by transfers (module docstring).
     patch_samples: IK samples per patch computed beforehand (component_ik_samples, the same for every method on one
     graph in the benchmark); their sampling_time_s is then counted in the calculation time, and patches missing
-    from it are sampled here. scene: what transfers are checked against (default: the simulator's scenario)."""
+    from it are sampled here. scene: what transfers are checked against (default: the simulator's scenario).
+    home_configuration: the arm's joints away from the object, through which a transfer goes where no direct one
+    is free (default: the simulator's arm_start)."""
     _check_request(method, cost_function, ik_samples)
     report = _reporter(progress)
     if not graph.reachable.any():
         raise CoveragePlanningError(f"none of the {len(graph.reachable)} surface patches is reachable by the right "
                                     f"arm from the robot's base pose")
     started = time.perf_counter()
-    if scene is None:
-        scene = CollisionScene.from_scenario(default_scenario())
+    if scene is None or home_configuration is None:
+        scenario = default_scenario()
+        scene = CollisionScene.from_scenario(scenario) if scene is None else scene
+        home_configuration = scenario.pr2.arm_start if home_configuration is None else home_configuration
     reachable = np.concatenate(graph.components)
     report("inverse_kinematics", 0.0)
     if patch_samples is None:
@@ -215,7 +225,7 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
     for component in graph.components:
         share = None if time_limit_s is None else time_limit_s * len(component) / len(reachable)
         paths.append(component_path(graph, arm, method, component, patch_samples, cost, beta, seed, share,
-                                    gtsp_backend))
+                                    gtsp_backend, gtsp_restarts))
         done += len(component)
         report("solving", done / len(reachable))
     calculation_time_s = time.perf_counter() - started
@@ -228,7 +238,8 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
     else:
         def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
             return float(cost(here.joints[-1], there.joints[0]))
-    builder = MotionBuilder(graph, arm, SpongeSweep(arm, scene, graph.parameters), motion_parameters)
+    homes = [q for q in (hover_configuration(graph, arm), home_configuration) if q is not None]
+    builder = MotionBuilder(graph, arm, SpongeSweep(arm, scene, graph.parameters), motion_parameters, homes)
     motion, visited = builder.build(paths, entry_cost)
     plan = _assemble(graph, arm, builder, method, cost_function, ik_samples, motion, paths, len(set(visited)))
     plan.figures.calculation_time_s = calculation_time_s
@@ -238,7 +249,8 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
 
 
 def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, component, patch_samples, cost: Callable,
-                   beta: float, seed: int, time_limit_s: float | None, gtsp_backend: str) -> ComponentPath:
+                   beta: float, seed: int, time_limit_s: float | None, gtsp_backend: str = DEFAULT_GTSP_BACKEND,
+                   gtsp_restarts: int = DEFAULT_GTSP_RESTARTS) -> ComponentPath:
     """The planner `method` on one connected component: its poses and joints. A single patch is one pose at its
     reference tangent with its first IK sample (a tap)."""
     if len(component) == 1:
@@ -249,14 +261,29 @@ def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, compone
     else:
         nodes = EdgeEndPoses.of(graph, component)
         if method == "curvature_gtsp":
-            poses = curvature_gtsp_path(graph, nodes, beta, seed, time_limit_s, gtsp_backend)
+            poses = curvature_gtsp_path(graph, nodes, beta, seed, time_limit_s, gtsp_backend, gtsp_restarts)
         else:
             poses, joints = joint_gtsp_path(graph, arm, nodes, patch_samples, cost, seed, time_limit_s,
-                                            gtsp_backend)
+                                            gtsp_backend, gtsp_restarts)
             return ComponentPath(poses, np.asarray(joints))
     layers = [arm.rotate_about_tool_z(patch_samples[p], graph.yaw_of(p, d)) for p, d in poses]
     joints = np.array([layers[k][i] for k, i in enumerate(layered_shortest_path(layers, cost))])
     return ComponentPath(poses, joints)
+
+
+def hover_configuration(graph: EuclideanGraph, arm: Pr2RightArm, heights_m=(0.25, 0.15, 0.1)) -> np.ndarray | None:
+    """Joints that hold the sponge face down over the middle of the reachable patches, at the first of heights_m
+    above the highest one that IK reaches (the chair's backrest top needs 0.1 m): a home for transfers that no
+    straight motion joins (arm_motion.MotionBuilder); None where IK reaches none."""
+    centres = graph.patches.centres[graph.reachable]
+    highest = int(np.flatnonzero(graph.reachable)[np.argmax(centres[:, 2])])
+    for height in heights_m:
+        above = np.append(centres[:, :2].mean(axis=0), centres[:, 2].max() + height)
+        pose = surface_tool_pose(above, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]))
+        q = arm.solve(pose, np.random.default_rng(0), seed=graph.joint_solutions[highest])
+        if q is not None:
+            return q
+    return None
 
 
 # --- IK samples -------------------------------------------------------------------------------------------------
@@ -351,8 +378,8 @@ class EdgeEndPoses:
 
 
 def curvature_gtsp_path(graph: EuclideanGraph, nodes: EdgeEndPoses, beta: float, seed: int,
-                        time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND) \
-        -> list[tuple[int, np.ndarray]]:
+                        time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND,
+                        restarts: int = DEFAULT_GTSP_RESTARTS) -> list[tuple[int, np.ndarray]]:
     """Sec. 4.2, first step: the E-GTSP over the edge-end poses with the Eq. 4.6 cost between poses of adjacent
     patches (infinite otherwise, Eq. 4.4, then completed by shortest paths); the poses along its open path."""
     by_patch = nodes.by_patch()
@@ -369,14 +396,14 @@ def curvature_gtsp_path(graph: EuclideanGraph, nodes: EdgeEndPoses, beta: float,
     distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
                                          len(nodes.patch))
     tour = solve_gtsp(distances, [list(c) for c in nodes.clusters], closed=False, time_limit_s=time_limit_s,
-                      backend=backend, seed=seed)
+                      backend=backend, restarts=restarts, seed=seed)
     return [(int(nodes.patch[k]), nodes.direction[k]) for k in _expand(tour.order, predecessors)]
 
 
 def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses,
                     patch_samples: Mapping[int, np.ndarray], cost: Callable, seed: int,
-                    time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND
-                    ) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
+                    time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND,
+                    restarts: int = DEFAULT_GTSP_RESTARTS) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
     """Sec. 4.1.3: the E-GTSP whose nodes are the IK samples of every edge-end pose (clusters: patches) with the
     joint cost (Eq. 4.2 or 4.3) between samples of adjacent patches (Eq. 4.4); poses and joints along its path."""
     configuration, pose_of = [], []
@@ -401,7 +428,8 @@ def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses
     distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
                                          len(configuration))
     clusters = [list(samples_of_patch[int(nodes.patch[c[0]])]) for c in nodes.clusters]
-    tour = solve_gtsp(distances, clusters, closed=False, time_limit_s=time_limit_s, backend=backend, seed=seed)
+    tour = solve_gtsp(distances, clusters, closed=False, time_limit_s=time_limit_s, backend=backend,
+                      restarts=restarts, seed=seed)
     path = _expand(tour.order, predecessors)
     poses = [(int(nodes.patch[pose_of[v]]), nodes.direction[pose_of[v]]) for v in path]
     return poses, configuration[path]

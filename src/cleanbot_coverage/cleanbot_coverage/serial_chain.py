@@ -263,7 +263,7 @@ def descend(target_rotation, target_translation, q, free_index, placement_rotati
 
 @njit(cache=True)
 def self_motion_samples(target_rotation, target_translation, first, redundant, trace_step_rad, count, uniform,
-                        centred_spacing_rad, distinct_rad, placement_rotation, placement_translation, axis,
+                        centre, centred_spacing_rad, distinct_rad, placement_rotation, placement_translation, axis,
                         tool_rotation, tool_translation, lower, upper, continuous, damping, max_step_rad,
                         position_tolerance_m, rotation_tolerance_rad, max_iterations):
     """Up to count distinct solutions of the tool pose on the self-motion through `first` (a solution), in the
@@ -271,8 +271,9 @@ def self_motion_samples(target_rotation, target_translation, first, redundant, t
 
     The self-motion is parameterised by the joint `redundant`: from first it is traced in steps of trace_step_rad
     both ways (the other joints solved, warm started from the previous step) until IK fails or the joint's limit
-    is reached; the samples are then placed on the traced interval (uniform: evenly over all of it; else centred,
-    centred_spacing_rad apart around its middle), each solved from the nearest traced solution."""
+    is reached; the samples are then placed on the traced interval (uniform: evenly over all of it; else
+    centred_spacing_rad apart around `centre`, the window shifted into the interval where it sticks out), each
+    solved from the nearest traced solution."""
     n = first.shape[0]
     free_index = np.array([j for j in range(n) if j != redundant], dtype=np.int64)
     most = int((upper[redundant] - lower[redundant]) / trace_step_rad) + 2
@@ -309,7 +310,9 @@ def self_motion_samples(target_rotation, target_translation, first, redundant, t
             value = low + (index + 0.5) * width / count
         else:
             spacing = min(centred_spacing_rad, width / count)
-            value = (low + high) / 2 + (index - (count - 1) / 2) * spacing
+            half = (count - 1) / 2 * spacing
+            middle = min(max(centre, low + half), high - half)
+            value = middle + (index - (count - 1) / 2) * spacing
         # The traced solution nearest in the redundant joint (the lower one at a tie).
         step = lowest
         for k in range(lowest + 1, highest + 1):

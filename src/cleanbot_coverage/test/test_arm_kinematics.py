@@ -89,6 +89,24 @@ def test_null_space_samples_are_distinct_solutions_of_the_same_pose(arm):
     assert np.ptp(samples[:, 2]) > 1.0
 
 
+def test_few_samples_sit_around_the_centre_of_the_redundant_joints_range_where_the_pose_allows(arm):
+    r = RIGHT_ARM_JOINTS.index(REDUNDANCY_JOINT)
+    centre = (arm.limits.lower[r] + arm.limits.upper[r]) / 2
+    targets = _reachable_targets(arm, 12, seed=8)
+    on_centre = 0
+    for target in targets:
+        interval = arm.null_space_samples(target, 100, np.random.default_rng(0), placement="uniform")[:, r]
+        one = arm.null_space_samples(target, 1, np.random.default_rng(0))
+        three = arm.null_space_samples(target, 3, np.random.default_rng(0))
+        if interval.min() + 0.3 < centre < interval.max() - 0.3:   # the centre and its neighbours are feasible
+            on_centre += 1
+            assert one[0, r] == pytest.approx(centre, abs=1e-6)
+            assert np.sort(three[:, r]) == pytest.approx(centre + np.array([-0.3, 0.0, 0.3]), abs=1e-6)
+        else:   # shifted into the pose's own interval, as near the centre as it allows
+            assert abs(one[0, r] - centre) <= min(abs(interval - centre)) + 0.13
+    assert on_centre >= 3
+
+
 def test_null_space_samples_are_reproducible_with_the_same_seed(arm):
     target = _reachable_targets(arm, 1, seed=5)[0]
     first = arm.null_space_samples(target, 5, np.random.default_rng(4))

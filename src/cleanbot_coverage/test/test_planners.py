@@ -133,6 +133,8 @@ def test_surface_figures_of_every_method_are_measured_over_every_component(chair
 def test_no_executed_pose_collides_where_no_fallback_frees_a_leg(chair, method):
     # Seed 2's chair has a leg (on the backrest, by the seat) that neither sliding, lifting nor flipping makes free:
     # the motion stops before it and reaches the rest of the path by a transfer (it ran 93 poses into the chair).
+    # Without the transfers through a home (hovering above the chair) the motion then stuck after a tap on a leg
+    # under the seat and executed 93 of the 158 reachable patches.
     scenario, arm, _, _ = chair
     viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
     rng = np.random.default_rng(2)

@@ -58,6 +58,9 @@ class CoveragePlannerNode(Node):
         self._seed = p("seed", 0, "seed of the planner's random choices (set cover ties, IK restarts)", (0, 2**31 - 1))
         self._time_limit_s = p("time_limit_s", 0.0, "solver budget per plan in seconds (0: the planner's own)",
                                (0.0, 3600.0))
+        self._gtsp_restarts = p("gtsp_restarts", DEFAULT_GTSP_RESTARTS, "independent runs of the GTSP improver "
+                                "per component (Curvature- and Joint-GTSP); more cost proportionally more time",
+                                (1, 64))
         self._execute = p("execute", False, "run the planned trajectory on arm_controller/execute_trajectory and "
                                             "report the patches the sponge touched")
         self._approach_speed_fraction = p("approach_speed_fraction", 0.5, "joint speed of the approach to the "
@@ -148,7 +151,7 @@ class CoveragePlannerNode(Node):
             points, what = self._goal_points(goal)
             plan = plan_coverage(points, method=method, cost_function=cost_function, ik_samples=ik_samples,
                                  scenario=self._scenario, viewpoint=self._viewpoint, seed=self._seed,
-                                 time_limit_s=self._time_limit_s or None,
+                                 time_limit_s=self._time_limit_s or None, gtsp_restarts=self._gtsp_restarts,
                                  progress=lambda stage, fraction: self._feedback(goal_handle, stage, fraction))
         except _Cancelled:
             raise
