@@ -48,7 +48,7 @@ def graph_figures(scenario, arm, viewpoint, name: str, spacing_m: float, noise_m
             "components": [len(c) for c in graph.components], "cloud_s": cloud_s, "patches_s": patches_s,
             "reachability_s": graph.timings_s["reachability_s"], "edges_s": graph.timings_s["edges_s"],
             "graph_s": graph.timings_s["total_s"], "ik_samples_3_per_patch_s": samples_s,
-            "ik_samples_3_found": int(sum(len(s) for s in samples))}
+            "ik_samples_3_found": int(sum(len(s) for s in samples.values()))}
 
 
 def ik_figures(arm, seed: int, repeats: int = 60) -> dict:

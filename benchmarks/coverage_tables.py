@@ -31,10 +31,11 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).parent))
 from common import machine, versions, write_result  # noqa: E402
 
-from cleanbot_coverage.coverage_plan import (METHODS, arm_for_scenario, component_ik_samples,  # noqa: E402
-                                             default_scenario, plan_on_graph)
-from cleanbot_coverage.euclidean_graph import CollisionScene, build_euclidean_graph, sample_object_cloud  # noqa: E402
-from cleanbot_coverage.joint_costs import COST_FUNCTIONS  # noqa: E402
+from cleanbot_coverage.arm_collision import ArmCollision  # noqa: E402
+from cleanbot_coverage.coverage_plan import METHODS, arm_for_scenario, default_scenario, plan_on_graph  # noqa: E402
+from cleanbot_coverage.euclidean_graph import (CollisionScene, build_euclidean_graph, patch_ik_samples,  # noqa: E402
+                                               sample_object_cloud)
+from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA  # noqa: E402
 from cleanbot_coverage.surface_patches import surface_patches  # noqa: E402
 
 # Calculation times [s] of Tables 4.1/4.2: THESIS_CALC_S[object][cost function][method] = (1 sample, max samples,
@@ -59,7 +60,8 @@ def thesis_calc_s(name: str, cost_function: str, method: str, samples: int) -> t
     return THESIS_CALC_S[name][cost_function][method][row], THESIS_SAMPLES[name][row]
 
 
-def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_counts, joint_max: int, bar) -> list:
+def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_counts, joint_max: int, beta: float,
+               bar) -> list:
     runs = []
     for seed in range(repetitions):
         rng = np.random.default_rng(seed)
@@ -69,8 +71,8 @@ def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_cou
         graph = build_euclidean_graph(patches, arm, scene, rng=rng)
         for samples in sample_counts:
             started = time.perf_counter()
-            patch_samples = component_ik_samples(graph, arm, np.concatenate(graph.components), samples,
-                                                 np.random.default_rng(seed))
+            patch_samples = patch_ik_samples(graph, arm, samples, np.random.default_rng(seed),
+                                             np.concatenate(graph.components), ArmCollision(arm, scene))
             sampling_s = time.perf_counter() - started
             found = float(np.mean([len(s) for s in patch_samples.values()]))
             for cost_function in COST_FUNCTIONS:
@@ -81,7 +83,7 @@ def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_cou
                         continue
                     plan = plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=samples,
                                          seed=seed, patch_samples=patch_samples, sampling_time_s=sampling_s,
-                                         scene=scene)
+                                         scene=scene, beta=beta)
                     runs.append({"object": name, "seed": seed, "samples": samples, "mean_samples_found": found,
                                  "cost_function": cost_function, "method": method, "path_poses": len(plan.patch_order),
                                  **vars(plan.figures)})
@@ -99,7 +101,8 @@ def summarise(runs: list, name: str, samples: int, cost_function: str) -> list[d
         row = {"method": method, "count": len(chosen)}
         for key in ("euclidean_distance_m", "surface_distance_m", "task_time_s", "effort_rad", "surface_task_time_s",
                     "surface_effort_rad", "calculation_time_s", "motion_time_s", "patch_count",
-                    "reachable_patch_count", "planned_patch_count", "mean_samples_found", "colliding_pose_count"):
+                    "reachable_patch_count", "planned_patch_count", "mean_samples_found", "colliding_pose_count",
+                    "arm_colliding_pose_count"):
             values = np.array([r[key] for r in chosen], float)
             row[key] = (float(values.mean()), float(values.std()))
         row["thesis_calc_s"], row["thesis_samples"] = thesis_calc_s(name, cost_function, method, samples)
@@ -121,7 +124,8 @@ def print_table(name: str, samples: int, cost_function: str, rows: list[dict]) -
     print(f"  {'':22}" + "".join(f"{SHORT[r['method']]:>22}" for r in rows))
     for key, label in (("surface_distance_m", "Eucl. Distance [m]"), surface, ("calculation_time_s", "Calc. Time [s]"),
                        executed, ("motion_time_s", "  motion built [s]"), ("planned_patch_count", "  patches executed"),
-                       ("colliding_pose_count", "  colliding poses")):
+                       ("colliding_pose_count", "  sponge collisions"),
+                       ("arm_colliding_pose_count", "  arm link collisions")):
         print(f"  {label:22}" + "".join(f"{r[key][0]:13.2f} ± {r[key][1]:6.2f}" for r in rows))
     print(f"  {'thesis Calc. [s]':22}" + "".join(
         f"{'—':>22}" if r["thesis_calc_s"] is None else f"{r['thesis_calc_s']:12.2f} ({r['thesis_samples']:3d} smp)"
@@ -138,6 +142,8 @@ def main() -> None:
     parser.add_argument("--samples", type=int, nargs="+", default=None,
                         help="IK samples per pose (default: the thesis's, chair 1 3 100, toy car 1 9 100)")
     parser.add_argument("--joint-max-samples", type=int, default=9, help="largest sample count for the Joint-GTSP")
+    parser.add_argument("--beta", type=float, default=DEFAULT_BETA,
+                        help="Curvature-GTSP weight of rotation against distance in metres (Eq. 4.6; thesis 0.9)")
     parser.add_argument("--quick", action="store_true", help="one repetition with 1 and 3 samples (development)")
     args = parser.parse_args()
     if args.quick:
@@ -152,7 +158,7 @@ def main() -> None:
     with tqdm(total=total, file=sys.stderr) as bar:
         for name in args.objects:
             runs += run_object(scenario, arm, viewpoint, name, args.repetitions, sample_counts[name],
-                               args.joint_max_samples, bar)
+                               args.joint_max_samples, args.beta, bar)
     tables = {}
     for name in args.objects:
         for cost_function in ("task_time", "effort"):

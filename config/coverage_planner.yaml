@@ -9,6 +9,7 @@
     seed: 0
     time_limit_s: 0.0
     gtsp_restarts: 1
+    curvature_beta: 0.9
     execute: false
     approach_speed_fraction: 0.5
     execution_time_scale: 1.001

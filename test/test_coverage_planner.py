@@ -7,12 +7,15 @@ from cleanbot_msgs.action import PlanCoverage
 from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
 
+from cleanbot_coverage.arm_collision import ARM_LINK_PREFIXES
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
 from cleanbot_coverage.convert import points_to_cloud, trajectory_arrays
 from cleanbot_coverage.euclidean_graph import (CollisionScene, GraphParameters, SpongeSweep, build_euclidean_graph,
                                                sample_object_cloud)
 from cleanbot_coverage.surface_patches import surface_patches
 from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touched_patches
+from cleanbot_sim.bullet import pybullet as p
+from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.scenario import load_scenario
 from helpers import CONFIG
 
@@ -60,6 +63,7 @@ def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_95_percent
     assert int(touched.group(2)) == figures.reachable_patch_count, result.message
     assert int(touched.group(1)) >= 0.95 * figures.reachable_patch_count, result.message
     assert "no collision of the sponge" in result.message, result.message
+    assert "no collision of the arm's links" in result.message, result.message
 
     # The same, measured here from the joint states the simulator published: every planned sponge pose sits on its
     # patch's centre, with z into the surface.
@@ -85,6 +89,19 @@ def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_95_percent
     sweep = SpongeSweep(arm, CollisionScene.from_scenario(scenario), GraphParameters())
     hits = {name for face in faces for name in sweep.pose_collides(face)}
     assert not hits, f"the executed sponge ran into {sorted(hits)}"
+    # The arm's links, judged by pybullet on the simulator's own PR2 meshes (the planner checks them with coal).
+    sim = ManipulationSimulation(scenario)
+    client, robot = sim.world.client, sim.pr2.body
+    links = [j for j in range(p.getNumJoints(robot, physicsClientId=client))
+             if p.getJointInfo(robot, j, physicsClientId=client)[12].decode().startswith(ARM_LINK_PREFIXES)]
+    bodies = [b for b in range(p.getNumBodies(physicsClientId=client)) if b != robot]
+    touching = 0
+    for q in densify_joint_path(executed, arm.limits.continuous, 0.03)[::2]:
+        sim.pr2.set_arm(q)
+        touching += any(p.getClosestPoints(robot, body, 0.0, linkIndexA=link, physicsClientId=client)
+                        for body in bodies for link in links)
+    sim.close()
+    assert touching == 0, f"an arm link touched the scene at {touching} executed configurations"
 
 
 def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph):

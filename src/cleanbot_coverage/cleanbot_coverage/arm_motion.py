@@ -27,8 +27,8 @@ surface. So the plan's rows are dense:
 - Timing: every row pair gets the Eq. 4.3 time at the URDF velocity limits (the slowest joint at its limit), so
   the dense rows run as fast as the arm allows along the checked path.
 
-Only the sponge is checked against the scene; the arm's links are not (the thesis's graph, too, checks the end
-effector only).
+Every motion is checked for the sponge and, given an ArmCollision, for the arm's links (the thesis's graph checks
+the end effector only; executed, the forearm and gripper then passed through the toy car beside the chair).
 """
 from __future__ import annotations
 
@@ -39,6 +39,7 @@ from typing import Callable
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose, wrapped_difference
 from cleanbot_coverage.euclidean_graph import EuclideanGraph, SpongeSweep
 from cleanbot_coverage.joint_costs import effort, task_time
@@ -52,7 +53,9 @@ class MotionParameters:
     tap_dwell_s: how long the sponge rests on a single-patch component. check_step_rad: the largest joint change
     between two collision-checked poses of a transfer. candidates_per_standoff: how many of the cheapest entries a
     transfer tries at each standoff but the highest (where it tries all). via_heights_m: how high above the higher
-    of its lifted ends a transfer goes round where the straight lines between them are blocked, lowest first."""
+    of its lifted ends a transfer goes round where the straight lines between them are blocked, lowest first.
+    arm_check_step_rad: the largest joint change between two configurations whose arm links are checked (a point
+    of the forearm 0.4 m from the elbow moves 1.2 cm per step)."""
     waypoint_spacing_m: float = 0.01
     waypoint_turn_rad: float = math.radians(5.0)
     waypoint_joint_step_rad: float = 0.05
@@ -61,10 +64,11 @@ class MotionParameters:
     check_step_rad: float = 0.01
     candidates_per_standoff: int = 6
     via_heights_m: tuple[float, ...] = (0.1, 0.25)
+    arm_check_step_rad: float = 0.03
 
     def __post_init__(self):
         if min(self.waypoint_spacing_m, self.waypoint_turn_rad, self.waypoint_joint_step_rad,
-               self.check_step_rad) <= 0 or not self.standoffs_m or min(self.standoffs_m) <= 0:
+               self.check_step_rad, self.arm_check_step_rad) <= 0 or not self.standoffs_m or min(self.standoffs_m) <= 0:
             raise ValueError("waypoint steps, check_step_rad and the standoffs must be positive")
         if min(self.via_heights_m, default=1.0) <= 0:
             raise ValueError("via_heights_m must be positive")
@@ -117,10 +121,13 @@ class MotionBuilder:
     """Turns the planned component paths into the dense, timed, checked rows of one trajectory (module docstring)."""
 
     def __init__(self, graph: EuclideanGraph, arm: Pr2RightArm, sweep: SpongeSweep,
-                 parameters: MotionParameters = MotionParameters(), home_configurations=()):
+                 parameters: MotionParameters = MotionParameters(), home_configurations=(),
+                 arm_collision: ArmCollision | None = None):
         """home_configurations: joints away from the object through which a transfer goes where no direct one is
-        free, first choice first (plan_on_graph: hovering above the object, then the scenario's arm_start)."""
+        free, first choice first (plan_on_graph: hovering above the object, then the scenario's arm_start).
+        arm_collision: the arm's links checked along every motion besides the sponge (None: the sponge only)."""
         self.graph, self.arm, self.sweep, self.parameters = graph, arm, sweep, parameters
+        self.arm_collision = arm_collision
         self.homes = [arm.normalise(np.asarray(q, float)) for q in home_configurations]
         self._lifts: dict = {}
         self._home_routes: dict = {}
@@ -177,7 +184,7 @@ class MotionBuilder:
            planned ones. It comes last because it also turns the component's exit, from which build() chose the
            transfers on (on the toy car, flipping where a lift was free left a 10-patch component unreached);
         4. else the motion stops before the leg, and the planned path from the leg's arrival on is returned as
-           the rest (unflipped: it starts afresh from a transfer)."""
+           the rest (unflipped: it starts afresh from a transfer; see _rest)."""
         centres = self.graph.patches.centres
         poses, joints = [path.poses[0]], [path.joints[0]]
         flipped = False
@@ -208,8 +215,7 @@ class MotionBuilder:
                     flipped_q = self.arm.rotate_about_tool_z(end_q, math.pi)
                     flip = [self.surface_leg(start, start_q, flipped_end, flipped_q)]
                     if self._leg_collides(start_q, flip):
-                        return (ComponentPath(poses, np.array(joints).reshape(-1, 7)),
-                                ComponentPath(path.poses[k:], path.joints[k:].copy()))
+                        return ComponentPath(poses, np.array(joints).reshape(-1, 7)), self._rest(path, k)
                     leg, end, end_q, flipped = flip, flipped_end, flipped_q, not flipped
             for targets, leg_joints, patches, failed in leg:
                 motion.add(targets, leg_joints, patches, transfer=False)
@@ -217,6 +223,13 @@ class MotionBuilder:
             poses.append(end)
             joints.append(end_q)
         return ComponentPath(poses, np.array(joints).reshape(-1, 7)), None
+
+    def _rest(self, path: ComponentPath, k: int) -> ComponentPath | None:
+        """The path from its k-th pose on, less the leading poses the sponge cannot be set down on (their lift is
+        blocked, e.g. the gripper in the seat beside the backrest): a piece starts with an approach."""
+        while k < len(path.poses) and not self.can_lift(path.poses[k], path.joints[k]):
+            k += 1
+        return ComponentPath(path.poses[k:], path.joints[k:].copy()) if k < len(path.poses) else None
 
     def can_lift(self, pose_key, q) -> bool:
         """Whether the sponge can lift off this contact pose, at some standoff, without hitting the scene."""
@@ -231,7 +244,7 @@ class MotionBuilder:
 
     def _leg_collides(self, start_q: np.ndarray, pieces) -> bool:
         joints = np.vstack([start_q[None]] + [piece[1] for piece in pieces])
-        return bool(self.sweep.colliding_mask(self.swept_faces(joints)).any())
+        return self.motion_collides(joints)
 
     # --- lifting off and transfers --------------------------------------------------------------------------
     def lift(self, pose_key: tuple[int, np.ndarray], q: np.ndarray, standoff_m: float
@@ -252,8 +265,7 @@ class MotionBuilder:
                 targets = np.repeat(contact[None], steps, axis=0)
                 targets[:, :3, 3] += np.outer(standoff_m * np.arange(1, steps + 1) / steps, direction)
                 joints, converged = self.arm.follow_poses(targets, q)
-                if converged.all() and not self.sweep.colliding_mask(
-                        self.swept_faces(np.vstack([q[None], joints]))).any():
+                if converged.all() and not self.motion_collides(np.vstack([q[None], joints])):
                     self._lifts[key] = (targets, joints)
                     break
         return self._lifts[key]
@@ -282,7 +294,7 @@ class MotionBuilder:
                     continue
             targets = np.concatenate([retreat[0], between, approach[0][::-1], [self.pose(*start)]])
             joints = np.concatenate([retreat[1], middle_q, approach[1][::-1], [start_q]])
-            if not self.sweep.colliding_mask(self.swept_faces(np.vstack([end_q[None], joints]))).any():
+            if not self.motion_collides(np.vstack([end_q[None], joints])):
                 break
         else:
             return None
@@ -299,8 +311,7 @@ class MotionBuilder:
             for home in self.homes:
                 for standoff in self.parameters.standoffs_m:
                     lifted = self.lift(pose_key, q, standoff)
-                    if lifted is not None and not self.sweep.colliding_mask(
-                            self.swept_faces(np.vstack([q[None], lifted[1], home[None]]))).any():
+                    if lifted is not None and not self.motion_collides(np.vstack([q[None], lifted[1], home[None]])):
                         self._home_routes[key] = (lifted[0], lifted[1], home)
                         break
                 if self._home_routes[key] is not None:
@@ -316,7 +327,7 @@ class MotionBuilder:
             return None
         if not np.array_equal(out[2], back[2]):   # different first homes: go through the one start reaches
             route = np.vstack([end_q[None], out[1], back[2][None]])
-            if self.sweep.colliding_mask(self.swept_faces(route)).any():
+            if self.motion_collides(route):
                 return None
         home = back[2]
         joints = np.concatenate([out[1], [home], back[1][::-1], [start_q]])
@@ -346,6 +357,14 @@ class MotionBuilder:
                                self._cartesian_line(above_start, above_end), [above_end],
                                self._cartesian_line(above_end, end_pose)])
 
+    def motion_collides(self, joints: np.ndarray) -> bool:
+        """Whether the sponge, or an arm link (with arm_collision), hits the scene along the straight joint-space
+        lines between the rows."""
+        if self.sweep.colliding_mask(self.swept_faces(joints)).any():
+            return True
+        return self.arm_collision is not None and bool(self.arm_collision.colliding_mask(
+            densify_joint_path(joints, self.arm.limits.continuous, self.parameters.arm_check_step_rad)).any())
+
     def swept_faces(self, joints: np.ndarray) -> np.ndarray:
         """Sponge face poses along the straight joint-space lines between the rows, check_step_rad apart."""
         return sponge_face_poses(self.arm, densify_joint_path(joints, self.arm.limits.continuous,
@@ -364,6 +383,24 @@ class MotionBuilder:
             return lifted[0], lifted[1], np.full(len(lifted[1]), -1)
         return None
 
+    def backtrack_home(self, motion: Motion, first_row: int) -> ComponentPath | None:
+        """Where the end of the current piece has no way home (its lifts or the lines from them blocked), the
+        sponge goes back over the piece's executed rows (checked already) to the latest contact row from which
+        home_route finds one; the rows back are added as a transfer. Returns that contact as a one-pose path, or
+        None when no row of the piece has a way home."""
+        last = len(motion.joints) - 1
+        for row in range(last - 1, first_row - 1, -1):
+            patch = motion.row_patch[row]
+            if patch < 0:
+                continue
+            key = (patch, motion.targets[row][:3, 0].copy())
+            if self.home_route(key, motion.joints[row]) is not None:
+                rows = list(range(last - 1, row - 1, -1))
+                motion.add([motion.targets[k] for k in rows], [motion.joints[k] for k in rows],
+                           [motion.row_patch[k] for k in rows], transfer=True)
+                return ComponentPath([key], np.asarray(motion.joints[row])[None].copy())
+        return None
+
     # --- the whole trajectory ---------------------------------------------------------------------------------
     def build(self, paths: list[ComponentPath],
               entry_cost: Callable[[ComponentPath, ComponentPath], float]) -> tuple[Motion, list[int]]:
@@ -375,8 +412,11 @@ class MotionBuilder:
         p = self.parameters
         pieces = list(paths)
         owner = list(range(len(paths)))   # the path each piece belongs to
-        motion, visited = Motion(), [0]
-        current = pieces[0]
+        # The first piece: the first path (the largest component), entered at the end that has a free approach.
+        first_index = 0
+        current = next((candidate for candidate in (paths[0], paths[0].reversed())
+                        if self.end_lift(candidate.poses[0], candidate.joints[0], approach=True)), paths[0])
+        motion, visited = Motion(), [first_index]
         first = self.end_lift(current.poses[0], current.joints[0], approach=True)
         if first is None:
             motion.add([self.pose(*current.poses[0])], current.joints[:1], [current.poses[0][0]], transfer=True)
@@ -385,9 +425,11 @@ class MotionBuilder:
         if len(current.poses) == 1:   # a tap
             motion.add(motion.targets[-1:], motion.joints[-1:], motion.row_patch[-1:], transfer=True,
                        dwell_s=p.tap_dwell_s)
-        remaining = list(range(1, len(pieces)))
+        remaining = [k for k in range(len(pieces)) if k != first_index]
+        piece_start = [0]   # the motion row where the current piece's surface rows begin
 
         def execute(piece: ComponentPath, index: int) -> ComponentPath:
+            piece_start[0] = len(motion.joints)
             executed, rest = self.surface_rows(piece, motion)
             if rest is not None:
                 pieces.append(rest)
@@ -395,7 +437,7 @@ class MotionBuilder:
                 remaining.append(len(pieces) - 1)
             return executed
 
-        current = execute(current, 0)
+        current = execute(current, first_index)
         while remaining:
             # Entries whose lift is blocked at every standoff are no option; an entry whose component cannot be
             # left again (its exit lift blocked) goes last, since from there no other component is reachable, and
@@ -425,6 +467,12 @@ class MotionBuilder:
                     if moved is not None:
                         chosen = (index, candidate, moved)
                         break
+            if chosen is None and options:   # still stuck: back along the piece to where a way home starts
+                back = self.backtrack_home(motion, piece_start[0])
+                if back is not None:
+                    current = back
+                    piece_start[0] = len(motion.joints)
+                    continue
             if chosen is None:
                 break
             index, candidate, moved = chosen

@@ -70,11 +70,12 @@ def main(argv: list[str] | None = None) -> int:
     # The thesis's table figures are those of the planned surface path; the executed motion adds the dense legs
     # and the transfers between components.
     print(f"{'method':>16} {'planned':>7} {'distance m':>10} {'task time s':>11} {'effort rad':>10} "
-          f"{'executed s':>10} {'colliding':>9} {'calc s':>7} {'motion s':>8}")
+          f"{'executed s':>10} {'colliding':>9} {'arm hits':>8} {'calc s':>7} {'motion s':>8}")
     for r in rows:
         print(f"{r['method']:>16} {r['planned_patch_count']:>7} {r['surface_distance_m']:>10.3f} "
               f"{r['surface_task_time_s']:>11.2f} {r['surface_effort_rad']:>10.2f} {r['task_time_s']:>10.2f} "
-              f"{r['colliding_pose_count']:>9} {r['calculation_time_s']:>7.1f} {r['motion_time_s']:>8.1f}")
+              f"{r['colliding_pose_count']:>9} {r['arm_colliding_pose_count']:>8} {r['calculation_time_s']:>7.1f} "
+              f"{r['motion_time_s']:>8.1f}")
     if args.output:
         with atomic_write(Path(args.output)) as handle:
             json.dump({"object": args.object, "cost": args.cost, "ik_samples": args.ik_samples, "seed": args.seed,

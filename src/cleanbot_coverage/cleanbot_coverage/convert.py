@@ -123,7 +123,8 @@ def figures_msg(figures) -> CoverageFigures:
                            surface_effort_rad=finite(figures.surface_effort_rad),
                            motion_time_s=finite(figures.motion_time_s),
                            planned_patch_count=int(figures.planned_patch_count),
-                           colliding_pose_count=int(figures.colliding_pose_count))
+                           colliding_pose_count=int(figures.colliding_pose_count),
+                           arm_colliding_pose_count=int(figures.arm_colliding_pose_count))
 
 
 def plan_to_result(plan, frame_id: str = WORLD_FRAME, stamp=None) -> PlanCoverage.Result:

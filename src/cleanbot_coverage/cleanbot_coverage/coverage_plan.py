@@ -53,9 +53,12 @@ from scipy.sparse.csgraph import shortest_path
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose
 from cleanbot_coverage.arm_motion import ComponentPath, Motion, MotionBuilder, MotionParameters, motion_timing
-from cleanbot_coverage.euclidean_graph import CollisionScene, EuclideanGraph, SpongeSweep, build_euclidean_graph
+from cleanbot_coverage.arm_collision import ArmCollision
+from cleanbot_coverage.euclidean_graph import (CollisionScene, EuclideanGraph, SpongeSweep, build_euclidean_graph,
+                                               patch_ik_samples)
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, curvature_cost, effort, joint_cost, task_time
 from cleanbot_coverage.surface_patches import surface_patches
+from cleanbot_coverage.touch import densify_joint_path
 from cleanbot_coverage.tsp import solve_gtsp, solve_tsp
 
 METHODS = ("euclidean_tsp", "joint_gtsp", "curvature_gtsp")
@@ -71,6 +74,10 @@ DEFAULT_GTSP_BACKEND = "lns"
 # the surface task time by -6 % to +5 % (the Curvature-GTSP's objective is Eq. 4.6, not the time) and the
 # Joint-GTSP's by under 1 %, at 3.5 times the calculation time of one.
 DEFAULT_GTSP_RESTARTS = 1
+# ... and its iterations per cluster (the solver layer's own default is 25, tuned on GTSPLIB). On the chair (seeds 1,
+# 2; Curvature-GTSP with 3 and 100 samples, Joint-GTSP with 1; both costs) 10 changed the surface figures by at
+# most 2 % (mostly under 1 %) at half the calculation time.
+DEFAULT_GTSP_ITERATIONS_PER_CLUSTER = 10
 
 Progress = Callable[[str, float], None]
 
@@ -106,6 +113,8 @@ class CoverageFigures:
     transfer_effort_rad: float = 0.0
     checked_pose_count: int = 0             # sponge poses along the executed joint motion checked against the scene
     colliding_pose_count: int = 0           # ... of which intersect a part (0 for a plan that is safe to run)
+    arm_checked_pose_count: int = 0         # arm configurations along the executed motion checked for its links
+    arm_colliding_pose_count: int = 0       # ... of which put an arm link into a part (-1: links not checked)
     unconverged_waypoint_count: int = 0     # surface waypoints whose IK did not converge (joint-interpolated)
 
 
@@ -149,13 +158,15 @@ def arm_for_scenario(scenario) -> Pr2RightArm:
 
 def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task_time", ik_samples: int = 3,
                   scenario=None, viewpoint=None, seed: int = 0, time_limit_s: float | None = None,
-                  gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, progress: Progress | None = None) -> CoveragePlan:
+                  gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, beta: float = DEFAULT_BETA,
+                  progress: Progress | None = None) -> CoveragePlan:
     """A coverage plan of the cloud (N x 3, world frame) for the PR2 right arm of the scenario (default: the
     simulator's "objects" scenario), seen from viewpoint (default: the PR2 head camera).
 
     seed drives the set cover's tie-breaking, the IK restarts and sampling, and the solver. time_limit_s bounds the
     tour solver. progress(stage, fraction) is called with the stages of STAGES. CoveragePlanningError on a cloud
-    or request no plan can be made from. gtsp_restarts: independent runs of the GTSP improver (the GTSP methods)."""
+    or request no plan can be made from. gtsp_restarts: independent runs of the GTSP improver (the GTSP methods).
+    beta: the Curvature-GTSP's weight of rotation against distance in Eq. 4.6 (distances in metres)."""
     _check_request(method, cost_function, ik_samples)
     points = _check_cloud(points)
     report = _reporter(progress)
@@ -176,6 +187,7 @@ def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task
     report("graph", 1.0)
     return plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=ik_samples, seed=seed,
                          time_limit_s=time_limit_s, progress=progress, scene=scene, gtsp_restarts=gtsp_restarts,
+                         beta=beta,
                          home_configuration=np.asarray(scenario.pr2.arm_start, float))
 
 
@@ -188,7 +200,7 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
                   motion_parameters: MotionParameters = MotionParameters(),
                   home_configuration: np.ndarray | None = None) -> CoveragePlan:
     """The planner `method` on a built Euclidean graph, every component, joined by transfers (module docstring).
-    patch_samples: IK samples per patch computed beforehand (component_ik_samples, the same for every method on one
+    patch_samples: IK samples per patch computed beforehand (patch_ik_samples, the same for every method on one
     graph in the benchmark); their sampling_time_s is then counted in the calculation time, and patches missing
     from it are sampled here. scene: what transfers are checked against (default: the simulator's scenario).
     home_configuration: the arm's joints away from the object, through which a transfer goes where no direct one
@@ -209,11 +221,12 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
         patch_samples = {}
     else:
         started -= sampling_time_s
+    arm_collision = ArmCollision(arm, scene) if graph.parameters.check_arm_links else None
     missing = [int(p) for p in reachable if int(p) not in patch_samples]
     if missing:
         patch_samples = {**patch_samples,
-                         **component_ik_samples(graph, arm, missing, ik_samples, np.random.default_rng(seed),
-                                                lambda f: report("inverse_kinematics", f))}
+                         **patch_ik_samples(graph, arm, ik_samples, np.random.default_rng(seed), missing, arm_collision,
+                                            lambda f: report("inverse_kinematics", f))}
     report("inverse_kinematics", 1.0)
     report("solving", 0.0)
     velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
@@ -225,7 +238,7 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
     for component in graph.components:
         share = None if time_limit_s is None else time_limit_s * len(component) / len(reachable)
         paths.append(component_path(graph, arm, method, component, patch_samples, cost, beta, seed, share,
-                                    gtsp_backend, gtsp_restarts))
+                                    gtsp_backend, gtsp_restarts, arm_collision))
         done += len(component)
         report("solving", done / len(reachable))
     calculation_time_s = time.perf_counter() - started
@@ -239,7 +252,8 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
         def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
             return float(cost(here.joints[-1], there.joints[0]))
     homes = [q for q in (hover_configuration(graph, arm), home_configuration) if q is not None]
-    builder = MotionBuilder(graph, arm, SpongeSweep(arm, scene, graph.parameters), motion_parameters, homes)
+    builder = MotionBuilder(graph, arm, SpongeSweep(arm, scene, graph.parameters), motion_parameters, homes,
+                            arm_collision)
     motion, visited = builder.build(paths, entry_cost)
     plan = _assemble(graph, arm, builder, method, cost_function, ik_samples, motion, paths, len(set(visited)))
     plan.figures.calculation_time_s = calculation_time_s
@@ -250,9 +264,11 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
 
 def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, component, patch_samples, cost: Callable,
                    beta: float, seed: int, time_limit_s: float | None, gtsp_backend: str = DEFAULT_GTSP_BACKEND,
-                   gtsp_restarts: int = DEFAULT_GTSP_RESTARTS) -> ComponentPath:
+                   gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, arm_collision: ArmCollision | None = None
+                   ) -> ComponentPath:
     """The planner `method` on one connected component: its poses and joints. A single patch is one pose at its
-    reference tangent with its first IK sample (a tap)."""
+    reference tangent with its first IK sample (a tap). With arm_collision, configurations that put an arm link
+    into the scene are no nodes of the GTSP or the layered graph, where a pose has others."""
     if len(component) == 1:
         patch = int(component[0])
         return ComponentPath([(patch, graph.reference_tangents[patch])], patch_samples[patch][:1].copy())
@@ -264,10 +280,11 @@ def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, compone
             poses = curvature_gtsp_path(graph, nodes, beta, seed, time_limit_s, gtsp_backend, gtsp_restarts)
         else:
             poses, joints = joint_gtsp_path(graph, arm, nodes, patch_samples, cost, seed, time_limit_s,
-                                            gtsp_backend, gtsp_restarts)
+                                            gtsp_backend, gtsp_restarts, arm_collision)
             return ComponentPath(poses, np.asarray(joints))
     layers = [arm.rotate_about_tool_z(patch_samples[p], graph.yaw_of(p, d)) for p, d in poses]
-    joints = np.array([layers[k][i] for k, i in enumerate(layered_shortest_path(layers, cost))])
+    usable = None if arm_collision is None else (lambda q: not arm_collision.colliding_mask(q)[0])
+    joints = np.array([layers[k][i] for k, i in enumerate(layered_shortest_path(layers, cost, usable=usable))])
     return ComponentPath(poses, joints)
 
 
@@ -284,24 +301,6 @@ def hover_configuration(graph: EuclideanGraph, arm: Pr2RightArm, heights_m=(0.25
         if q is not None:
             return q
     return None
-
-
-# --- IK samples -------------------------------------------------------------------------------------------------
-def component_ik_samples(graph: EuclideanGraph, arm: Pr2RightArm, patches, count: int, rng: np.random.Generator,
-                         progress: Callable[[float], None] | None = None) -> dict[int, np.ndarray]:
-    """Up to `count` null-space IK samples ((k, 7), 1 <= k <= count) of each patch at its reference tangent:
-    'centred' below 10 samples and 'uniform' from 10 on, as in the thesis (Sec. 4.4). A patch where sampling finds
-    none keeps the graph's IK solution."""
-    placement = "centred" if count < 10 else "uniform"
-    samples = {}
-    for index, patch in enumerate(patches):
-        patch = int(patch)
-        found = arm.null_space_samples(graph.tool_pose(patch), count, rng, seed=graph.joint_solutions[patch],
-                                       placement=placement)
-        samples[patch] = found if len(found) else graph.joint_solutions[patch][None, :]
-        if progress is not None and (index % 16 == 0 or index == len(patches) - 1):
-            progress((index + 1) / len(patches))
-    return samples
 
 
 # --- Sec. 4.3: Euclidean TSP --------------------------------------------------------------------------------------
@@ -396,20 +395,25 @@ def curvature_gtsp_path(graph: EuclideanGraph, nodes: EdgeEndPoses, beta: float,
     distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
                                          len(nodes.patch))
     tour = solve_gtsp(distances, [list(c) for c in nodes.clusters], closed=False, time_limit_s=time_limit_s,
-                      backend=backend, restarts=restarts, seed=seed)
+                      backend=backend, restarts=restarts, improvement_iterations=_gtsp_iterations(nodes.clusters),
+                      seed=seed)
     return [(int(nodes.patch[k]), nodes.direction[k]) for k in _expand(tour.order, predecessors)]
 
 
 def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses,
                     patch_samples: Mapping[int, np.ndarray], cost: Callable, seed: int,
                     time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND,
-                    restarts: int = DEFAULT_GTSP_RESTARTS) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
+                    restarts: int = DEFAULT_GTSP_RESTARTS, arm_collision: ArmCollision | None = None
+                    ) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
     """Sec. 4.1.3: the E-GTSP whose nodes are the IK samples of every edge-end pose (clusters: patches) with the
     joint cost (Eq. 4.2 or 4.3) between samples of adjacent patches (Eq. 4.4); poses and joints along its path."""
     configuration, pose_of = [], []
     for k in range(len(nodes.patch)):
         patch = int(nodes.patch[k])
         turned = arm.rotate_about_tool_z(patch_samples[patch], graph.yaw_of(patch, nodes.direction[k]))
+        if arm_collision is not None:   # only clear configurations, where the pose has any
+            clear = ~arm_collision.colliding_mask(turned)
+            turned = turned[clear] if clear.any() else turned
         configuration.append(turned)
         pose_of += [k] * len(turned)
     configuration = np.vstack(configuration)
@@ -429,7 +433,7 @@ def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses
                                          len(configuration))
     clusters = [list(samples_of_patch[int(nodes.patch[c[0]])]) for c in nodes.clusters]
     tour = solve_gtsp(distances, clusters, closed=False, time_limit_s=time_limit_s, backend=backend,
-                      restarts=restarts, seed=seed)
+                      restarts=restarts, improvement_iterations=_gtsp_iterations(clusters), seed=seed)
     path = _expand(tour.order, predecessors)
     poses = [(int(nodes.patch[pose_of[v]]), nodes.direction[pose_of[v]]) for v in path]
     return poses, configuration[path]
@@ -437,24 +441,48 @@ def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses
 
 # --- Sec. 4.2, second step: the layered source-to-sink graph of Fig. 4.5 ------------------------------------------
 def layered_shortest_path(layers: list[np.ndarray], cost: Callable[[np.ndarray, np.ndarray], np.ndarray],
-                          start_configuration: np.ndarray | None = None) -> list[int]:
+                          start_configuration: np.ndarray | None = None,
+                          usable: Callable[[np.ndarray], bool] | None = None) -> list[int]:
     """The index of one configuration per layer minimising the summed cost between consecutive layers (Fig. 4.5).
 
     Every node of layer l is joined forward to every node of layer l + 1; the source is start_configuration (the
     arm's current joints; None: a free start) and the sink is joined to the last layer at no cost. The graph is a
     DAG in layers, so dynamic programming over the layers gives the same path as the thesis's Dijkstra, in
-    O(L m^2)."""
+    O(L m^2).
+
+    usable(q): whether a configuration may be a node (the arm's links clear of the scene). It is asked lazily, of
+    the chosen configurations only: an unusable one leaves its layer and the path is solved again, until every
+    chosen configuration is usable or a layer has no usable one left (that layer then keeps all of its own)."""
     if not layers or any(len(layer) == 0 for layer in layers):
         raise ValueError("every layer needs at least one configuration")
+    allowed = [np.ones(len(layer), bool) for layer in layers]
+    verdict: dict[tuple[int, int], bool] = {}
+    while True:
+        choice = _layered_choice(layers, cost, start_configuration, allowed)
+        if usable is None:
+            return choice
+        rejected = False
+        for k, i in enumerate(choice):
+            if (k, i) not in verdict:
+                verdict[k, i] = bool(usable(layers[k][i]))
+            if not verdict[k, i] and allowed[k].sum() > 1:
+                allowed[k][i] = False
+                rejected = True
+        if not rejected:
+            return choice
+
+
+def _layered_choice(layers, cost, start_configuration, allowed) -> list[int]:
     if start_configuration is None:
         best = np.zeros(len(layers[0]))
     else:
         best = np.asarray(cost(np.asarray(start_configuration)[None, :], layers[0]), float).reshape(-1)
+    best = np.where(allowed[0], best, np.inf)
     back = []
-    for previous, layer in zip(layers, layers[1:]):
+    for previous, layer, ok in zip(layers, layers[1:], allowed[1:]):
         total = best[:, None] + cost(previous[:, None], layer[None, :])
         back.append(np.argmin(total, axis=0))
-        best = total[back[-1], np.arange(len(layer))]
+        best = np.where(ok, total[back[-1], np.arange(len(layer))], np.inf)
     choice = [int(np.argmin(best))]
     for pointers in reversed(back):
         choice.append(int(pointers[choice[-1]]))
@@ -462,6 +490,10 @@ def layered_shortest_path(layers: list[np.ndarray], cost: Callable[[np.ndarray, 
 
 
 # --- shared helpers ------------------------------------------------------------------------------------------
+def _gtsp_iterations(clusters) -> int:
+    return max(200, DEFAULT_GTSP_ITERATIONS_PER_CLUSTER * len(clusters))
+
+
 def _all_pairs(rows, cols, weights, size: int) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 4.4 completed: shortest-path distances between all nodes (infinite cost = no edge) and predecessors."""
     matrix = coo_matrix((np.asarray(weights, float), (np.asarray(rows, int), np.asarray(cols, int))),
@@ -512,6 +544,8 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, m
     faces = builder.swept_faces(joints)
     distance = float(np.linalg.norm(np.diff(faces[:, :3, 3], axis=0), axis=1).sum())
     colliding = int(builder.sweep.colliding_mask(faces).sum())
+    arm_rows = densify_joint_path(joints, continuous, builder.parameters.arm_check_step_rad)
+    arm_colliding = -1 if builder.arm_collision is None else int(builder.arm_collision.colliding_mask(arm_rows).sum())
     figures = CoverageFigures(euclidean_distance_m=distance, task_time_s=float(times_s[-1]),
                               effort_rad=float(legs_rad.sum()), calculation_time_s=0.0,
                               patch_count=len(graph.reachable), reachable_patch_count=int(graph.reachable.sum()),
@@ -522,6 +556,7 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, m
                               transfer_task_time_s=float(leg_s[transfer[1:]].sum()),
                               transfer_effort_rad=float(legs_rad[transfer[1:]].sum()),
                               checked_pose_count=len(faces), colliding_pose_count=colliding,
+                              arm_checked_pose_count=len(arm_rows), arm_colliding_pose_count=arm_colliding,
                               unconverged_waypoint_count=motion.unconverged_waypoints)
     return CoveragePlan(method=method, cost_function=cost_function, ik_samples=ik_samples, patch_order=patch_order,
                         patch_centres=centres.copy(), tool_poses=np.array(motion.targets)[keep].reshape(-1, 4, 4),

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import coal
 import numpy as np
@@ -28,7 +29,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from cleanbot_coverage.arm_kinematics import Pr2RightArm, reference_tangent, surface_tool_pose
+from cleanbot_coverage.arm_collision import ArmCollision
+from cleanbot_coverage.arm_kinematics import Pr2RightArm, reference_tangent, surface_tool_pose, wrapped_difference
 from cleanbot_coverage.surface_patches import SurfacePatches
 from cleanbot_sim.scenario import ObjectPart, Scenario, obstacle_boxes
 
@@ -43,13 +45,16 @@ class GraphParameters:
     """k / radius_m: the thesis's k = 8 nearest neighbours within r = 10 cm (Sec. 4.4).
     tool_clearance_m: how far the checked sponge box is lifted off the surface (see the module docstring).
     sweep_step_m / sweep_step_rad: the largest move and turn of the sponge between two collision checks.
-    ik_restarts: random restarts of the reachability IK beyond the seed from the nearest reached patch."""
+    ik_restarts: random restarts of the reachability IK beyond the seed from the nearest reached patch.
+    check_arm_links: a patch is reachable only by a solution whose arm links are clear of the scene
+    (arm_collision); False: the sponge alone decides, as in the thesis."""
     k: int = 8
     radius_m: float = 0.10
     tool_clearance_m: float = 0.005
     sweep_step_m: float = 0.005
     sweep_step_rad: float = math.radians(5.0)
     ik_restarts: int = 8
+    check_arm_links: bool = True
 
     def __post_init__(self):
         if self.k < 1 or not self.radius_m > 0 or self.sweep_step_m <= 0 or self.sweep_step_rad <= 0:
@@ -241,12 +246,19 @@ class SpongeSweep:
 
 
 # --- the graph --------------------------------------------------------------------------------------------------
+# Null-space samples searched for a configuration whose arm links are clear where the first IK solution's are not.
+FREE_ARM_SAMPLES = 12
+
+
 def reach_patches(patches: SurfacePatches, arm: Pr2RightArm, rng: np.random.Generator,
-                  ik_restarts: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  ik_restarts: int = 8, arm_collision: ArmCollision | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(reachable mask, joint solutions with NaN rows where unreachable, reference tangents) of every patch.
 
     Each IK starts from the solution of the nearest patch already reached (neighbouring patches have nearby
-    solutions, so most solves converge in a few iterations), then tries random restarts."""
+    solutions, so most solves converge in a few iterations), then tries random restarts. With arm_collision a
+    solution counts only when no arm link is in the scene; where the first one is, the self-motion through it
+    is searched (free_arm_samples uniform null-space samples) for one that is not."""
     count = len(patches)
     tangents = np.array([reference_tangent(n) for n in patches.normals]).reshape(-1, 3)
     solutions = np.full((count, 7), np.nan)
@@ -259,8 +271,12 @@ def reach_patches(patches: SurfacePatches, arm: Pr2RightArm, rng: np.random.Gene
         if reached.any():
             done = np.flatnonzero(reached)
             seed = solutions[done[np.argmin(np.linalg.norm(patches.centres[done] - patches.centres[patch], axis=1))]]
-        q = arm.solve(surface_tool_pose(patches.centres[patch], patches.normals[patch], tangents[patch]), rng, seed,
-                      restarts=ik_restarts)
+        target = surface_tool_pose(patches.centres[patch], patches.normals[patch], tangents[patch])
+        q = arm.solve(target, rng, seed, restarts=ik_restarts)
+        if q is not None and arm_collision is not None and arm_collision.colliding_mask(q).any():
+            others = arm.null_space_samples(target, FREE_ARM_SAMPLES, rng, seed=q, placement="uniform")
+            free = others[~arm_collision.colliding_mask(others)] if len(others) else others
+            q = free[np.argmin(np.abs(wrapped_difference(q, free)).sum(axis=1))] if len(free) else None
         if q is not None:
             solutions[patch], reached[patch] = q, True
     return reached, solutions, tangents
@@ -287,7 +303,8 @@ def build_euclidean_graph(patches: SurfacePatches, arm: Pr2RightArm, scene: Coll
     """Sec. 4.1.2: reachable patches, k-nearest-neighbour edges within r, collision-checked sweeps, components."""
     rng = np.random.default_rng(0) if rng is None else rng
     started = time.perf_counter()
-    reachable, solutions, tangents = reach_patches(patches, arm, rng, parameters.ik_restarts)
+    arm_collision = ArmCollision(arm, scene) if parameters.check_arm_links else None
+    reachable, solutions, tangents = reach_patches(patches, arm, rng, parameters.ik_restarts, arm_collision)
     reached_s = time.perf_counter()
     nodes = np.flatnonzero(reachable)
     candidates = candidate_edges(patches.centres, nodes, parameters.k, parameters.radius_m)
@@ -318,19 +335,25 @@ def _components(size: int, nodes: np.ndarray, edges: np.ndarray) -> tuple[np.nda
 
 
 def patch_ik_samples(graph: EuclideanGraph, arm: Pr2RightArm, count: int, rng: np.random.Generator,
-                     placement: str | None = None) -> list[np.ndarray]:
-    """Null-space IK samples (an (m_i, 7) array, m_i <= count) of every patch at its reference tangent, the
-    clusters of the Joint-GTSP and the layers of the Curvature-GTSP (Sec. 4.1.3, 4.2); empty for unreachable
-    patches. placement: 'centred' below 10 samples, 'uniform' from 10 on, as in the thesis (Sec. 4.4).
+                     patches=None, arm_collision: ArmCollision | None = None,
+                     progress: Callable[[float], None] | None = None) -> dict[int, np.ndarray]:
+    """Up to `count` null-space IK samples ((k, 7), 1 <= k <= count) of each reachable patch (or of `patches`) at
+    its reference tangent: the clusters of the Joint-GTSP and the layers of the Curvature-GTSP (Sec. 4.1.3, 4.2).
+    'centred' below 10 samples and 'uniform' from 10 on, as in the thesis (Sec. 4.4). With arm_collision the
+    samples whose arm links hit the scene are dropped; a patch left with none keeps the graph's IK solution.
     EuclideanGraph.solution_for turns them to any travel direction."""
-    placement = placement or ("centred" if count < 10 else "uniform")
-    samples = []
-    for patch in range(len(graph.reachable)):
-        if not graph.reachable[patch]:
-            samples.append(np.empty((0, 7)))
-            continue
-        samples.append(arm.null_space_samples(graph.tool_pose(patch), count, rng, seed=graph.joint_solutions[patch],
-                                              placement=placement))
+    placement = "centred" if count < 10 else "uniform"
+    patches = np.flatnonzero(graph.reachable) if patches is None else np.asarray(patches, int)
+    samples = {}
+    for index, patch in enumerate(patches):
+        patch = int(patch)
+        found = arm.null_space_samples(graph.tool_pose(patch), count, rng, seed=graph.joint_solutions[patch],
+                                       placement=placement)
+        if arm_collision is not None and len(found):
+            found = found[~arm_collision.colliding_mask(found)]
+        samples[patch] = found if len(found) else graph.joint_solutions[patch][None, :]
+        if progress is not None and (index % 16 == 0 or index == len(patches) - 1):
+            progress((index + 1) / len(patches))
     return samples
 
 

@@ -15,6 +15,7 @@ def test_the_table_compares_tsp_and_curvature_gtsp_on_the_toy_car(tmp_path, caps
     for row in rows.values():
         assert row["patch_count"] == rows["euclidean_tsp"]["patch_count"] > 0 and row["planned_patch_count"] > 0
         assert row["surface_task_time_s"] > 0 and row["colliding_pose_count"] == 0
+        assert row["arm_colliding_pose_count"] == 0
 
 
 def test_an_unknown_object_is_a_one_line_error(capsys):

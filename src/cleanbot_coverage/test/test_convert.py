@@ -93,7 +93,8 @@ def test_plan_becomes_pose_array_timed_trajectory_and_figures():
     names = tuple(f"joint_{k}" for k in range(7))
     plan = _Plan(poses, names, rng.normal(size=(3, 7)), np.array([0.5, 1.25, 3.0]),
                  CoverageFigures(1.5, 20.0, 7.25, 0.5, 40, 30, 28, motion_time_s=2.5, surface_distance_m=1.25,
-                                 surface_task_time_s=12.0, surface_effort_rad=5.5, colliding_pose_count=0))
+                                 surface_task_time_s=12.0, surface_effort_rad=5.5, colliding_pose_count=0,
+                                 arm_colliding_pose_count=-1))
     result = plan_to_result(plan)
     assert result.success and result.end_effector_path.header.frame_id == "map"
     for pose, msg in zip(poses, result.end_effector_path.poses):
@@ -104,4 +105,5 @@ def test_plan_becomes_pose_array_timed_trajectory_and_figures():
     np.testing.assert_allclose(positions, plan.joint_positions)
     assert result.figures.reachable_patch_count == 30 and result.figures.effort_rad == 7.25
     assert (result.figures.surface_task_time_s, result.figures.surface_effort_rad, result.figures.surface_distance_m,
-            result.figures.motion_time_s, result.figures.planned_patch_count) == (12.0, 5.5, 1.25, 2.5, 28)
+            result.figures.motion_time_s, result.figures.planned_patch_count,
+            result.figures.arm_colliding_pose_count) == (12.0, 5.5, 1.25, 2.5, 28, -1)

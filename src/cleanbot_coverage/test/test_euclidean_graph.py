@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from cleanbot_coverage.arm_kinematics import IkSettings, Pr2RightArm
+from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.euclidean_graph import (CollisionScene, GraphParameters, SpongeSweep, build_euclidean_graph,
                                                candidate_edges, object_parts, patch_ik_samples, sample_object_cloud)
 from cleanbot_coverage.surface_patches import SurfacePatches, surface_patches
@@ -52,17 +53,38 @@ def test_a_box_between_two_patches_removes_their_edges_and_splits_the_graph(arm)
     patches = _row_of_patches(np.array([0.40, 0.45, 0.50, 0.62, 0.67]), -0.45, 0.55)
     table = ObjectPart("table", "box", (0.55, -0.45, 0.525), (0.5, 0.5, 0.05))
     wall = ObjectPart("wall", "box", (0.56, -0.45, 0.65), (0.02, 0.5, 0.2))
-    graph = build_euclidean_graph(patches, arm, CollisionScene([table, wall]), GraphParameters(k=4, radius_m=0.3),
-                                  np.random.default_rng(0))
+    # The sponge alone (the thesis's check): the arm's links are the next test's.
+    parameters = GraphParameters(k=4, radius_m=0.3, check_arm_links=False)
+    graph = build_euclidean_graph(patches, arm, CollisionScene([table, wall]), parameters, np.random.default_rng(0))
     assert graph.reachable.all()
     for i, j in graph.edges:
         assert (patches.centres[i, 0] < 0.56) == (patches.centres[j, 0] < 0.56)   # none crosses the wall
     assert any(patches.centres[i, 0] < 0.56 < patches.centres[j, 0] for i, j in graph.rejected_edges)
     assert sorted(map(sorted, (c.tolist() for c in graph.components))) == [[0, 1, 2], [3, 4]]
     # Without the wall the sponge slides over the tabletop everywhere: one component.
-    open_graph = build_euclidean_graph(patches, arm, CollisionScene([table]), GraphParameters(k=4, radius_m=0.3),
-                                       np.random.default_rng(0))
+    open_graph = build_euclidean_graph(patches, arm, CollisionScene([table]), parameters, np.random.default_rng(0))
     assert len(open_graph.components) == 1 and len(open_graph.rejected_edges) == 0
+
+
+def test_a_patch_is_reachable_only_with_the_arms_links_clear_of_the_scene(arm):
+    # The same wall: with the sponge on the patches 6 cm in front of it or behind it, the gripper or the forearm
+    # is in the wall for every solution of the self-motion the graph searches.
+    patches = _row_of_patches(np.array([0.40, 0.45, 0.50, 0.62, 0.67]), -0.45, 0.55)
+    table = ObjectPart("table", "box", (0.55, -0.45, 0.525), (0.5, 0.5, 0.05))
+    wall = ObjectPart("wall", "box", (0.56, -0.45, 0.65), (0.02, 0.5, 0.2))
+    scene = CollisionScene([table, wall])
+    sponge_only = build_euclidean_graph(patches, arm, scene, GraphParameters(k=4, radius_m=0.3, check_arm_links=False),
+                                        np.random.default_rng(0))
+    checked = build_euclidean_graph(patches, arm, scene, GraphParameters(k=4, radius_m=0.3), np.random.default_rng(0))
+    links = ArmCollision(arm, scene)
+    assert sponge_only.reachable.all() and not checked.reachable.all() and checked.reachable[[0, 1, 4]].all()
+    for patch in np.flatnonzero(~checked.reachable):
+        assert any(hit.endswith("/wall") for hit in links.colliding_parts(sponge_only.joint_solutions[patch]))
+    for patch in np.flatnonzero(checked.reachable):
+        assert links.colliding_parts(checked.joint_solutions[patch]) == []
+    # Without the wall nothing is in the way.
+    assert build_euclidean_graph(patches, arm, CollisionScene([table]), GraphParameters(k=4, radius_m=0.3),
+                                 np.random.default_rng(0)).reachable.all()
 
 
 def test_a_sponge_pressed_into_the_surface_collides_and_one_resting_on_it_does_not(arm):
@@ -108,7 +130,7 @@ def test_null_space_samples_per_patch_turn_to_the_edge_directions(chair_graph, a
     graph = chair_graph
     i, j = graph.edges[0]
     samples = patch_ik_samples(graph, arm, 3, np.random.default_rng(0))
-    assert all(len(s) == 0 for s, r in zip(samples, graph.reachable) if not r)
+    assert set(samples) == set(np.flatnonzero(graph.reachable).tolist())
     assert len(samples[i]) == 3
     travel = graph.patches.centres[j] - graph.patches.centres[i]
     for q in graph.solution_for(arm, i, travel, samples[i]):

@@ -7,9 +7,9 @@ import pytest
 from scipy.sparse.csgraph import floyd_warshall
 
 from cleanbot_coverage.coverage_plan import (METHODS, CoveragePlanningError, EdgeEndPoses, arm_for_scenario,
-                                             component_ik_samples, default_scenario, layered_shortest_path,
-                                             plan_coverage, plan_on_graph)
-from cleanbot_coverage.euclidean_graph import CollisionScene, build_euclidean_graph, sample_object_cloud
+                                             default_scenario, layered_shortest_path, plan_coverage, plan_on_graph)
+from cleanbot_coverage.euclidean_graph import (CollisionScene, build_euclidean_graph, patch_ik_samples,
+                                               sample_object_cloud)
 from cleanbot_coverage.joint_costs import effort, task_time
 from cleanbot_coverage.surface_patches import surface_patches
 
@@ -55,7 +55,7 @@ def test_layered_shortest_path_starts_at_the_current_joints_when_given():
 def test_joint_gtsp_on_a_small_graph_matches_brute_force(chair):
     _, arm, graph, _ = chair
     small = small_component(graph, 4)
-    samples = component_ik_samples(small, arm, small.components[0], 2, np.random.default_rng(1))
+    samples = patch_ik_samples(small, arm, 2, np.random.default_rng(1), small.components[0])
     plan = plan_on_graph(small, arm, method="joint_gtsp", cost_function="task_time", ik_samples=2,
                          patch_samples=samples)
     # Brute force: the same nodes (edge-end poses x IK samples), Eq. 4.4 costs completed by Floyd-Warshall, every
@@ -105,7 +105,7 @@ def test_plans_cover_the_component_with_joints_that_reach_the_poses_within_veloc
 
 def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chair):
     _, arm, graph, _ = chair
-    samples = component_ik_samples(graph, arm, graph.components[0], 1, np.random.default_rng(0))
+    samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(0), graph.components[0])
     figures = {method: plan_on_graph(graph, arm, method=method, ik_samples=1, patch_samples=samples).figures
                for method in METHODS}
     # Distance as in the thesis's tables: the path over the patch centres; times over the whole executed motion.
@@ -116,7 +116,7 @@ def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chai
 
 def test_surface_figures_of_every_method_are_measured_over_every_component(chair):
     _, arm, graph, _ = chair
-    samples = component_ik_samples(graph, arm, np.concatenate(graph.components), 1, np.random.default_rng(0))
+    samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(0), np.concatenate(graph.components))
     for method in METHODS:
         plan = plan_on_graph(graph, arm, method=method, ik_samples=1, patch_samples=samples)
         planned = [{p for p, _ in path.poses} for path in plan.surface_paths]
@@ -141,7 +141,7 @@ def test_no_executed_pose_collides_where_no_fallback_frees_a_leg(chair, method):
     cloud = sample_object_cloud(scenario, "chair", viewpoint, 0.01, 0.0, rng)
     scene = CollisionScene.from_scenario(scenario)
     graph = build_euclidean_graph(surface_patches(cloud, viewpoint, rng=rng), arm, scene, rng=rng)
-    samples = component_ik_samples(graph, arm, np.concatenate(graph.components), 1, np.random.default_rng(2))
+    samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(2), np.concatenate(graph.components))
     plan = plan_on_graph(graph, arm, method=method, ik_samples=1, seed=2, patch_samples=samples, scene=scene)
     assert plan.figures.colliding_pose_count == 0 and plan.figures.checked_pose_count > len(plan.joint_positions)
     assert plan.figures.planned_patch_count >= 0.8 * plan.figures.reachable_patch_count

@@ -15,6 +15,8 @@ float64 surface_task_time_s
 float64 surface_effort_rad
 # Building the executed motion after the calculation (dense IK legs, transfers, collision checks), in s.
 float64 motion_time_s
-# Patches the executed motion visits, and sponge poses along it that intersect the scene (0 for a safe plan).
+# Patches the executed motion visits; sponge poses along it that intersect the scene, and arm configurations that
+# put an arm link into it (0 and 0 for a safe plan; -1: the links were not checked).
 uint32 planned_patch_count
 uint32 colliding_pose_count
+int32 arm_colliding_pose_count

@@ -29,7 +29,10 @@ from sensor_msgs.msg import JointState
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
 from cleanbot_coverage.convert import cloud_to_points, joint_trajectory, plan_to_result
-from cleanbot_coverage.coverage_plan import COST_FUNCTIONS, METHODS, CoveragePlanningError, plan_coverage
+from cleanbot_coverage.arm_collision import ArmCollision
+from cleanbot_coverage.coverage_plan import (COST_FUNCTIONS, DEFAULT_GTSP_RESTARTS, METHODS, CoveragePlanningError,
+                                             plan_coverage)
+from cleanbot_coverage.joint_costs import DEFAULT_BETA
 from cleanbot_coverage.euclidean_graph import (SCENARIO_OBJECTS, CollisionScene, GraphParameters, SpongeSweep,
                                                object_parts, sample_object_cloud)
 from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touched_patches
@@ -61,6 +64,8 @@ class CoveragePlannerNode(Node):
         self._gtsp_restarts = p("gtsp_restarts", DEFAULT_GTSP_RESTARTS, "independent runs of the GTSP improver "
                                 "per component (Curvature- and Joint-GTSP); more cost proportionally more time",
                                 (1, 64))
+        self._beta = p("curvature_beta", DEFAULT_BETA, "Curvature-GTSP: weight of the rotation against the "
+                       "distance (in metres) in Eq. 4.6; the thesis's 0.9", (0.001, 0.999))
         self._execute = p("execute", False, "run the planned trajectory on arm_controller/execute_trajectory and "
                                             "report the patches the sponge touched")
         self._approach_speed_fraction = p("approach_speed_fraction", 0.5, "joint speed of the approach to the "
@@ -84,7 +89,9 @@ class CoveragePlannerNode(Node):
         setup = self._scenario.pr2
         self._arm = Pr2RightArm(setup.base_xy_yaw, setup.torso_m)
         self._viewpoint = self._arm.head_camera_position(setup.head_pan_tilt)
-        self._sweep = SpongeSweep(self._arm, CollisionScene.from_scenario(self._scenario), GraphParameters())
+        scene = CollisionScene.from_scenario(self._scenario)
+        self._sweep = SpongeSweep(self._arm, scene, GraphParameters())
+        self._arm_collision = ArmCollision(self._arm, scene)
         self._objects = [name for name in SCENARIO_OBJECTS if self._has_object(name)]
 
         # One goal at a time: planning takes seconds to minutes and execution owns the arm.
@@ -152,6 +159,7 @@ class CoveragePlannerNode(Node):
             plan = plan_coverage(points, method=method, cost_function=cost_function, ik_samples=ik_samples,
                                  scenario=self._scenario, viewpoint=self._viewpoint, seed=self._seed,
                                  time_limit_s=self._time_limit_s or None, gtsp_restarts=self._gtsp_restarts,
+                                 beta=self._beta,
                                  progress=lambda stage, fraction: self._feedback(goal_handle, stage, fraction))
         except _Cancelled:
             raise
@@ -277,6 +285,13 @@ class CoveragePlannerNode(Node):
         parts = sorted({name for names in hits for name in names})
         collisions = (f"the sponge collided at {len(colliding)} of {len(faces)} executed poses ({', '.join(parts)})"
                       if colliding else f"no collision of the sponge in {len(faces)} executed poses")
+        arm_rows = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=0.03)
+        arm_hits = [self._arm_collision.colliding_parts(q) for q in arm_rows]
+        arm_parts = sorted({name for names in arm_hits for name in names})
+        arm_colliding = sum(1 for names in arm_hits if names)
+        collisions += (f"; an arm link collided at {arm_colliding} of {len(arm_rows)} executed configurations "
+                       f"({', '.join(arm_parts)})" if arm_colliding
+                       else f"; no collision of the arm's links in {len(arm_rows)} executed configurations")
         return (f"executed {len(recorded)} joint states: sponge touched {planned_touched} of {len(planned)} "
                 f"planned patches ({100 * planned_touched / max(1, len(planned)):.1f}%), {report.touched_count} of "
                 f"{len(reachable)} reachable ({100 * report.touched_fraction:.1f}%); {collisions}")
