@@ -14,14 +14,14 @@ objects:
   - {name: chair_leg_2, kind: box, center: [0.77, -0.6, 0.255], size: [0.03, 0.03, 0.51], color: [90, 60, 35]}
   - {name: chair_leg_3, kind: box, center: [0.47, -0.3, 0.255], size: [0.03, 0.03, 0.51], color: [90, 60, 35]}
   - {name: chair_leg_4, kind: box, center: [0.77, -0.3, 0.255], size: [0.03, 0.03, 0.51], color: [90, 60, 35]}
-  # toy-car-like: body, cabin and four wheels on a stand, about 0.3 m long
-  - {name: stand, kind: box, center: [0.6, 0.05, 0.25], size: [0.3, 0.3, 0.5], color: [120, 120, 125]}
-  - {name: car_body, kind: box, center: [0.6, 0.05, 0.56], size: [0.16, 0.30, 0.07], color: [200, 30, 30]}
-  - {name: car_cabin, kind: box, center: [0.6, 0.08, 0.625], size: [0.13, 0.14, 0.06], color: [210, 210, 230]}
-  - {name: wheel_fl, kind: cylinder, center: [0.52, -0.05, 0.53], size: [0.03, 0.025], rpy: [0.0, 1.5708, 0.0], color: [25, 25, 25]}
-  - {name: wheel_fr, kind: cylinder, center: [0.68, -0.05, 0.53], size: [0.03, 0.025], rpy: [0.0, 1.5708, 0.0], color: [25, 25, 25]}
-  - {name: wheel_rl, kind: cylinder, center: [0.52, 0.15, 0.53], size: [0.03, 0.025], rpy: [0.0, 1.5708, 0.0], color: [25, 25, 25]}
-  - {name: wheel_rr, kind: cylinder, center: [0.68, 0.15, 0.53], size: [0.03, 0.025], rpy: [0.0, 1.5708, 0.0], color: [25, 25, 25]}
+  # toy-car-like: body, cabin and four wheels on a stand, about 0.5 m long
+  - {name: stand, kind: box, center: [0.62, 0.10, 0.20], size: [0.22, 0.40, 0.40], color: [120, 120, 125]}
+  - {name: car_body, kind: box, center: [0.62, 0.10, 0.47], size: [0.26, 0.50, 0.14], color: [200, 30, 30]}
+  - {name: car_cabin, kind: box, center: [0.62, 0.14, 0.60], size: [0.22, 0.24, 0.12], color: [210, 210, 230]}
+  - {name: wheel_fl, kind: cylinder, center: [0.47, -0.04, 0.42], size: [0.06, 0.04], rpy: [0.0, 1.5708, 0.0], color: [25, 25, 25]}
+  - {name: wheel_fr, kind: cylinder, center: [0.77, -0.04, 0.42], size: [0.06, 0.04], rpy: [0.0, 1.5708, 0.0], color: [25, 25, 25]}
+  - {name: wheel_rl, kind: cylinder, center: [0.47, 0.24, 0.42], size: [0.06, 0.04], rpy: [0.0, 1.5708, 0.0], color: [25, 25, 25]}
+  - {name: wheel_rr, kind: cylinder, center: [0.77, 0.24, 0.42], size: [0.06, 0.04], rpy: [0.0, 1.5708, 0.0], color: [25, 25, 25]}
 appearance:
   floor: {texture: tiles, color: [180, 170, 150]}
   walls: {texture: plain, color: [200, 205, 210]}

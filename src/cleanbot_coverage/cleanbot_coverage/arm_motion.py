@@ -412,10 +412,11 @@ class MotionBuilder:
         p = self.parameters
         pieces = list(paths)
         owner = list(range(len(paths)))   # the path each piece belongs to
-        # The first piece: the first path (the largest component), entered at the end that has a free approach.
+        # The first piece: the first path (the largest component), entered at the end that has a free approach,
+        # less leading poses that have none (_rest).
         first_index = 0
-        current = next((candidate for candidate in (paths[0], paths[0].reversed())
-                        if self.end_lift(candidate.poses[0], candidate.joints[0], approach=True)), paths[0])
+        current = next((trimmed for trimmed in (self._rest(paths[0], 0), self._rest(paths[0].reversed(), 0))
+                        if trimmed is not None), paths[0])
         motion, visited = Motion(), [first_index]
         first = self.end_lift(current.poses[0], current.joints[0], approach=True)
         if first is None:

@@ -1,6 +1,7 @@
 """The Euclidean graph over the surface patches (thesis Sec. 4.1.2), and the object clouds of the simulator.
 
-Nodes are the patches the arm reaches from its current base pose (IK of the sponge pose on the patch). Each
+Nodes are the patches the arm reaches from its current base pose (IK of the sponge pose on the patch, with the
+arm's links clear of the scene and the sponge resting on the patch without entering another part). Each
 node is joined to its k nearest reachable neighbours within radius r by a straight edge, and an edge is kept only
 when the sponge, swept along it, touches neither the object nor the rest of the scene (collision checks with coal,
 the collision library that ships with pinocchio). The connected components are returned separately, since the
@@ -251,14 +252,16 @@ FREE_ARM_SAMPLES = 12
 
 
 def reach_patches(patches: SurfacePatches, arm: Pr2RightArm, rng: np.random.Generator,
-                  ik_restarts: int = 8, arm_collision: ArmCollision | None = None
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  ik_restarts: int = 8, arm_collision: ArmCollision | None = None,
+                  sweep: SpongeSweep | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(reachable mask, joint solutions with NaN rows where unreachable, reference tangents) of every patch.
 
     Each IK starts from the solution of the nearest patch already reached (neighbouring patches have nearby
     solutions, so most solves converge in a few iterations), then tries random restarts. With arm_collision a
     solution counts only when no arm link is in the scene; where the first one is, the self-motion through it
-    is searched (free_arm_samples uniform null-space samples) for one that is not."""
+    is searched (FREE_ARM_SAMPLES uniform null-space samples) for one that is not. With sweep a patch counts only
+    where the sponge can rest on it, along its reference tangent or across it, without entering another part
+    (a face beside a wheel or under the cabin's overhang is no place for a 9 x 6 cm sponge)."""
     count = len(patches)
     tangents = np.array([reference_tangent(n) for n in patches.normals]).reshape(-1, 3)
     solutions = np.full((count, 7), np.nan)
@@ -267,6 +270,10 @@ def reach_patches(patches: SurfacePatches, arm: Pr2RightArm, rng: np.random.Gene
     shoulder = arm.forward(arm.middle_configuration())[:3, 3]
     order = np.argsort(np.linalg.norm(patches.centres - shoulder, axis=1))
     for patch in order:
+        if sweep is not None and not any(
+                not sweep.pose_collides(surface_tool_pose(patches.centres[patch], patches.normals[patch], direction))
+                for direction in (tangents[patch], np.cross(patches.normals[patch], tangents[patch]))):
+            continue
         seed = None
         if reached.any():
             done = np.flatnonzero(reached)
@@ -304,11 +311,11 @@ def build_euclidean_graph(patches: SurfacePatches, arm: Pr2RightArm, scene: Coll
     rng = np.random.default_rng(0) if rng is None else rng
     started = time.perf_counter()
     arm_collision = ArmCollision(arm, scene) if parameters.check_arm_links else None
-    reachable, solutions, tangents = reach_patches(patches, arm, rng, parameters.ik_restarts, arm_collision)
+    sweep = SpongeSweep(arm, scene, parameters)
+    reachable, solutions, tangents = reach_patches(patches, arm, rng, parameters.ik_restarts, arm_collision, sweep)
     reached_s = time.perf_counter()
     nodes = np.flatnonzero(reachable)
     candidates = candidate_edges(patches.centres, nodes, parameters.k, parameters.radius_m)
-    sweep = SpongeSweep(arm, scene, parameters)
     free = np.array([not sweep.collides(patches.centres[i], patches.normals[i], patches.centres[j], patches.normals[j])
                      for i, j in candidates], bool)
     swept_s = time.perf_counter()

@@ -66,6 +66,19 @@ def test_a_box_between_two_patches_removes_their_edges_and_splits_the_graph(arm)
     assert len(open_graph.components) == 1 and len(open_graph.rejected_edges) == 0
 
 
+def test_a_patch_the_sponge_cannot_rest_on_without_entering_another_part_is_not_reachable(arm):
+    # A 4 cm high ridge on the tabletop from x = 0.55 to 0.57: a sponge (9 x 6 cm) centred 2 cm before it reaches
+    # into it whichever way it lies; 10 cm before it, it does not.
+    patches = _row_of_patches(np.array([0.45, 0.53]), -0.45, 0.55)
+    table = ObjectPart("table", "box", (0.55, -0.45, 0.525), (0.5, 0.5, 0.05))
+    ridge = ObjectPart("ridge", "box", (0.56, -0.45, 0.57), (0.02, 0.5, 0.04))
+    parameters = GraphParameters(check_arm_links=False)
+    graph = build_euclidean_graph(patches, arm, CollisionScene([table, ridge]), parameters, np.random.default_rng(0))
+    assert graph.reachable.tolist() == [True, False]
+    assert build_euclidean_graph(patches, arm, CollisionScene([table]), parameters,
+                                 np.random.default_rng(0)).reachable.all()
+
+
 def test_a_patch_is_reachable_only_with_the_arms_links_clear_of_the_scene(arm):
     # The same wall: with the sponge on the patches 6 cm in front of it or behind it, the gripper or the forearm
     # is in the wall for every solution of the self-motion the graph searches.
