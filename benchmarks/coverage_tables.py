@@ -31,7 +31,6 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).parent))
 from common import machine, versions, write_result  # noqa: E402
 
-from cleanbot_coverage.arm_collision import ArmCollision  # noqa: E402
 from cleanbot_coverage.coverage_plan import METHODS, arm_for_scenario, default_scenario, plan_on_graph  # noqa: E402
 from cleanbot_coverage.euclidean_graph import (CollisionScene, build_euclidean_graph, patch_ik_samples,  # noqa: E402
                                                sample_object_cloud)
@@ -72,7 +71,7 @@ def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_cou
         for samples in sample_counts:
             started = time.perf_counter()
             patch_samples = patch_ik_samples(graph, arm, samples, np.random.default_rng(seed),
-                                             np.concatenate(graph.components), ArmCollision(arm, scene))
+                                             np.concatenate(graph.components))
             sampling_s = time.perf_counter() - started
             found = float(np.mean([len(s) for s in patch_samples.values()]))
             for cost_function in COST_FUNCTIONS:

@@ -1,15 +1,17 @@
-"""The coverage_planner node over its action: a Curvature-GTSP plan of the chair executed on the simulator's PR2
-touches the planned patches without the sponge running into anything, and bad goals get a clear answer."""
+"""The coverage_planner node over its action: Curvature-GTSP plans of the chair and the toy car executed on the
+simulator's PR2 touch the reachable patches without the sponge or an arm link running into anything, and bad goals
+get a clear answer."""
 import re
 
 import numpy as np
+import pytest
 from cleanbot_msgs.action import PlanCoverage
 from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
 
 from cleanbot_coverage.arm_collision import ARM_LINK_PREFIXES
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
-from cleanbot_coverage.convert import points_to_cloud, trajectory_arrays
+from cleanbot_coverage.convert import trajectory_arrays
 from cleanbot_coverage.euclidean_graph import (CollisionScene, GraphParameters, SpongeSweep, build_euclidean_graph,
                                                sample_object_cloud)
 from cleanbot_coverage.surface_patches import surface_patches
@@ -17,6 +19,7 @@ from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touch
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.scenario import load_scenario
+from cleanbot_tools.point_clouds import points_to_cloud
 from helpers import CONFIG
 
 
@@ -35,7 +38,8 @@ def _plan(ros_graph, client, goal: PlanCoverage.Goal, timeout_s: float, feedback
     return result.result().result
 
 
-def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_95_percent_of_the_reachable_patches(ros_graph):
+@pytest.mark.parametrize("object_name", ["chair", "toy_car"])
+def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reachable_patches(ros_graph, object_name):
     # /joint_states as dense as the plan's 1 cm rows (400 Hz): the touches and collisions are judged on the
     # states between which the motion is taken as straight in joint space, and at the default 50 Hz one state
     # spans about seven rows, whose chord cuts into the chair where the sponge turns.
@@ -49,7 +53,7 @@ def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_95_percent
     client = ActionClient(node, PlanCoverage, "/plan_coverage")
     ros_graph.wait_for(lambda: states, 60, "joint states of the PR2")
 
-    result = _plan(ros_graph, client, PlanCoverage.Goal(object_name="chair", method="curvature_gtsp",
+    result = _plan(ros_graph, client, PlanCoverage.Goal(object_name=object_name, method="curvature_gtsp",
                                                         cost_function="task_time", ik_samples=3), 600, feedback)
     assert result.success, result.message
     assert {f.feedback.stage for f in feedback} >= {"patches", "graph", "solving", "execution"}
@@ -80,7 +84,7 @@ def test_curvature_gtsp_plan_of_the_chair_executed_on_the_pr2_touches_95_percent
     # The reachable patches, rebuilt as the node built them (same cloud, seed 0 for the set cover and the IK).
     viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
     rng = np.random.default_rng(0)
-    patches = surface_patches(sample_object_cloud(scenario, "chair", viewpoint), viewpoint, rng=rng)
+    patches = surface_patches(sample_object_cloud(scenario, object_name, viewpoint), viewpoint, rng=rng)
     graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=rng)
     reachable = np.flatnonzero(graph.reachable)
     assert len(reachable) == figures.reachable_patch_count

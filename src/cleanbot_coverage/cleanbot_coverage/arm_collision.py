@@ -3,8 +3,9 @@
 The Euclidean graph checks the sponge along its edges (Sec. 4.1.2), which says nothing of the forearm, wrist and
 gripper behind it: executed in the simulator, a Curvature-GTSP plan of the chair put an arm link into the toy car
 or the chair seat at 11 % of its rows. Here the links' collision meshes of the same URDF (pinocchio's
-GeometryModel, coal BVH models) are placed by the arm's forward kinematics and tested against the CollisionScene's
-parts; a bounding sphere per link against the parts' bounding boxes skips the pairs that are far apart.
+GeometryModel, coal BVH models) are placed by the arm's forward kinematics (serial_chain, compiled) and tested
+against the CollisionScene's parts; a bounding sphere per link against the parts' bounding boxes skips the pairs
+that are far apart.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm
+from cleanbot_coverage.serial_chain import link_poses_near_boxes
 from cleanbot_sim.pr2 import pr2_urdf
 
 if TYPE_CHECKING:   # euclidean_graph uses this module for the reachability of a patch
@@ -36,23 +38,21 @@ class ArmCollision:
         self.links = [g for g in geometry.geometryObjects if g.name.startswith(tuple(link_prefixes))]
         if not self.links:
             raise ValueError(f"the PR2 model has no collision geometry for links starting with {link_prefixes}")
-        self._geometry, self._geometry_data = geometry, geometry.createData()
-        self._indices = [geometry.getGeometryId(g.name) for g in self.links]
+        # Each mesh rides on one of the chain's joints at a fixed placement; serial_chain places them all and
+        # tests their bounding spheres against the parts' boxes in one compiled call.
+        if min(g.parentJoint for g in self.links) < 1:
+            raise ValueError("an arm link's mesh is fixed to the robot's base, not to an arm joint")
+        self._link_joint = np.array([g.parentJoint - 1 for g in self.links], np.int64)
+        self._link_placement = np.array([g.placement.homogeneous for g in self.links])
         # A bounding sphere of every link's mesh, in the link's frame (the placement of geometry k).
-        self._sphere_centre, self._sphere_radius = [], []
+        centres, radii = [], []
         for g in self.links:
             g.geometry.computeLocalAABB()
             box = g.geometry.aabb_local
             low, high = np.array(box.min_), np.array(box.max_)
-            self._sphere_centre.append((low + high) / 2)
-            self._sphere_radius.append(float(np.linalg.norm(high - low) / 2))
-
-    def _placements(self, q: np.ndarray) -> list[np.ndarray]:
-        """World poses (4x4) of the checked link meshes at joints q."""
-        arm = self.arm
-        pin.updateGeometryPlacements(arm.model, arm.data, self._geometry, self._geometry_data,
-                                     arm._pin_configuration(np.asarray(q, float)))
-        return [arm.world_from_base @ self._geometry_data.oMg[k].homogeneous for k in self._indices]
+            centres.append((low + high) / 2)
+            radii.append(float(np.linalg.norm(high - low) / 2))
+        self._centres, self._radii = np.array(centres), np.array(radii)
 
     def colliding_parts(self, q: np.ndarray) -> list[str]:
         """"link/part" names of every link that intersects a part at joints q."""
@@ -63,15 +63,18 @@ class ArmCollision:
         return np.array([bool(self._hits(q, first_only=True)) for q in joints], bool)
 
     def _hits(self, q: np.ndarray, first_only: bool) -> list[str]:
+        chain, scene = self.arm._chain, self.scene
+        poses = np.empty((len(self.links), 4, 4))
+        near = np.zeros((len(self.links), len(scene.names)), np.bool_)
+        link_poses_near_boxes(np.asarray(q, float), chain.placement_rotation, chain.placement_translation, chain.axis,
+                              self.arm.world_from_base, self._link_joint, self._link_placement, self._centres,
+                              self._radii, scene.box_low, scene.box_high, poses, near)
         hits = []
-        for link, pose, centre, radius in zip(self.links, self._placements(q), self._sphere_centre,
-                                              self._sphere_radius):
-            middle = pose[:3, :3] @ centre + pose[:3, 3]
-            candidates = self.scene.near(middle - radius, middle + radius)
-            if len(candidates) == 0:
-                continue
-            for name in self.scene.colliding(link.geometry, pose[:3, :3], pose[:3, 3], candidates):
-                hits.append(f"{link.name.rsplit('_', 1)[0]}/{name}")
+        for link in np.flatnonzero(near.any(axis=1)):
+            pose = poses[link]
+            for name in self.scene.colliding(self.links[link].geometry, pose[:3, :3], pose[:3, 3],
+                                             np.flatnonzero(near[link])):
+                hits.append(f"{self.links[link].name.rsplit('_', 1)[0]}/{name}")
                 if first_only:
                     return hits
         return hits

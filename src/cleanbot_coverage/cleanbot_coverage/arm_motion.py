@@ -18,12 +18,14 @@ surface. So the plan's rows are dense:
 - Transfers (the graph's components are joined by no checked edge, Sec. 4.1.2): retreat along the normal by a
   standoff, one straight joint-space line to the same standoff above the next component's first pose (else a
   straight Cartesian line, else up to via_heights_m above the higher end, across and down: round the chair seat's
-  edge to its front face, where both straight lines cut through the seat), approach along its normal. The sponge's sweep along the forward kinematics of the whole transfer (the joint motion
-  sampled every check_step_rad) is checked against the scene with the graph's CollisionScene / SpongeSweep; a
-  blocked transfer tries the next entry (another component, or the same one entered from its other end), then a
-  higher standoff. A component of a single patch is a tap: approach, touch (held tap_dwell_s, so that the
-  contact is more than an instant), retreat. The plan begins with an approach and ends with a retreat, both
-  counted as transfers.
+  edge to its front face, where both straight lines cut through the seat), approach along its normal. The
+  sponge's sweep along the forward kinematics of the whole transfer (the joint motion sampled every
+  check_step_rad) is checked against the scene with the graph's CollisionScene / SpongeSweep; a blocked transfer
+  tries the next entry (another component, or the same one entered from its other end), then a higher standoff,
+  then a detour through a home configuration (hovering above the object, or the scenario's arm_start); where the
+  current end has no way home either, the sponge goes back over its piece to the latest contact that has one. A
+  component of a single patch is a tap: approach, touch (held tap_dwell_s, so that the contact is more than an
+  instant), retreat. The plan begins with an approach and ends with a retreat, both counted as transfers.
 - Timing: every row pair gets the Eq. 4.3 time at the URDF velocity limits (the slowest joint at its limit), so
   the dense rows run as fast as the arm allows along the checked path.
 
@@ -67,9 +69,10 @@ class MotionParameters:
     arm_check_step_rad: float = 0.03
 
     def __post_init__(self):
-        if min(self.waypoint_spacing_m, self.waypoint_turn_rad, self.waypoint_joint_step_rad,
-               self.check_step_rad, self.arm_check_step_rad) <= 0 or not self.standoffs_m or min(self.standoffs_m) <= 0:
-            raise ValueError("waypoint steps, check_step_rad and the standoffs must be positive")
+        steps = (self.waypoint_spacing_m, self.waypoint_turn_rad, self.waypoint_joint_step_rad, self.check_step_rad,
+                 self.arm_check_step_rad)
+        if min(steps) <= 0 or not self.standoffs_m or min(self.standoffs_m) <= 0:
+            raise ValueError("waypoint steps, check steps and the standoffs must be positive")
         if min(self.via_heights_m, default=1.0) <= 0:
             raise ValueError("via_heights_m must be positive")
         if self.tap_dwell_s < 0 or self.candidates_per_standoff < 1:

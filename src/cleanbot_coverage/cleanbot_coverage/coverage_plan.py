@@ -210,22 +210,23 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
     if not graph.reachable.any():
         raise CoveragePlanningError(f"none of the {len(graph.reachable)} surface patches is reachable by the right "
                                     f"arm from the robot's base pose")
-    started = time.perf_counter()
+    # The scene's collision models come with the graph: their set-up is not part of the calculation time.
     if scene is None or home_configuration is None:
         scenario = default_scenario()
         scene = CollisionScene.from_scenario(scenario) if scene is None else scene
         home_configuration = scenario.pr2.arm_start if home_configuration is None else home_configuration
+    arm_collision = ArmCollision(arm, scene) if graph.parameters.check_arm_links else None
+    started = time.perf_counter()
     reachable = np.concatenate(graph.components)
     report("inverse_kinematics", 0.0)
     if patch_samples is None:
         patch_samples = {}
     else:
         started -= sampling_time_s
-    arm_collision = ArmCollision(arm, scene) if graph.parameters.check_arm_links else None
     missing = [int(p) for p in reachable if int(p) not in patch_samples]
     if missing:
         patch_samples = {**patch_samples,
-                         **patch_ik_samples(graph, arm, ik_samples, np.random.default_rng(seed), missing, arm_collision,
+                         **patch_ik_samples(graph, arm, ik_samples, np.random.default_rng(seed), missing,
                                             lambda f: report("inverse_kinematics", f))}
     report("inverse_kinematics", 1.0)
     report("solving", 0.0)
@@ -269,9 +270,12 @@ def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, compone
     """The planner `method` on one connected component: its poses and joints. A single patch is one pose at its
     reference tangent with its first IK sample (a tap). With arm_collision, configurations that put an arm link
     into the scene are no nodes of the GTSP or the layered graph, where a pose has others."""
-    if len(component) == 1:
+    if len(component) == 1:   # the first sample whose arm links are clear, if any is
         patch = int(component[0])
-        return ComponentPath([(patch, graph.reference_tangents[patch])], patch_samples[patch][:1].copy())
+        samples = patch_samples[patch]
+        clear = np.ones(len(samples), bool) if arm_collision is None else ~arm_collision.colliding_mask(samples)
+        return ComponentPath([(patch, graph.reference_tangents[patch])],
+                             samples[int(np.argmax(clear))][None].copy())
     if method == "euclidean_tsp":
         poses = travel_poses(graph, euclidean_tsp_path(graph, component, seed, time_limit_s))
     else:
@@ -457,8 +461,11 @@ def layered_shortest_path(layers: list[np.ndarray], cost: Callable[[np.ndarray, 
         raise ValueError("every layer needs at least one configuration")
     allowed = [np.ones(len(layer), bool) for layer in layers]
     verdict: dict[tuple[int, int], bool] = {}
+    first = (np.zeros(len(layers[0])) if start_configuration is None else
+             np.asarray(cost(np.asarray(start_configuration)[None, :], layers[0]), float).reshape(-1))
+    steps = [cost(previous[:, None], layer[None, :]) for previous, layer in zip(layers, layers[1:])]
     while True:
-        choice = _layered_choice(layers, cost, start_configuration, allowed)
+        choice = _layered_choice(first, steps, allowed)
         if usable is None:
             return choice
         rejected = False
@@ -472,17 +479,15 @@ def layered_shortest_path(layers: list[np.ndarray], cost: Callable[[np.ndarray, 
             return choice
 
 
-def _layered_choice(layers, cost, start_configuration, allowed) -> list[int]:
-    if start_configuration is None:
-        best = np.zeros(len(layers[0]))
-    else:
-        best = np.asarray(cost(np.asarray(start_configuration)[None, :], layers[0]), float).reshape(-1)
-    best = np.where(allowed[0], best, np.inf)
+def _layered_choice(first: np.ndarray, steps: list[np.ndarray], allowed: list[np.ndarray]) -> list[int]:
+    """Dynamic programming over the layers: first[i] the cost into node i of layer 0, steps[l][i, j] from node i
+    of layer l to node j of layer l + 1; nodes not allowed cost infinity."""
+    best = np.where(allowed[0], first, np.inf)
     back = []
-    for previous, layer, ok in zip(layers, layers[1:], allowed[1:]):
-        total = best[:, None] + cost(previous[:, None], layer[None, :])
+    for step, ok in zip(steps, allowed[1:]):
+        total = best[:, None] + step
         back.append(np.argmin(total, axis=0))
-        best = np.where(ok, total[back[-1], np.arange(len(layer))], np.inf)
+        best = np.where(ok, total[back[-1], np.arange(step.shape[1])], np.inf)
     choice = [int(np.argmin(best))]
     for pointers in reversed(back):
         choice.append(int(pointers[choice[-1]]))

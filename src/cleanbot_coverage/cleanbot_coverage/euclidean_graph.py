@@ -161,6 +161,15 @@ class CollisionScene:
     def from_scenario(cls, scenario: Scenario, include_floor: bool = True) -> CollisionScene:
         return cls(scene_parts(scenario, include_floor))
 
+    @property
+    def box_low(self) -> np.ndarray:
+        """(parts, 3) lower corners of the parts' axis-aligned bounding boxes."""
+        return self._low
+
+    @property
+    def box_high(self) -> np.ndarray:
+        return self._high
+
     def near(self, low: np.ndarray, high: np.ndarray) -> np.ndarray:
         """Indices of the parts whose bounding boxes overlap [low, high]."""
         return np.flatnonzero(np.all(self._low <= high, axis=1) & np.all(self._high >= low, axis=1))
@@ -342,13 +351,13 @@ def _components(size: int, nodes: np.ndarray, edges: np.ndarray) -> tuple[np.nda
 
 
 def patch_ik_samples(graph: EuclideanGraph, arm: Pr2RightArm, count: int, rng: np.random.Generator,
-                     patches=None, arm_collision: ArmCollision | None = None,
-                     progress: Callable[[float], None] | None = None) -> dict[int, np.ndarray]:
+                     patches=None, progress: Callable[[float], None] | None = None) -> dict[int, np.ndarray]:
     """Up to `count` null-space IK samples ((k, 7), 1 <= k <= count) of each reachable patch (or of `patches`) at
     its reference tangent: the clusters of the Joint-GTSP and the layers of the Curvature-GTSP (Sec. 4.1.3, 4.2).
-    'centred' below 10 samples and 'uniform' from 10 on, as in the thesis (Sec. 4.4). With arm_collision the
-    samples whose arm links hit the scene are dropped; a patch left with none keeps the graph's IK solution.
-    EuclideanGraph.solution_for turns them to any travel direction."""
+    'centred' below 10 samples and 'uniform' from 10 on, as in the thesis (Sec. 4.4); a patch where sampling finds
+    none keeps the graph's IK solution. EuclideanGraph.solution_for turns them to any travel direction. Whether a
+    sample's arm links are clear depends on the travel direction too (the gripper turns with it): the planners
+    check that where they use a sample (coverage_plan)."""
     placement = "centred" if count < 10 else "uniform"
     patches = np.flatnonzero(graph.reachable) if patches is None else np.asarray(patches, int)
     samples = {}
@@ -356,8 +365,6 @@ def patch_ik_samples(graph: EuclideanGraph, arm: Pr2RightArm, count: int, rng: n
         patch = int(patch)
         found = arm.null_space_samples(graph.tool_pose(patch), count, rng, seed=graph.joint_solutions[patch],
                                        placement=placement)
-        if arm_collision is not None and len(found):
-            found = found[~arm_collision.colliding_mask(found)]
         samples[patch] = found if len(found) else graph.joint_solutions[patch][None, :]
         if progress is not None and (index % 16 == 0 or index == len(patches) - 1):
             progress((index + 1) / len(patches))

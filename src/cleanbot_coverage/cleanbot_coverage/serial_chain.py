@@ -48,7 +48,8 @@ class SerialChain:
         for j in chain:
             name = model.joints[j].shortname()
             if name not in _AXIS_OF_JOINT:
-                raise ValueError(f"joint {model.names[j]} is a {name}; only revolute joints about x, y or z are supported")
+                raise ValueError(f"joint {model.names[j]} is a {name}; only revolute joints about x, y or z are "
+                                 "supported")
             axes.append(np.eye(3)[_AXIS_OF_JOINT[name]])
         return SerialChain(np.array([model.jointPlacements[j].rotation for j in chain]),
                            np.array([model.jointPlacements[j].translation for j in chain]),
@@ -125,6 +126,13 @@ def _forward_and_jacobian(q, placement_rotation, placement_translation, axis, to
             jacobian[1, i] = wz * rx - wx * rz
             jacobian[2, i] = wx * ry - wy * rx
             jacobian[3, i], jacobian[4, i], jacobian[5, i] = wx, wy, wz
+
+
+@njit(cache=True)
+def _multiply_4x4(a, b, out):
+    for r in range(4):
+        for c in range(4):
+            out[r, c] = a[r, 0] * b[0, c] + a[r, 1] * b[1, c] + a[r, 2] * b[2, c] + a[r, 3] * b[3, c]
 
 
 @njit(cache=True)
@@ -340,3 +348,44 @@ def self_motion_samples(target_rotation, target_translation, first, redundant, t
             samples[kept] = q
             kept += 1
     return samples, kept
+
+
+@njit(cache=True)
+def link_poses_near_boxes(q, placement_rotation, placement_translation, axis, root, link_joint, link_placement,
+                          sphere_centre, sphere_radius, box_low, box_high, poses, near):
+    """The poses (root @ joint frame @ link placement) of links fixed to the chain's joints at angles q into
+    poses (L, 4, 4), and into near (L, B) which boxes [box_low, box_high] each link's bounding sphere overlaps.
+    link_joint[l]: the index of the joint link l rides on; link_placement[l]: its pose in that joint's frame
+    (after the joint's rotation); sphere_centre / sphere_radius: in the link's frame."""
+    n = q.shape[0]
+    frames = np.empty((n, 4, 4))
+    current = np.eye(4)
+    step = np.empty((3, 3))
+    turn = np.empty((3, 3))
+    scratch = np.empty((3, 3))
+    for i in range(n):
+        for r in range(3):
+            current[r, 3] += (current[r, 0] * placement_translation[i, 0] + current[r, 1] * placement_translation[i, 1]
+                              + current[r, 2] * placement_translation[i, 2])
+        _multiply_3x3(current[:3, :3], placement_rotation[i], scratch)
+        _rotate_about_axis(axis[i], q[i], turn)
+        _multiply_3x3(scratch, turn, step)
+        current[:3, :3] = step
+        frames[i] = current
+    rooted = np.empty((4, 4))
+    centre = np.empty(3)
+    for link in range(link_joint.shape[0]):
+        _multiply_4x4(root, frames[link_joint[link]], rooted)
+        _multiply_4x4(rooted, link_placement[link], poses[link])
+        pose = poses[link]
+        radius = sphere_radius[link]
+        for r in range(3):
+            centre[r] = (pose[r, 0] * sphere_centre[link, 0] + pose[r, 1] * sphere_centre[link, 1]
+                         + pose[r, 2] * sphere_centre[link, 2] + pose[r, 3])
+        for box in range(box_low.shape[0]):
+            inside = True
+            for r in range(3):
+                if centre[r] + radius < box_low[box, r] or centre[r] - radius > box_high[box, r]:
+                    inside = False
+                    break
+            near[link, box] = inside

@@ -4,6 +4,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from cleanbot_tools.angles import wrap_angle
+
 
 @dataclass(frozen=True)
 class DiffDriveLimits:
@@ -37,5 +39,5 @@ def integrate(pose: tuple[float, float, float], v: float, w: float, dt_s: float)
         radius = v / w
         x += radius * (math.sin(theta + w * dt_s) - math.sin(theta))
         y -= radius * (math.cos(theta + w * dt_s) - math.cos(theta))
-    theta = math.atan2(math.sin(theta + w * dt_s), math.cos(theta + w * dt_s))
+    theta = wrap_angle(theta + w * dt_s)
     return x, y, theta

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cleanbot_slam.odometry_edges import decompose_motion, wrap_angle
+from cleanbot_slam.odometry_edges import decompose_motion
+from cleanbot_tools.angles import wrap_angle
 
 
 @dataclass(frozen=True)

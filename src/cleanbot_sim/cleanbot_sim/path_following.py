@@ -4,6 +4,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from cleanbot_tools.angles import wrap_angle
+
 
 @dataclass(frozen=True)
 class FollowerGains:
@@ -20,7 +22,7 @@ def follow_command(pose, waypoint, gains: FollowerGains) -> tuple[float, float, 
     distance = math.hypot(dx, dy)
     if distance <= gains.tolerance_m:
         return 0.0, 0.0, True
-    error = math.atan2(math.sin(math.atan2(dy, dx) - pose[2]), math.cos(math.atan2(dy, dx) - pose[2]))
+    error = wrap_angle(math.atan2(dy, dx) - pose[2])
     w = max(-gains.max_angular_rad_s, min(gains.max_angular_rad_s, gains.angular_gain * error))
     if abs(error) > gains.turn_in_place_rad:
         return 0.0, w, False

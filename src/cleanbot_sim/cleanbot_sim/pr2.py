@@ -16,6 +16,7 @@ import numpy as np
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.quiet import quiet_output
 from cleanbot_sim.textures import texture_file
+from cleanbot_tools.angles import wrap_angle
 
 RIGHT_ARM_JOINTS = ("r_shoulder_pan_joint", "r_shoulder_lift_joint", "r_upper_arm_roll_joint", "r_elbow_flex_joint",
                     "r_forearm_roll_joint", "r_wrist_flex_joint", "r_wrist_roll_joint")
@@ -235,4 +236,4 @@ class Pr2:
 def _joint_delta(a: float, b: float, continuous: bool) -> float:
     """b - a, the short way round for continuous joints."""
     delta = b - a
-    return math.atan2(math.sin(delta), math.cos(delta)) if continuous else delta
+    return wrap_angle(delta) if continuous else delta

@@ -15,6 +15,7 @@ import numpy as np
 
 from cleanbot_slam.pose_graph import KIND_ODOMETRY, Edge
 from cleanbot_slam.rigid import adjoint
+from cleanbot_tools.angles import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -35,10 +36,6 @@ class OdometryMotionModel:
         if min(self.min_translation_sigma_m, self.min_rotation_sigma_rad, self.planar_sigma_m,
                self.planar_sigma_rad) <= 0:
             raise ValueError("odometry deviations must be positive")
-
-
-def wrap_angle(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 def decompose_motion(dx: float, dy: float, dyaw: float) -> tuple[float, float, float]:

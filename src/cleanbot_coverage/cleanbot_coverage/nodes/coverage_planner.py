@@ -28,7 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
-from cleanbot_coverage.convert import cloud_to_points, joint_trajectory, plan_to_result
+from cleanbot_coverage.convert import joint_trajectory, plan_to_result
 from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.coverage_plan import (COST_FUNCTIONS, DEFAULT_GTSP_RESTARTS, METHODS, CoveragePlanningError,
                                              plan_coverage)
@@ -41,6 +41,7 @@ from cleanbot_sim.scenario import load_scenario
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
+from cleanbot_tools.point_clouds import cloud_to_points
 
 
 class _Cancelled(Exception):
@@ -279,7 +280,6 @@ class CoveragePlannerNode(Node):
                                  np.asarray(plan.patch_normals, float)[reachable])
         planned = np.unique(np.asarray(plan.patch_order, int))
         planned_touched = int(np.isin(reachable[report.touched], planned).sum())
-        figures = plan.figures
         hits = [self._sweep.pose_collides(face) for face in faces]
         colliding = [k for k, names in enumerate(hits) if names]
         parts = sorted({name for names in hits for name in names})

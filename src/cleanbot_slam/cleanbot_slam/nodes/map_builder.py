@@ -23,15 +23,16 @@ from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
 from cleanbot_slam import maps
-from cleanbot_slam.convert import depth_from_msg, pose_to_matrix, s_to_stamp, stamp_to_s
+from cleanbot_slam.convert import depth_from_msg, pose_to_matrix, stamp_to_s
 from cleanbot_slam.frontend import PinholeIntrinsics
 from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
 from cleanbot_tools.images import msg_to_image
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
+from cleanbot_tools.point_clouds import points_to_cloud
 
 KINDS = ("point_cloud", "octomap", "mesh", "occupancy_grid")
 
@@ -152,22 +153,8 @@ class MapBuilderNode(Node):
         frames, poses = self._posed_frames()
         if frames:
             cloud = maps.point_cloud(frames, poses, self._intrinsics, self._voxel, self._cloud_stride)
-            self._cloud_pub.publish(self._cloud_msg(np.asarray(cloud.points), np.asarray(cloud.colors)))
-
-    def _cloud_msg(self, points: np.ndarray, colours: np.ndarray) -> PointCloud2:
-        msg = PointCloud2()
-        msg.header.frame_id = self._frame_id
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.height, msg.width = 1, len(points)
-        msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
-                      for i, n in enumerate(("x", "y", "z"))]
-        msg.fields.append(PointField(name="rgb", offset=12, datatype=PointField.FLOAT32, count=1))
-        rgb = (np.clip(colours * 255, 0, 255).astype(np.uint32) * np.array([1 << 16, 1 << 8, 1], np.uint32)).sum(axis=1)
-        data = np.empty(len(points), dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "<u4")])
-        data["x"], data["y"], data["z"], data["rgb"] = points[:, 0], points[:, 1], points[:, 2], rgb.astype(np.uint32)
-        msg.is_bigendian, msg.point_step, msg.row_step, msg.is_dense = False, 16, 16 * len(points), True
-        msg.data = data.tobytes()
-        return msg
+            self._cloud_pub.publish(points_to_cloud(np.asarray(cloud.points), self._frame_id,
+                                                    self.get_clock().now().to_msg(), np.asarray(cloud.colors)))
 
     def _grid_msg(self, grid: np.ndarray, origin) -> OccupancyGrid:
         msg = OccupancyGrid()
