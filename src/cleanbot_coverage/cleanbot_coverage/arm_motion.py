@@ -323,18 +323,21 @@ class MotionBuilder:
 
     def transfer_via_home(self, end: tuple[int, np.ndarray], end_q: np.ndarray, start: tuple[int, np.ndarray],
                           start_q: np.ndarray) -> Transfer | None:
-        """Retreat from end to a home configuration and on from there to start (home_route both ways, through a
-        home both reach); None when there is no such home."""
+        """Retreat from end to a home configuration and on from there to start (home_route both ways); where the
+        two ends reach different homes, straight to the one start reaches, else from home to home. None when
+        neither is free."""
         out, back = self.home_route(end, end_q), self.home_route(start, start_q)
         if out is None or back is None:
             return None
-        if not np.array_equal(out[2], back[2]):   # different first homes: go through the one start reaches
-            route = np.vstack([end_q[None], out[1], back[2][None]])
-            if self.motion_collides(route):
-                return None
-        home = back[2]
-        joints = np.concatenate([out[1], [home], back[1][::-1], [start_q]])
-        targets = np.concatenate([out[0], [self.arm.forward(home)], back[0][::-1], [self.pose(*start)]])
+        homes = [back[2]]
+        if not np.array_equal(out[2], back[2]):
+            if self.motion_collides(np.vstack([end_q[None], out[1], back[2][None]])):
+                if self.motion_collides(np.vstack([out[2][None], back[2][None]])):
+                    return None
+                homes = [out[2], back[2]]
+        joints = np.concatenate([out[1], homes, back[1][::-1], [start_q]])
+        targets = np.concatenate([out[0], [self.arm.forward(home) for home in homes], back[0][::-1],
+                                  [self.pose(*start)]])
         return Transfer(targets, joints, np.array([-1] * (len(joints) - 1) + [start[0]]),
                         float(self.parameters.standoffs_m[-1]))
 
@@ -342,7 +345,8 @@ class MotionBuilder:
         """Poses from start_pose (excluded) to end_pose (excluded), waypoint_spacing_m / waypoint_turn_rad apart."""
         key_rotations = Rotation.from_matrix(np.array([start_pose[:3, :3], end_pose[:3, :3]]))
         turn = float((key_rotations[0].inv() * key_rotations[1]).magnitude())
-        steps = max(2, math.ceil(np.linalg.norm(end_pose[:3, 3] - start_pose[:3, 3]) / self.parameters.waypoint_spacing_m),
+        distance = np.linalg.norm(end_pose[:3, 3] - start_pose[:3, 3])
+        steps = max(2, math.ceil(distance / self.parameters.waypoint_spacing_m),
                     math.ceil(turn / self.parameters.waypoint_turn_rad))
         t = np.arange(1, steps) / steps
         poses = np.repeat(np.eye(4)[None], len(t), axis=0)
@@ -386,13 +390,13 @@ class MotionBuilder:
             return lifted[0], lifted[1], np.full(len(lifted[1]), -1)
         return None
 
-    def backtrack_home(self, motion: Motion, first_row: int) -> ComponentPath | None:
-        """Where the end of the current piece has no way home (its lifts or the lines from them blocked), the
-        sponge goes back over the piece's executed rows (checked already) to the latest contact row from which
+    def backtrack_home(self, motion: Motion) -> ComponentPath | None:
+        """Where the end of the motion has no way home (its lifts or the lines from them blocked), the sponge goes
+        back over the executed rows (all checked already, transfers too) to the latest contact row from which
         home_route finds one; the rows back are added as a transfer. Returns that contact as a one-pose path, or
-        None when no row of the piece has a way home."""
+        None when no row has a way home."""
         last = len(motion.joints) - 1
-        for row in range(last - 1, first_row - 1, -1):
+        for row in range(last - 1, -1, -1):
             patch = motion.row_patch[row]
             if patch < 0:
                 continue
@@ -430,10 +434,9 @@ class MotionBuilder:
             motion.add(motion.targets[-1:], motion.joints[-1:], motion.row_patch[-1:], transfer=True,
                        dwell_s=p.tap_dwell_s)
         remaining = [k for k in range(len(pieces)) if k != first_index]
-        piece_start = [0]   # the motion row where the current piece's surface rows begin
+        backtracked = False   # the last move was a backtrack: stuck again there, the motion ends
 
         def execute(piece: ComponentPath, index: int) -> ComponentPath:
-            piece_start[0] = len(motion.joints)
             executed, rest = self.surface_rows(piece, motion)
             if rest is not None:
                 pieces.append(rest)
@@ -471,14 +474,14 @@ class MotionBuilder:
                     if moved is not None:
                         chosen = (index, candidate, moved)
                         break
-            if chosen is None and options:   # still stuck: back along the piece to where a way home starts
-                back = self.backtrack_home(motion, piece_start[0])
+            if chosen is None and options and not backtracked:   # still stuck: back to where a way home starts
+                back = self.backtrack_home(motion)
                 if back is not None:
-                    current = back
-                    piece_start[0] = len(motion.joints)
+                    current, backtracked = back, True
                     continue
             if chosen is None:
                 break
+            backtracked = False
             index, candidate, moved = chosen
             tap = len(candidate.poses) == 1
             motion.add(moved.targets, moved.joints, moved.patches, transfer=True)
