@@ -143,8 +143,6 @@ class Pr2RightArm:
         # Where each of the 7 angles goes in pinocchio's configuration (continuous joints take cos, sin).
         joints = [model.joints[model.getJointId(name)] for name in RIGHT_ARM_JOINTS]
         continuous = np.array([j.nq == 2 for j in joints])
-        self._revolute_q = np.array([j.idx_q for j, c in zip(joints, continuous) if not c], int)
-        self._continuous_q = np.array([j.idx_q for j, c in zip(joints, continuous) if c], int)
         self._continuous = continuous
         self._joint_q = np.array([j.idx_q for j in joints], np.int64)
         lower = np.array([-np.pi if c else model.lowerPositionLimit[j.idx_q] for j, c in zip(joints, continuous)])

@@ -91,37 +91,43 @@ def _rotate_about_axis(axis, angle, out):
 
 
 @njit(cache=True)
+def _joint_frames(q, placement_rotation, placement_translation, axis, frames):
+    """Into frames (n, 4, 4): each joint's frame in the root frame at angles q, after its own rotation (its
+    origin and its axis are the same before and after). The 3x3 products are written out: numba's @ on such
+    small matrices goes through BLAS and allocates, which cost twenty times the arithmetic."""
+    current = np.eye(4)
+    scratch = np.empty((3, 3))
+    turn = np.empty((3, 3))
+    for i in range(q.shape[0]):
+        for r in range(3):
+            current[r, 3] += (current[r, 0] * placement_translation[i, 0] + current[r, 1] * placement_translation[i, 1]
+                              + current[r, 2] * placement_translation[i, 2])
+        _multiply_3x3(current[:3, :3], placement_rotation[i], scratch)
+        _rotate_about_axis(axis[i], q[i], turn)
+        _multiply_3x3(scratch, turn, current[:3, :3])
+        frames[i] = current
+
+
+@njit(cache=True)
 def _forward_and_jacobian(q, placement_rotation, placement_translation, axis, tool_rotation, tool_translation,
                           rotation, translation, jacobian):
     """Tool rotation and translation of q, and (when jacobian has rows) the 6 x n frame Jacobian in pinocchio's
-    LOCAL_WORLD_ALIGNED convention: linear velocity of the tool origin over angular velocity, world axes.
-    The 3x3 products are written out: numba's @ on such small matrices goes through BLAS and allocates, which
-    cost twenty times the arithmetic."""
+    LOCAL_WORLD_ALIGNED convention: linear velocity of the tool origin over angular velocity, world axes."""
     n = q.shape[0]
-    current = np.eye(3)
-    scratch = np.empty((3, 3))
-    turn = np.empty((3, 3))
-    position = np.zeros(3)
-    origins = np.empty((n, 3))
-    world_axes = np.empty((n, 3))
-    for i in range(n):
-        for r in range(3):
-            position[r] += (current[r, 0] * placement_translation[i, 0] + current[r, 1] * placement_translation[i, 1]
-                            + current[r, 2] * placement_translation[i, 2])
-        _multiply_3x3(current, placement_rotation[i], scratch)
-        for r in range(3):
-            origins[i, r] = position[r]
-            world_axes[i, r] = scratch[r, 0] * axis[i, 0] + scratch[r, 1] * axis[i, 1] + scratch[r, 2] * axis[i, 2]
-        _rotate_about_axis(axis[i], q[i], turn)
-        _multiply_3x3(scratch, turn, current)
+    frames = np.empty((n, 4, 4))
+    _joint_frames(q, placement_rotation, placement_translation, axis, frames)
+    last = frames[n - 1]
     for r in range(3):
-        translation[r] = position[r] + (current[r, 0] * tool_translation[0] + current[r, 1] * tool_translation[1]
-                                        + current[r, 2] * tool_translation[2])
-    _multiply_3x3(current, tool_rotation, rotation)
+        translation[r] = last[r, 3] + (last[r, 0] * tool_translation[0] + last[r, 1] * tool_translation[1]
+                                       + last[r, 2] * tool_translation[2])
+    _multiply_3x3(last[:3, :3], tool_rotation, rotation)
     if jacobian.shape[0] == 6:
         for i in range(n):
-            wx, wy, wz = world_axes[i, 0], world_axes[i, 1], world_axes[i, 2]
-            rx, ry, rz = translation[0] - origins[i, 0], translation[1] - origins[i, 1], translation[2] - origins[i, 2]
+            frame = frames[i]
+            wx = frame[0, 0] * axis[i, 0] + frame[0, 1] * axis[i, 1] + frame[0, 2] * axis[i, 2]
+            wy = frame[1, 0] * axis[i, 0] + frame[1, 1] * axis[i, 1] + frame[1, 2] * axis[i, 2]
+            wz = frame[2, 0] * axis[i, 0] + frame[2, 1] * axis[i, 1] + frame[2, 2] * axis[i, 2]
+            rx, ry, rz = translation[0] - frame[0, 3], translation[1] - frame[1, 3], translation[2] - frame[2, 3]
             jacobian[0, i] = wy * rz - wz * ry
             jacobian[1, i] = wz * rx - wx * rz
             jacobian[2, i] = wx * ry - wy * rx
@@ -357,21 +363,8 @@ def link_poses_near_boxes(q, placement_rotation, placement_translation, axis, ro
     poses (L, 4, 4), and into near (L, B) which boxes [box_low, box_high] each link's bounding sphere overlaps.
     link_joint[l]: the index of the joint link l rides on; link_placement[l]: its pose in that joint's frame
     (after the joint's rotation); sphere_centre / sphere_radius: in the link's frame."""
-    n = q.shape[0]
-    frames = np.empty((n, 4, 4))
-    current = np.eye(4)
-    step = np.empty((3, 3))
-    turn = np.empty((3, 3))
-    scratch = np.empty((3, 3))
-    for i in range(n):
-        for r in range(3):
-            current[r, 3] += (current[r, 0] * placement_translation[i, 0] + current[r, 1] * placement_translation[i, 1]
-                              + current[r, 2] * placement_translation[i, 2])
-        _multiply_3x3(current[:3, :3], placement_rotation[i], scratch)
-        _rotate_about_axis(axis[i], q[i], turn)
-        _multiply_3x3(scratch, turn, step)
-        current[:3, :3] = step
-        frames[i] = current
+    frames = np.empty((q.shape[0], 4, 4))
+    _joint_frames(q, placement_rotation, placement_translation, axis, frames)
     rooted = np.empty((4, 4))
     centre = np.empty(3)
     for link in range(link_joint.shape[0]):
