@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from cleanbot_slam.evaluation import AteResult, absolute_trajectory_error
-from cleanbot_tools.files import atomic_path
+from cleanbot_tools.files import save_figure_png
 
 FIGURE_SIZE_IN = (6.4, 4.8)
 DPI = 100
@@ -24,14 +24,7 @@ def _finish(figure, axes, path) -> None:
     axes.grid(True, linewidth=0.3)
     axes.legend(loc="best", fontsize="small")
     figure.tight_layout()
-    _save_png(figure, path)
-
-
-def _save_png(figure: Figure, path: str | Path) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        figure.savefig(tmp, format="png", dpi=DPI)
-    return path
+    save_figure_png(figure, path, DPI)
 
 
 def plot_trajectory_top_view(path: str | Path, gt_stamps, gt_poses, est_stamps, est_poses, label: str = "estimate",

@@ -37,3 +37,11 @@ def atomic_write(path: str | Path, mode: str = "w"):
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
+
+
+def save_figure_png(figure, path: str | Path, dpi: int = 100) -> Path:
+    """A matplotlib Figure as a PNG at `path`, atomically."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        figure.savefig(tmp, format="png", dpi=dpi)
+    return path
