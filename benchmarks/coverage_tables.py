@@ -31,11 +31,10 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).parent))
 from common import machine, versions, write_result  # noqa: E402
 
-from cleanbot_coverage.coverage_plan import METHODS, arm_for_scenario, default_scenario, plan_on_graph  # noqa: E402
-from cleanbot_coverage.euclidean_graph import (CollisionScene, build_euclidean_graph, patch_ik_samples,  # noqa: E402
-                                               sample_object_cloud)
+from cleanbot_coverage.coverage_plan import (METHODS, arm_for_scenario, default_scenario, object_graph,  # noqa: E402
+                                             plan_on_graph)
+from cleanbot_coverage.euclidean_graph import patch_ik_samples  # noqa: E402
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA  # noqa: E402
-from cleanbot_coverage.surface_patches import surface_patches  # noqa: E402
 
 # Calculation times [s] of Tables 4.1/4.2: THESIS_CALC_S[object][cost function][method] = (1 sample, max samples,
 # 100 samples); None where the thesis has no result (Joint-GTSP with 100 samples).
@@ -59,15 +58,11 @@ def thesis_calc_s(name: str, cost_function: str, method: str, samples: int) -> t
     return THESIS_CALC_S[name][cost_function][method][row], THESIS_SAMPLES[name][row]
 
 
-def run_object(scenario, arm, viewpoint, name: str, repetitions: int, sample_counts, joint_max: int, beta: float,
+def run_object(scenario, arm, name: str, repetitions: int, sample_counts, joint_max: int, beta: float,
                bar) -> list:
     runs = []
     for seed in range(repetitions):
-        rng = np.random.default_rng(seed)
-        cloud = sample_object_cloud(scenario, name, viewpoint, 0.01, 0.0, rng)
-        patches = surface_patches(cloud, viewpoint, rng=rng)
-        scene = CollisionScene.from_scenario(scenario)
-        graph = build_euclidean_graph(patches, arm, scene, rng=rng)
+        graph, scene = object_graph(scenario, arm, name, seed)
         for samples in sample_counts:
             started = time.perf_counter()
             patch_samples = patch_ik_samples(graph, arm, samples, np.random.default_rng(seed),
@@ -150,13 +145,12 @@ def main() -> None:
     sample_counts = {name: args.samples or list(THESIS_SAMPLES[name]) for name in args.objects}
     scenario = default_scenario()
     arm = arm_for_scenario(scenario)
-    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
     total = sum(args.repetitions * len(sample_counts[name]) * len(COST_FUNCTIONS) * len(METHODS)
                 for name in args.objects)
     runs = []
     with tqdm(total=total, file=sys.stderr) as bar:
         for name in args.objects:
-            runs += run_object(scenario, arm, viewpoint, name, args.repetitions, sample_counts[name],
+            runs += run_object(scenario, arm, name, args.repetitions, sample_counts[name],
                                args.joint_max_samples, args.beta, bar)
     tables = {}
     for name in args.objects:

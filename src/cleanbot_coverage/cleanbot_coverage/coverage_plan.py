@@ -55,7 +55,7 @@ from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose
 from cleanbot_coverage.arm_motion import ComponentPath, Motion, MotionBuilder, MotionParameters, motion_timing
 from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.euclidean_graph import (CollisionScene, EuclideanGraph, SpongeSweep, build_euclidean_graph,
-                                               patch_ik_samples)
+                                               patch_ik_samples, sample_object_cloud)
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, curvature_cost, effort, joint_cost, task_time
 from cleanbot_coverage.surface_patches import surface_patches
 from cleanbot_coverage.touch import densify_joint_path
@@ -154,6 +154,19 @@ def default_scenario():
 def arm_for_scenario(scenario) -> Pr2RightArm:
     setup = scenario.pr2
     return Pr2RightArm(setup.base_xy_yaw, setup.torso_m)
+
+
+def object_graph(scenario, arm: Pr2RightArm, object_name: str, seed: int, spacing_m: float = 0.01
+                 ) -> tuple[EuclideanGraph, CollisionScene]:
+    """The Euclidean graph of a scenario object as the PR2 head camera sees it (its parts sampled spacing_m apart),
+    and the scene it was checked against; seed drives the set cover's tie-breaking and the IK restarts. The common
+    input of the benchmarks and the planner tests."""
+    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
+    rng = np.random.default_rng(seed)
+    cloud = sample_object_cloud(scenario, object_name, viewpoint, spacing_m, 0.0, rng)
+    patches = surface_patches(cloud, viewpoint, rng=rng)
+    scene = CollisionScene.from_scenario(scenario)
+    return build_euclidean_graph(patches, arm, scene, rng=rng), scene
 
 
 def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task_time", ik_samples: int = 3,

@@ -7,7 +7,8 @@ import pytest
 from scipy.sparse.csgraph import floyd_warshall
 
 from cleanbot_coverage.coverage_plan import (METHODS, CoveragePlanningError, EdgeEndPoses, arm_for_scenario,
-                                             default_scenario, layered_shortest_path, plan_coverage, plan_on_graph)
+                                             default_scenario, layered_shortest_path, object_graph, plan_coverage,
+                                             plan_on_graph)
 from cleanbot_coverage.euclidean_graph import (CollisionScene, build_euclidean_graph, patch_ik_samples,
                                                sample_object_cloud)
 from cleanbot_coverage.joint_costs import effort, task_time
@@ -136,11 +137,7 @@ def test_no_executed_pose_collides_where_no_fallback_frees_a_leg(chair, method):
     # Without the transfers through a home (hovering above the chair) the motion then stuck after a tap on a leg
     # under the seat and executed 93 of the 158 reachable patches.
     scenario, arm, _, _ = chair
-    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
-    rng = np.random.default_rng(2)
-    cloud = sample_object_cloud(scenario, "chair", viewpoint, 0.01, 0.0, rng)
-    scene = CollisionScene.from_scenario(scenario)
-    graph = build_euclidean_graph(surface_patches(cloud, viewpoint, rng=rng), arm, scene, rng=rng)
+    graph, scene = object_graph(scenario, arm, "chair", 2)
     samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(2), np.concatenate(graph.components))
     plan = plan_on_graph(graph, arm, method=method, ik_samples=1, seed=2, patch_samples=samples, scene=scene)
     assert plan.figures.colliding_pose_count == 0 and plan.figures.checked_pose_count > len(plan.joint_positions)
