@@ -1,0 +1,136 @@
+"""Benchmark: where each coverage method's joint motion goes (thesis Fig. 4.4) and whether the Curvature-GTSP's
+premise holds here (Sec. 4.2: the sponge's rotation, Eq. 4.5, stands in for the wrist roll's effort).
+
+    PYTHONPATH=src/cleanbot_coverage:src/cleanbot_sim:src/cleanbot_tools \
+        .venv/bin/python benchmarks/coverage_joint_profile.py [--objects chair toy_car] [--repetitions 3] \
+        [--samples 1 3] [--cost effort] [--beta 0.9]
+
+For every object, seed and IK sample count the three planners run on one graph (as in coverage_tables.py), and
+their surface paths are measured leg by leg (cleanbot_coverage.joint_profile). Printed per object and sample
+count, means over the seeds: the surface distance and cost, the effort of every joint (Eq. 4.2 split by joint,
+Fig. 4.4's end points), the sponge's total rotation (sum of Eq. 4.5), the wrist roll's displacement per radian of
+sponge rotation (1: Eq. 4.6 measures the wrist roll), and the forearm + wrist roll displacement on legs whose
+wrist flex is within --near-straight of the straight wrist, against the sponge's rotation there. Then the share
+of the Joint-GTSP's effort gain over the TSP that lies in the wrist roll (the thesis's reason for Sec. 4.2).
+
+Writes results/benchmarks/coverage_joint_profile.json and, for the first seed and sample count of each object,
+results/benchmarks/coverage_joint_profile_<object>.png (Fig. 4.4's cumulative joint displacement, one panel per
+method).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import RESULTS, machine, versions, write_result  # noqa: E402
+
+from cleanbot_coverage.coverage_plan import (METHODS, arm_for_scenario, default_scenario, object_graph,  # noqa: E402
+                                             plan_on_graph)
+from cleanbot_coverage.euclidean_graph import patch_ik_samples  # noqa: E402
+from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA  # noqa: E402
+from cleanbot_coverage.joint_profile import joint_profile  # noqa: E402
+from cleanbot_coverage.plots import plot_joint_displacement  # noqa: E402
+
+SHORT = {"euclidean_tsp": "TSP", "curvature_gtsp": "Curvature-GTSP", "joint_gtsp": "Joint-GTSP"}
+TABLE_ORDER = ("euclidean_tsp", "curvature_gtsp", "joint_gtsp")
+
+
+def measure(profile, plan, near_straight_rad: float) -> dict:
+    wrist_near, rotation_near = profile.wrist_effort_near_straight(near_straight_rad)
+    return {"surface_distance_m": plan.figures.surface_distance_m,
+            "surface_task_time_s": plan.figures.surface_task_time_s,
+            "surface_effort_rad": plan.figures.surface_effort_rad,
+            "effort_by_joint_rad": profile.effort_by_joint().tolist(),
+            "time_by_joint_s": profile.time_by_joint().tolist(),
+            "sponge_rotation_rad": float(profile.sponge_rotation_rad.sum()),
+            "wrist_roll_per_sponge_rotation": profile.wrist_roll_per_sponge_rotation,
+            "rolls_near_straight_rad": wrist_near, "sponge_rotation_near_straight_rad": rotation_near,
+            "legs": len(profile.leg_time_s),
+            "legs_near_straight": int((profile.wrist_flex_rad < near_straight_rad).sum())}
+
+
+def print_table(name: str, samples: int, cost: str, rows: dict[str, list[dict]], joint_names) -> None:
+    seeds = len(next(iter(rows.values())))
+    print(f"\n{name}, {samples} IK samples, cost {cost} (means over {seeds} seeds)")
+    joints = "".join(f"{'q' + str(j + 1):>7}" for j in range(len(joint_names)))
+    print(f"  {'':15}{'dist m':>7}{'cost':>8}{joints}{'sum Phi':>9}{'q7/Phi':>8}{'near-straight q5+q7 / Phi':>28}")
+    for method in TABLE_ORDER:
+        if method not in rows:
+            continue
+        runs = rows[method]
+        mean = {k: np.mean([r[k] for r in runs], axis=0) for k in runs[0]}
+        figure = mean["surface_effort_rad"] if cost == "effort" else mean["surface_task_time_s"]
+        print(f"  {SHORT[method]:15}{mean['surface_distance_m']:7.2f}{figure:8.2f}"
+              + "".join(f"{v:7.1f}" for v in mean["effort_by_joint_rad"])
+              + f"{mean['sponge_rotation_rad']:9.1f}{mean['wrist_roll_per_sponge_rotation']:8.2f}"
+              + f"{mean['rolls_near_straight_rad']:14.1f} / {mean['sponge_rotation_near_straight_rad']:5.1f}"
+              + f" ({mean['legs_near_straight']:.0f} of {mean['legs']:.0f} legs)")
+    print("  (" + ", ".join(f"q{j + 1} {n.removeprefix('r_').removesuffix('_joint')}"
+                            for j, n in enumerate(joint_names)) + ")")
+    if "euclidean_tsp" in rows and "joint_gtsp" in rows:
+        tsp = np.mean([r["effort_by_joint_rad"] for r in rows["euclidean_tsp"]], axis=0)
+        joint = np.mean([r["effort_by_joint_rad"] for r in rows["joint_gtsp"]], axis=0)
+        gain = tsp.sum() - joint.sum()
+        if gain > 0:
+            print(f"  Joint-GTSP's effort gain over the TSP: {gain:.1f} rad, of which the wrist roll (q7) "
+                  f"{100 * (tsp[-1] - joint[-1]) / gain:.0f} % (Fig. 4.4's observation)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--objects", nargs="+", default=["chair", "toy_car"], choices=["chair", "toy_car"])
+    parser.add_argument("--repetitions", type=int, default=3)
+    parser.add_argument("--samples", type=int, nargs="+", default=[1, 3], help="IK samples per pose")
+    parser.add_argument("--cost", default="effort", choices=COST_FUNCTIONS,
+                        help="the GTSPs' cost (Fig. 4.4 shows displacement, i.e. effort)")
+    parser.add_argument("--beta", type=float, default=DEFAULT_BETA, help="Curvature-GTSP's Eq. 4.6 weight")
+    parser.add_argument("--near-straight", type=float, default=0.6,
+                        help="|wrist flex| [rad] below which a leg counts as near the straight wrist")
+    parser.add_argument("--joint-max-samples", type=int, default=9, help="largest sample count for the Joint-GTSP")
+    args = parser.parse_args()
+    if args.repetitions < 1 or min(args.samples) < 1:
+        parser.error("--repetitions and --samples must be at least 1")
+    scenario = default_scenario()
+    arm = arm_for_scenario(scenario)
+    results, figures = {}, []
+    total = len(args.objects) * args.repetitions * len(args.samples) * len(METHODS)
+    with tqdm(total=total, file=sys.stderr) as bar:
+        for name in args.objects:
+            for seed in range(args.repetitions):
+                graph, scene = object_graph(scenario, arm, name, seed)
+                for samples in args.samples:
+                    patch_samples = patch_ik_samples(graph, arm, samples, np.random.default_rng(seed),
+                                                     np.concatenate(graph.components))
+                    profiles = {}
+                    for method in TABLE_ORDER:
+                        bar.set_description(f"{name} seed {seed} m={samples} {method}")
+                        bar.update()
+                        if method == "joint_gtsp" and samples > args.joint_max_samples:
+                            continue
+                        plan = plan_on_graph(graph, arm, method=method, cost_function=args.cost,
+                                             ik_samples=samples, seed=seed, patch_samples=patch_samples,
+                                             scene=scene, beta=args.beta)
+                        profiles[method] = joint_profile(graph, arm, plan.surface_paths)
+                        results.setdefault(f"{name}/{samples}", {}).setdefault(method, []).append(
+                            {"seed": seed, **measure(profiles[method], plan, args.near_straight)})
+                    if seed == 0 and samples == args.samples[0]:
+                        figures.append(plot_joint_displacement(
+                            RESULTS / f"coverage_joint_profile_{name}.png",
+                            {SHORT[m]: p for m, p in profiles.items()},
+                            f"{name}, seed 0, {samples} IK sample(s), cost {args.cost}"))
+    for key, rows in results.items():
+        name, samples = key.split("/")
+        print_table(name, int(samples), args.cost, rows, arm.joint_names)
+    path = write_result("coverage_joint_profile", {"results": results, "arguments": vars(args),
+                                                   "joint_names": list(arm.joint_names), "machine": machine(),
+                                                   "versions": versions("numpy", "scipy", "pin", "numba")})
+    print(f"\nwrote {path}" + "".join(f"\nwrote {figure}" for figure in figures))
+
+
+if __name__ == "__main__":
+    main()
