@@ -28,6 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
+from cleanbot_coverage.arm_motion import MotionParameters
 from cleanbot_coverage.convert import joint_trajectory, plan_to_result
 from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.coverage_plan import (COST_FUNCTIONS, DEFAULT_GTSP_RESTARTS, METHODS, CoveragePlanningError,
@@ -272,7 +273,9 @@ class CoveragePlannerNode(Node):
         # The approach ends where the arm first reaches the plan's first configuration (to about one sample's move).
         near_start = np.flatnonzero(np.abs(wrapped_difference(recorded, q0)).max(axis=1) < 0.05)
         executed = recorded[near_start[0]:] if len(near_start) else recorded
-        dense = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=0.01)
+        # Judged at the steps the planner checked its motion at (arm_motion.MotionParameters).
+        steps = MotionParameters()
+        dense = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=steps.check_step_rad)
         faces = sponge_face_poses(self._arm, dense)
         # The target is every reachable patch, not only those of the planned components.
         reachable = np.flatnonzero(np.asarray(plan.reachable, bool))
@@ -285,7 +288,7 @@ class CoveragePlannerNode(Node):
         parts = sorted({name for names in hits for name in names})
         collisions = (f"the sponge collided at {len(colliding)} of {len(faces)} executed poses ({', '.join(parts)})"
                       if colliding else f"no collision of the sponge in {len(faces)} executed poses")
-        arm_rows = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=0.03)
+        arm_rows = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=steps.arm_check_step_rad)
         arm_hits = [self._arm_collision.colliding_parts(q) for q in arm_rows]
         arm_parts = sorted({name for names in arm_hits for name in names})
         arm_colliding = sum(1 for names in arm_hits if names)
