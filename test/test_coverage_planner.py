@@ -6,7 +6,6 @@ import re
 import numpy as np
 import pytest
 from cleanbot_msgs.action import PlanCoverage
-from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
 
 from cleanbot_coverage.arm_collision import ARM_LINK_PREFIXES
@@ -19,6 +18,7 @@ from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touch
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.scenario import load_scenario
+from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.point_clouds import points_to_cloud
 from helpers import CONFIG
 
@@ -50,7 +50,7 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     node = ros_graph.context.node("coverage_probe")
     states, feedback = [], []
     node.create_subscription(JointState, "/joint_states", states.append, 2000)
-    client = ActionClient(node, PlanCoverage, "/plan_coverage")
+    client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
     ros_graph.wait_for(lambda: states, 60, "joint states of the PR2")
 
     result = _plan(ros_graph, client, PlanCoverage.Goal(object_name=object_name, method="curvature_gtsp",
@@ -111,7 +111,7 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
 def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph):
     planner = _start_planner(ros_graph)
     node = ros_graph.context.node("coverage_probe")
-    client = ActionClient(node, PlanCoverage, "/plan_coverage")
+    client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
     rng = np.random.default_rng(0)
     grid = np.stack(np.meshgrid(np.arange(0, 0.2, 0.01), np.arange(0, 0.2, 0.01)), -1).reshape(-1, 2)
     far_plane = np.column_stack([grid[:, 0] + 3.0, grid[:, 1], np.full(len(grid), 0.5)])   # beyond the arm

@@ -2,7 +2,6 @@
 import numpy as np
 from builtin_interfaces.msg import Duration
 from cleanbot_msgs.action import ExecuteTrajectory
-from rclpy.action import ActionClient
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -11,6 +10,7 @@ from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.pr2 import RIGHT_ARM_JOINTS
 from cleanbot_sim.scenario import load_scenario
 from cleanbot_sim.table_surface import PAINT
+from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.images import msg_to_image
 from cleanbot_tools.testing import wait_for
 from helpers import CONFIG
@@ -46,7 +46,7 @@ def test_pr2_arm_rejects_bad_trajectories_executes_good_ones_and_wipes_paint(ros
     node.create_subscription(JointState, "/joint_states", states.append, 50)
     node.create_subscription(Image, "/camera/rgb/image_color", images.append, qos_profile_sensor_data)
     node.create_subscription(CameraInfo, "/camera/rgb/camera_info", infos.append, qos_profile_sensor_data)
-    client = ActionClient(node, ExecuteTrajectory, "/arm_controller/execute_trajectory")
+    client = RaceFreeActionClient(node, ExecuteTrajectory, "/arm_controller/execute_trajectory")
     ros_graph.wait_for(lambda: states and images and infos, 60, "joint states and the head camera")
 
     def arm_now():

@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 from cleanbot_msgs.action import ExecuteTrajectory, PlanCoverage
-from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -39,6 +39,7 @@ from cleanbot_coverage.euclidean_graph import (SCENARIO_OBJECTS, CollisionScene,
 from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touched_patches
 from cleanbot_sim.nodes.sim import scenario_search_dirs
 from cleanbot_sim.scenario import load_scenario
+from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
@@ -103,7 +104,8 @@ class CoveragePlannerNode(Node):
         self._recorded: list[np.ndarray] | None = None
         # A deep queue: at 400 Hz (the execution test) no state is lost while a callback runs.
         self.create_subscription(JointState, "/joint_states", self._on_joint_states, 1000)
-        self._arm_client = ActionClient(self, ExecuteTrajectory, "arm_controller/execute_trajectory")
+        # Goals go out from the execute callback's thread: rclpy's own client can lose the answer there.
+        self._arm_client = RaceFreeActionClient(self, ExecuteTrajectory, "arm_controller/execute_trajectory")
         # The execute callback blocks its thread; the second thread serves joint states and the arm's answers.
         self.executor_threads = 2
         self._server = ActionServer(self, PlanCoverage, "plan_coverage", execute_callback=self._on_goal,
