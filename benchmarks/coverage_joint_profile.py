@@ -3,7 +3,7 @@ premise holds here (Sec. 4.2: the sponge's rotation, Eq. 4.5, stands in for the 
 
     PYTHONPATH=src/cleanbot_coverage:src/cleanbot_sim:src/cleanbot_tools \
         .venv/bin/python benchmarks/coverage_joint_profile.py [--objects chair toy_car] [--repetitions 3] \
-        [--samples 1 3] [--cost effort] [--beta 0.9]
+        [--samples 1 3] [--cost effort] [--beta 0.9] [--second-stage-samples 100]
 
 For every object, seed and IK sample count the three planners run on one graph (as in coverage_tables.py), and
 their surface paths are measured leg by leg (cleanbot_coverage.joint_profile). Printed per object and sample
@@ -12,6 +12,9 @@ Fig. 4.4's end points), the sponge's total rotation (sum of Eq. 4.5), the wrist 
 sponge rotation (1: Eq. 4.6 measures the wrist roll), and the forearm + wrist roll displacement on legs whose
 wrist flex is within --near-straight of the straight wrist, against the sponge's rotation there. Then the share
 of the Joint-GTSP's effort gain over the TSP that lies in the wrist roll (the thesis's reason for Sec. 4.2).
+Last, the two steps of Sec. 4.2 apart: every method's poses (its patch order and sponge directions) given the
+Curvature-GTSP's second step, the Fig. 4.5 layered shortest path over --second-stage-samples IK samples, so that
+the orders are compared under the same joint optimisation.
 
 Writes results/benchmarks/coverage_joint_profile.json and, for the first seed and sample count of each object,
 results/benchmarks/coverage_joint_profile_<object>.png (Fig. 4.4's cumulative joint displacement, one panel per
@@ -29,10 +32,12 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).parent))
 from common import RESULTS, machine, versions, write_result  # noqa: E402
 
-from cleanbot_coverage.coverage_plan import (METHODS, arm_for_scenario, default_scenario, object_graph,  # noqa: E402
-                                             plan_on_graph)
+from cleanbot_coverage.arm_collision import ArmCollision  # noqa: E402
+from cleanbot_coverage.arm_motion import ComponentPath  # noqa: E402
+from cleanbot_coverage.coverage_plan import (METHODS, arm_for_scenario, default_scenario,  # noqa: E402
+                                             joints_along_poses, object_graph, plan_on_graph)
 from cleanbot_coverage.euclidean_graph import patch_ik_samples  # noqa: E402
-from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA  # noqa: E402
+from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, joint_cost  # noqa: E402
 from cleanbot_coverage.joint_profile import joint_profile  # noqa: E402
 from cleanbot_coverage.plots import plot_joint_displacement  # noqa: E402
 
@@ -52,6 +57,30 @@ def measure(profile, plan, near_straight_rad: float) -> dict:
             "rolls_near_straight_rad": wrist_near, "sponge_rotation_near_straight_rad": rotation_near,
             "legs": len(profile.leg_time_s),
             "legs_near_straight": int((profile.wrist_flex_rad < near_straight_rad).sum())}
+
+
+def second_stage_cost(graph, arm, plan, patch_samples, cost_function: str, arm_collision) -> float:
+    """The plan's poses, joints chosen anew by Fig. 4.5 over patch_samples: the surface cost in the plan's units."""
+    velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
+
+    def cost(a, b):
+        return joint_cost(cost_function, a, b, velocity, continuous)
+
+    paths = [ComponentPath(path.poses, joints_along_poses(graph, arm, path.poses, patch_samples, cost, arm_collision))
+             for path in plan.surface_paths if len(path.poses) > 1]
+    profile = joint_profile(graph, arm, paths)
+    return float(profile.displacement_rad.sum() if cost_function == "effort" else profile.leg_time_s.sum())
+
+
+def print_second_stage(name: str, cost: str, rows: dict, second_samples: int) -> None:
+    own = "surface_effort_rad" if cost == "effort" else "surface_task_time_s"
+    print(f"\n{name}, cost {cost}: each method's poses with the Fig. 4.5 step over {second_samples} IK samples "
+          f"(means over the seeds; in brackets the planner's own figure)")
+    for samples, by_method in sorted(rows.items()):
+        cells = [f"{SHORT[m]} {np.mean([r['second_stage_cost'] for r in runs]):7.2f} "
+                 f"({np.mean([r[own] for r in runs]):.2f})"
+                 for m in TABLE_ORDER if (runs := by_method.get(m))]
+        print(f"  poses planned with {samples:3d} samples: " + "   ".join(cells))
 
 
 def print_table(name: str, samples: int, cost: str, rows: dict[str, list[dict]], joint_names) -> None:
@@ -92,9 +121,11 @@ def main() -> None:
     parser.add_argument("--near-straight", type=float, default=0.6,
                         help="|wrist flex| [rad] below which a leg counts as near the straight wrist")
     parser.add_argument("--joint-max-samples", type=int, default=9, help="largest sample count for the Joint-GTSP")
+    parser.add_argument("--second-stage-samples", type=int, default=100,
+                        help="IK samples of the Fig. 4.5 step run on every method's poses (0: skip)")
     args = parser.parse_args()
-    if args.repetitions < 1 or min(args.samples) < 1:
-        parser.error("--repetitions and --samples must be at least 1")
+    if args.repetitions < 1 or min(args.samples) < 1 or args.second_stage_samples < 0:
+        parser.error("--repetitions and --samples must be at least 1, --second-stage-samples not negative")
     scenario = default_scenario()
     arm = arm_for_scenario(scenario)
     results, figures = {}, []
@@ -103,9 +134,12 @@ def main() -> None:
         for name in args.objects:
             for seed in range(args.repetitions):
                 graph, scene = object_graph(scenario, arm, name, seed)
+                components = np.concatenate(graph.components)
+                arm_collision = ArmCollision(arm, scene) if graph.parameters.check_arm_links else None
+                second = (patch_ik_samples(graph, arm, args.second_stage_samples, np.random.default_rng(seed),
+                                           components) if args.second_stage_samples else None)
                 for samples in args.samples:
-                    patch_samples = patch_ik_samples(graph, arm, samples, np.random.default_rng(seed),
-                                                     np.concatenate(graph.components))
+                    patch_samples = patch_ik_samples(graph, arm, samples, np.random.default_rng(seed), components)
                     profiles = {}
                     for method in TABLE_ORDER:
                         bar.set_description(f"{name} seed {seed} m={samples} {method}")
@@ -116,8 +150,11 @@ def main() -> None:
                                              ik_samples=samples, seed=seed, patch_samples=patch_samples,
                                              scene=scene, beta=args.beta)
                         profiles[method] = joint_profile(graph, arm, plan.surface_paths)
-                        results.setdefault(f"{name}/{samples}", {}).setdefault(method, []).append(
-                            {"seed": seed, **measure(profiles[method], plan, args.near_straight)})
+                        row = {"seed": seed, **measure(profiles[method], plan, args.near_straight)}
+                        if second is not None:
+                            row["second_stage_cost"] = second_stage_cost(graph, arm, plan, second, args.cost,
+                                                                         arm_collision)
+                        results.setdefault(f"{name}/{samples}", {}).setdefault(method, []).append(row)
                     if seed == 0 and samples == args.samples[0]:
                         figures.append(plot_joint_displacement(
                             RESULTS / f"coverage_joint_profile_{name}.png",
@@ -126,6 +163,10 @@ def main() -> None:
     for key, rows in results.items():
         name, samples = key.split("/")
         print_table(name, int(samples), args.cost, rows, arm.joint_names)
+    if args.second_stage_samples:
+        for name in args.objects:
+            print_second_stage(name, args.cost, {int(k.split("/")[1]): rows for k, rows in results.items()
+                                                 if k.split("/")[0] == name}, args.second_stage_samples)
     path = write_result("coverage_joint_profile", {"results": results, "arguments": vars(args),
                                                    "joint_names": list(arm.joint_names), "machine": machine(),
                                                    "versions": versions("numpy", "scipy", "pin", "numba")})

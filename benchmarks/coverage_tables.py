@@ -7,7 +7,9 @@ For every object and seeded repetition the surface patches and Euclidean graph a
 the set cover's tie-breaking and the IK restarts), then for the thesis's sample counts (chair 1, 3, 100; toy car
 1, 9, 100; sampled once per seed and count, the sampling time counted in every method's calculation time) and both
 cost functions (Eq. 4.2 effort, Eq. 4.3 task time) the Euclidean TSP, the Curvature-GTSP and the Joint-GTSP plan
-every component of the reachable patches, and the motion is built and checked. The Joint-GTSP runs only up to
+every component of the reachable patches, and the motion is built and checked; so does this implementation's
+hierarchical Joint-GTSP (its poses from the Joint-GTSP over 1 sample, its joints from the Fig. 4.5 step over the
+row's samples), a fourth column without thesis figures. The Joint-GTSP runs only up to
 --joint-max-samples (default 9): with 100 samples its graph has 100 nodes per edge end (about 100 000 on the
 chair), beyond the all-pairs completion and the solver here, as it was in the thesis.
 
@@ -49,13 +51,16 @@ THESIS_CALC_S = {
                            "joint_gtsp": (26.58, 2255.48, None)}},
 }
 THESIS_SAMPLES = {"chair": (1, 3, 100), "toy_car": (1, 9, 100)}
-TABLE_ORDER = ("euclidean_tsp", "curvature_gtsp", "joint_gtsp")   # the thesis's column order
-SHORT = {"euclidean_tsp": "TSP", "curvature_gtsp": "Curvature-GTSP", "joint_gtsp": "Joint-GTSP"}
+# The thesis's column order, then this implementation's addition (no thesis figures).
+TABLE_ORDER = ("euclidean_tsp", "curvature_gtsp", "joint_gtsp", "hierarchical_joint_gtsp")
+SHORT = {"euclidean_tsp": "TSP", "curvature_gtsp": "Curvature-GTSP", "joint_gtsp": "Joint-GTSP",
+         "hierarchical_joint_gtsp": "Hier. Joint-GTSP"}
 
 
 def thesis_calc_s(name: str, cost_function: str, method: str, samples: int) -> tuple[float | None, int | None]:
     row = {1: 0, 100: 2}.get(samples, 1)
-    return THESIS_CALC_S[name][cost_function][method][row], THESIS_SAMPLES[name][row]
+    thesis = THESIS_CALC_S[name][cost_function].get(method)
+    return (None, None) if thesis is None else (thesis[row], THESIS_SAMPLES[name][row])
 
 
 def run_object(scenario, arm, name: str, repetitions: int, sample_counts, joint_max: int, beta: float,

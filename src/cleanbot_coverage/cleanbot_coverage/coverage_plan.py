@@ -13,7 +13,12 @@ Methods (METHODS):
                   patches; then the layered shortest path over the IK samples of each pose along that order.
   joint_gtsp      Sec. 4.1.3: an E-GTSP whose clusters are the patches and whose nodes are the IK samples of every
                   edge-end pose, with the Eq. 4.2 or 4.3 cost between samples of adjacent patches (Eq. 4.4).
-In all three the costs between non-adjacent nodes are infinite (Eq. 4.4) and the graph is completed by all-pairs
+  hierarchical_joint_gtsp
+                  not in the thesis: Sec. 4.2's two steps with the Joint-GTSP as the first one. The Joint-GTSP
+                  over first_step_ik_samples samples (default 1: the non-redundant arm of Sec. 4.4, seconds) gives
+                  the poses, the layered shortest path over ik_samples samples the joints. Here Eq. 4.6 ordered
+                  the poses poorly (README, coverage); this first step measures the joints instead.
+In all of them the costs between non-adjacent nodes are infinite (Eq. 4.4) and the graph is completed by all-pairs
 shortest paths (Sec. 4.1.3, Floyd-Warshall there, Dijkstra from every node here: same distances, sparse graph); a
 tour leg that takes such a shortcut is expanded back into the path through the intermediate patches, so the sponge
 moves only along collision-checked edges.
@@ -61,7 +66,7 @@ from cleanbot_coverage.surface_patches import surface_patches
 from cleanbot_coverage.touch import densify_joint_path
 from cleanbot_coverage.tsp import solve_gtsp, solve_tsp
 
-METHODS = ("euclidean_tsp", "joint_gtsp", "curvature_gtsp")
+METHODS = ("euclidean_tsp", "joint_gtsp", "curvature_gtsp", "hierarchical_joint_gtsp")
 STAGES = ("patches", "graph", "inverse_kinematics", "solving", "trajectory")
 DEFAULT_SCENARIO = "objects"
 # csgraph drops explicit zeros of a sparse matrix as "no edge": costs are floored at this so every edge stays one.
@@ -78,6 +83,11 @@ DEFAULT_GTSP_RESTARTS = 1
 # 2; Curvature-GTSP with 3 and 100 samples, Joint-GTSP with 1; both costs) 10 changed the surface figures by at
 # most 2 % (mostly under 1 %) at half the calculation time.
 DEFAULT_GTSP_ITERATIONS_PER_CLUSTER = 10
+# IK samples of the hierarchical Joint-GTSP's first step. On the simulator's objects (seeds 0-2, second step over
+# 100 samples; benchmarks/coverage_joint_profile.py) one gave effort 62.3 (chair) and 61.7 (toy car) against the
+# Joint-GTSP's 67.4 and 64.5 with 3 samples, and task time 8.97 s and 8.53 s against 8.85 s and 10.20 s; a first
+# step over 3 samples gave 68.5 / 61.4 and 7.38 s / 8.44 s at the Joint-GTSP(3)'s calculation time.
+DEFAULT_FIRST_STEP_IK_SAMPLES = 1
 
 Progress = Callable[[str, float], None]
 
@@ -172,6 +182,7 @@ def object_graph(scenario, arm: Pr2RightArm, object_name: str, seed: int, spacin
 def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task_time", ik_samples: int = 3,
                   scenario=None, viewpoint=None, seed: int = 0, time_limit_s: float | None = None,
                   gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, beta: float = DEFAULT_BETA,
+                  first_step_ik_samples: int = DEFAULT_FIRST_STEP_IK_SAMPLES,
                   progress: Progress | None = None) -> CoveragePlan:
     """A coverage plan of the cloud (N x 3, world frame) for the PR2 right arm of the scenario (default: the
     simulator's "objects" scenario), seen from viewpoint (default: the PR2 head camera).
@@ -179,8 +190,9 @@ def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task
     seed drives the set cover's tie-breaking, the IK restarts and sampling, and the solver. time_limit_s bounds the
     tour solver. progress(stage, fraction) is called with the stages of STAGES. CoveragePlanningError on a cloud
     or request no plan can be made from. gtsp_restarts: independent runs of the GTSP improver (the GTSP methods).
-    beta: the Curvature-GTSP's weight of rotation against distance in Eq. 4.6 (distances in metres)."""
-    _check_request(method, cost_function, ik_samples)
+    beta: the Curvature-GTSP's weight of rotation against distance in Eq. 4.6 (distances in metres).
+    first_step_ik_samples: the hierarchical Joint-GTSP's samples in its first step."""
+    _check_request(method, cost_function, ik_samples, first_step_ik_samples)
     points = _check_cloud(points)
     report = _reporter(progress)
     scenario = default_scenario() if scenario is None else scenario
@@ -200,7 +212,7 @@ def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task
     report("graph", 1.0)
     return plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=ik_samples, seed=seed,
                          time_limit_s=time_limit_s, progress=progress, scene=scene, gtsp_restarts=gtsp_restarts,
-                         beta=beta,
+                         beta=beta, first_step_ik_samples=first_step_ik_samples,
                          home_configuration=np.asarray(scenario.pr2.arm_start, float))
 
 
@@ -211,14 +223,16 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
                   sampling_time_s: float = 0.0, gtsp_backend: str = DEFAULT_GTSP_BACKEND,
                   gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, scene: CollisionScene | None = None,
                   motion_parameters: MotionParameters = MotionParameters(),
-                  home_configuration: np.ndarray | None = None) -> CoveragePlan:
+                  home_configuration: np.ndarray | None = None,
+                  first_step_ik_samples: int = DEFAULT_FIRST_STEP_IK_SAMPLES) -> CoveragePlan:
     """The planner `method` on a built Euclidean graph, every component, joined by transfers (module docstring).
     patch_samples: IK samples per patch computed beforehand (patch_ik_samples, the same for every method on one
     graph in the benchmark); their sampling_time_s is then counted in the calculation time, and patches missing
     from it are sampled here. scene: what transfers are checked against (default: the simulator's scenario).
     home_configuration: the arm's joints away from the object, through which a transfer goes where no direct one
-    is free (default: the simulator's arm_start)."""
-    _check_request(method, cost_function, ik_samples)
+    is free (default: the simulator's arm_start). first_step_ik_samples: the hierarchical Joint-GTSP's samples in
+    its first step (sampled here, counted in the calculation time)."""
+    _check_request(method, cost_function, ik_samples, first_step_ik_samples)
     report = _reporter(progress)
     if not graph.reachable.any():
         raise CoveragePlanningError(f"none of the {len(graph.reachable)} surface patches is reachable by the right "
@@ -241,6 +255,11 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
         patch_samples = {**patch_samples,
                          **patch_ik_samples(graph, arm, ik_samples, np.random.default_rng(seed), missing,
                                             lambda f: report("inverse_kinematics", f))}
+    first_step_samples = None
+    if method == "hierarchical_joint_gtsp":
+        first_step_samples = (patch_samples if first_step_ik_samples == ik_samples else
+                              patch_ik_samples(graph, arm, first_step_ik_samples, np.random.default_rng(seed),
+                                               reachable))
     report("inverse_kinematics", 1.0)
     report("solving", 0.0)
     velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
@@ -252,7 +271,7 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
     for component in graph.components:
         share = None if time_limit_s is None else time_limit_s * len(component) / len(reachable)
         paths.append(component_path(graph, arm, method, component, patch_samples, cost, beta, seed, share,
-                                    gtsp_backend, gtsp_restarts, arm_collision))
+                                    gtsp_backend, gtsp_restarts, arm_collision, first_step_samples))
         done += len(component)
         report("solving", done / len(reachable))
     calculation_time_s = time.perf_counter() - started
@@ -278,11 +297,12 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
 
 def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, component, patch_samples, cost: Callable,
                    beta: float, seed: int, time_limit_s: float | None, gtsp_backend: str = DEFAULT_GTSP_BACKEND,
-                   gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, arm_collision: ArmCollision | None = None
-                   ) -> ComponentPath:
+                   gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, arm_collision: ArmCollision | None = None,
+                   first_step_samples: Mapping[int, np.ndarray] | None = None) -> ComponentPath:
     """The planner `method` on one connected component: its poses and joints. A single patch is one pose at its
     reference tangent with its first IK sample (a tap). With arm_collision, configurations that put an arm link
-    into the scene are no nodes of the GTSP or the layered graph, where a pose has others."""
+    into the scene are no nodes of the GTSP or the layered graph, where a pose has others. first_step_samples:
+    the IK samples of the hierarchical Joint-GTSP's first step (default: patch_samples)."""
     if len(component) == 1:   # the first sample whose arm links are clear, if any is
         patch = int(component[0])
         samples = patch_samples[patch]
@@ -295,14 +315,26 @@ def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, compone
         nodes = EdgeEndPoses.of(graph, component)
         if method == "curvature_gtsp":
             poses = curvature_gtsp_path(graph, nodes, beta, seed, time_limit_s, gtsp_backend, gtsp_restarts)
+        elif method == "hierarchical_joint_gtsp":
+            poses, _ = joint_gtsp_path(graph, arm, nodes, patch_samples if first_step_samples is None
+                                       else first_step_samples, cost, seed, time_limit_s, gtsp_backend,
+                                       gtsp_restarts, arm_collision)
         else:
             poses, joints = joint_gtsp_path(graph, arm, nodes, patch_samples, cost, seed, time_limit_s,
                                             gtsp_backend, gtsp_restarts, arm_collision)
             return ComponentPath(poses, np.asarray(joints))
+    return ComponentPath(poses, joints_along_poses(graph, arm, poses, patch_samples, cost, arm_collision))
+
+
+def joints_along_poses(graph: EuclideanGraph, arm: Pr2RightArm, poses: list[tuple[int, np.ndarray]],
+                       patch_samples: Mapping[int, np.ndarray], cost: Callable,
+                       arm_collision: ArmCollision | None = None) -> np.ndarray:
+    """Sec. 4.2's second step (Fig. 4.5) on a sequence of (patch, travel direction) poses: one layer of IK samples
+    per pose (the patch's samples turned to the direction), the cheapest configuration per layer (m, 7). Used by
+    the TSP and the Curvature-GTSP, and by the benchmarks on any planner's poses."""
     layers = [arm.rotate_about_tool_z(patch_samples[p], graph.yaw_of(p, d)) for p, d in poses]
     usable = None if arm_collision is None else (lambda q: not arm_collision.colliding_mask(q)[0])
-    joints = np.array([layers[k][i] for k, i in enumerate(layered_shortest_path(layers, cost, usable=usable))])
-    return ComponentPath(poses, joints)
+    return np.array([layers[k][i] for k, i in enumerate(layered_shortest_path(layers, cost, usable=usable))])
 
 
 def hover_configuration(graph: EuclideanGraph, arm: Pr2RightArm, heights_m=(0.25, 0.15, 0.1)) -> np.ndarray | None:
@@ -583,13 +615,15 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, m
                         reachable=graph.reachable.copy(), surface_paths=list(paths))
 
 
-def _check_request(method: str, cost_function: str, ik_samples: int) -> None:
+def _check_request(method: str, cost_function: str, ik_samples: int,
+                   first_step_ik_samples: int = DEFAULT_FIRST_STEP_IK_SAMPLES) -> None:
     if method not in METHODS:
         raise CoveragePlanningError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
     if cost_function not in COST_FUNCTIONS:
         raise CoveragePlanningError(f"unknown cost function '{cost_function}' (known: {', '.join(COST_FUNCTIONS)})")
-    if isinstance(ik_samples, bool) or not isinstance(ik_samples, (int, np.integer)) or ik_samples < 1:
-        raise CoveragePlanningError(f"ik_samples must be a whole number of at least 1, got {ik_samples!r}")
+    for name, value in (("ik_samples", ik_samples), ("first_step_ik_samples", first_step_ik_samples)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise CoveragePlanningError(f"{name} must be a whole number of at least 1, got {value!r}")
 
 
 def _check_cloud(points) -> np.ndarray:

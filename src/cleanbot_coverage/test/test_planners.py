@@ -7,8 +7,8 @@ import pytest
 from scipy.sparse.csgraph import floyd_warshall
 
 from cleanbot_coverage.coverage_plan import (METHODS, CoveragePlanningError, EdgeEndPoses, arm_for_scenario,
-                                             default_scenario, layered_shortest_path, object_graph, plan_coverage,
-                                             plan_on_graph)
+                                             default_scenario, joints_along_poses, layered_shortest_path,
+                                             object_graph, plan_coverage, plan_on_graph)
 from cleanbot_coverage.euclidean_graph import (CollisionScene, build_euclidean_graph, patch_ik_samples,
                                                sample_object_cloud)
 from cleanbot_coverage.joint_costs import effort, task_time
@@ -82,6 +82,51 @@ def test_joint_gtsp_on_a_small_graph_matches_brute_force(chair):
     assert set(plan.patch_order) == set(patches)
 
 
+def test_second_step_on_the_joint_gtsp_poses_costs_no_more_and_more_samples_never_cost_more(chair):
+    # Fig. 4.5 on a fixed pose sequence is exact: on the Joint-GTSP's own poses and samples it can only match or
+    # undercut the joints the GTSP chose, and adding samples to every layer can only lower it further.
+    _, arm, graph, _ = chair
+    small = small_component(graph, 12)
+    few = patch_ik_samples(small, arm, 2, np.random.default_rng(1), small.components[0])
+    more = patch_ik_samples(small, arm, 12, np.random.default_rng(1), small.components[0])
+    both = {p: np.vstack([few[p], more[p]]) for p in few}
+    plan = plan_on_graph(small, arm, method="joint_gtsp", cost_function="effort", ik_samples=2, patch_samples=few)
+    (path,) = plan.surface_paths
+    def total(joints):
+        return effort(joints[:-1], joints[1:], arm.limits.continuous).sum()
+    def cost(a, b):
+        return effort(a, b, arm.limits.continuous)
+    on_few = joints_along_poses(small, arm, path.poses, few, cost)
+    on_both = joints_along_poses(small, arm, path.poses, both, cost)
+    assert total(path.joints) == pytest.approx(plan.figures.surface_effort_rad)
+    assert total(on_few) <= total(path.joints) + 1e-9
+    assert total(on_both) <= total(on_few) + 1e-9
+    for (patch, direction), q in zip(path.poses, on_both):   # every row still puts the sponge on its pose
+        assert np.abs(arm.forward(q) - small.tool_pose(patch, direction)).max() < 2e-3
+
+
+def test_hierarchical_joint_gtsp_keeps_the_first_steps_poses_and_its_second_step_lowers_the_cost(chair):
+    _, arm, graph, _ = chair
+    small = small_component(graph, 12)
+    patches = small.components[0]
+    first = patch_ik_samples(small, arm, 1, np.random.default_rng(4), patches)   # as the planner samples them
+    more = patch_ik_samples(small, arm, 9, np.random.default_rng(4), patches)
+    union = {p: np.vstack([first[p], more[p]]) for p in first}
+    joint = plan_on_graph(small, arm, method="joint_gtsp", cost_function="effort", ik_samples=1, seed=4,
+                          patch_samples=first)
+    hierarchical = plan_on_graph(small, arm, method="hierarchical_joint_gtsp", cost_function="effort",
+                                 ik_samples=10, seed=4, patch_samples=union, first_step_ik_samples=1)
+    (joint_path,), (path,) = joint.surface_paths, hierarchical.surface_paths
+    assert [p for p, _ in path.poses] == [p for p, _ in joint_path.poses]
+    assert np.allclose([d for _, d in path.poses], [d for _, d in joint_path.poses])
+    # Its layers hold the first step's samples, so the second step can only match or undercut the Joint-GTSP(1).
+    assert hierarchical.figures.surface_effort_rad <= joint.figures.surface_effort_rad + 1e-9
+    for (patch, direction), q in zip(path.poses, path.joints):
+        assert np.abs(arm.forward(q) - small.tool_pose(patch, direction)).max() < 2e-3
+    with pytest.raises(CoveragePlanningError, match="first_step_ik_samples"):
+        plan_on_graph(small, arm, method="hierarchical_joint_gtsp", first_step_ik_samples=0)
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_plans_cover_the_component_with_joints_that_reach_the_poses_within_velocity_limits(chair, method):
     _, arm, graph, _ = chair
@@ -113,6 +158,7 @@ def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chai
     assert figures["euclidean_tsp"].surface_distance_m < figures["curvature_gtsp"].surface_distance_m
     assert figures["joint_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
     assert figures["curvature_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
+    assert figures["hierarchical_joint_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
 
 
 def test_surface_figures_of_every_method_are_measured_over_every_component(chair):
