@@ -6,6 +6,7 @@
     method: curvature_gtsp
     cost_function: task_time
     ik_samples: 3
+    first_step_ik_samples: 1
     seed: 0
     time_limit_s: 0.0
     gtsp_restarts: 1

@@ -132,3 +132,10 @@ def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph
         assert expected in result.message, result.message
         assert planner.is_running()
     assert "chair" in _plan(ros_graph, client, PlanCoverage.Goal(object_name="sofa"), 60).message
+    # ... and serves a good goal after them, here with the hierarchical Joint-GTSP (first step over the node's
+    # first_step_ik_samples, second over the goal's 20 samples).
+    served = _plan(ros_graph, client, PlanCoverage.Goal(object_name="toy_car", method="hierarchical_joint_gtsp",
+                                                        cost_function="effort", ik_samples=20), 300)
+    assert served.success, served.message
+    assert served.message.startswith("hierarchical_joint_gtsp/effort, 20 IK samples")
+    assert served.figures.surface_effort_rad > 0 and len(served.joint_trajectory.points) > 10

@@ -31,8 +31,8 @@ from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
 from cleanbot_coverage.arm_motion import MotionParameters
 from cleanbot_coverage.convert import joint_trajectory, plan_to_result
 from cleanbot_coverage.arm_collision import ArmCollision
-from cleanbot_coverage.coverage_plan import (COST_FUNCTIONS, DEFAULT_GTSP_RESTARTS, METHODS, CoveragePlanningError,
-                                             plan_coverage)
+from cleanbot_coverage.coverage_plan import (COST_FUNCTIONS, DEFAULT_FIRST_STEP_IK_SAMPLES, DEFAULT_GTSP_RESTARTS,
+                                             METHODS, CoveragePlanningError, plan_coverage)
 from cleanbot_coverage.joint_costs import DEFAULT_BETA
 from cleanbot_coverage.euclidean_graph import (SCENARIO_OBJECTS, CollisionScene, GraphParameters, SpongeSweep,
                                                object_parts, sample_object_cloud)
@@ -61,6 +61,9 @@ class CoveragePlannerNode(Node):
         self._cost_function = p("cost_function", "task_time",
                                 f"cost when a goal names none: one of {', '.join(COST_FUNCTIONS)}")
         self._ik_samples = p("ik_samples", 3, "IK samples per patch when a goal asks for 0", (1, 1000))
+        self._first_step_ik_samples = p("first_step_ik_samples", DEFAULT_FIRST_STEP_IK_SAMPLES,
+                                        "hierarchical_joint_gtsp: IK samples of its Joint-GTSP first step (the "
+                                        "goal's ik_samples go to its layered second step)", (1, 1000))
         self._seed = p("seed", 0, "seed of the planner's random choices (set cover ties, IK restarts)", (0, 2**31 - 1))
         self._time_limit_s = p("time_limit_s", 0.0, "solver budget per plan in seconds (0: the planner's own)",
                                (0.0, 3600.0))
@@ -163,7 +166,7 @@ class CoveragePlannerNode(Node):
             plan = plan_coverage(points, method=method, cost_function=cost_function, ik_samples=ik_samples,
                                  scenario=self._scenario, viewpoint=self._viewpoint, seed=self._seed,
                                  time_limit_s=self._time_limit_s or None, gtsp_restarts=self._gtsp_restarts,
-                                 beta=self._beta,
+                                 beta=self._beta, first_step_ik_samples=self._first_step_ik_samples,
                                  progress=lambda stage, fraction: self._feedback(goal_handle, stage, fraction))
         except _Cancelled:
             raise
