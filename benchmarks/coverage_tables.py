@@ -134,6 +134,27 @@ def print_table(name: str, samples: int, cost_function: str, rows: list[dict]) -
         for r in rows))
 
 
+def print_hundred_against_joint(runs: list, name: str, cost_function: str, joint_samples: int) -> None:
+    """The thesis's last claim of Sec. 4.4: with 100 samples the hierarchical planner beats the Joint-GTSP at its
+    largest sample count. Per seed (same graph), for the Curvature-GTSP and the hierarchical Joint-GTSP."""
+    key = "surface_task_time_s" if cost_function == "task_time" else "surface_effort_rad"
+
+    def by_seed(method, samples):
+        return {r["seed"]: r[key] for r in runs if (r["object"], r["cost_function"], r["method"], r["samples"])
+                == (name, cost_function, method, samples)}
+    joint = by_seed("joint_gtsp", joint_samples)
+    for method in ("curvature_gtsp", "hierarchical_joint_gtsp"):
+        ours = by_seed(method, 100)
+        seeds = sorted(set(joint) & set(ours))
+        if not seeds:
+            continue
+        difference = np.array([ours[s] - joint[s] for s in seeds])
+        relative = np.array([ours[s] / joint[s] - 1 for s in seeds])
+        print(f"  {SHORT[method]}(100) - Joint-GTSP({joint_samples}), {name} {cost_function}: "
+              f"{difference.mean():+.2f} ± {difference.std():.2f} ({100 * relative.mean():+.1f} %), "
+              f"lower on {int((difference < 0).sum())} of {len(seeds)} seeds")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repetitions", type=int, default=10)
@@ -164,6 +185,12 @@ def main() -> None:
                 rows = summarise(runs, name, samples, cost_function)
                 tables[f"{name}/{cost_function}/{samples}"] = rows
                 print_table(name, samples, cost_function, rows)
+    print("\nWith 100 IK samples against the Joint-GTSP at its largest sample count (paired by seed):")
+    for name in args.objects:
+        few = [m for m in sample_counts[name] if 1 < m <= args.joint_max_samples]
+        if 100 in sample_counts[name] and few:
+            for cost_function in ("task_time", "effort"):
+                print_hundred_against_joint(runs, name, cost_function, max(few))
     path = write_result("coverage_tables", {"tables": tables, "runs": runs, "arguments": vars(args),
                                             "machine": machine(),
                                             "versions": versions("numpy", "scipy", "pin", "coal", "elkai", "numba")})
