@@ -34,8 +34,8 @@ from common import RESULTS, machine, versions, write_result  # noqa: E402
 
 from cleanbot_coverage.arm_collision import ArmCollision  # noqa: E402
 from cleanbot_coverage.arm_motion import ComponentPath  # noqa: E402
-from cleanbot_coverage.coverage_plan import (METHODS, arm_for_scenario, default_scenario,  # noqa: E402
-                                             joints_along_poses, object_graph, plan_on_graph)
+from cleanbot_coverage.coverage_plan import (arm_for_scenario, default_scenario, joints_along_poses,  # noqa: E402
+                                             object_graph, plan_on_graph)
 from cleanbot_coverage.euclidean_graph import patch_ik_samples  # noqa: E402
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, joint_cost  # noqa: E402
 from cleanbot_coverage.joint_profile import joint_profile  # noqa: E402
@@ -129,7 +129,7 @@ def main() -> None:
     scenario = default_scenario()
     arm = arm_for_scenario(scenario)
     results, figures = {}, []
-    total = len(args.objects) * args.repetitions * len(args.samples) * len(METHODS)
+    total = len(args.objects) * args.repetitions * len(args.samples) * len(TABLE_ORDER)
     with tqdm(total=total, file=sys.stderr) as bar:
         for name in args.objects:
             for seed in range(args.repetitions):
@@ -139,7 +139,9 @@ def main() -> None:
                 second = (patch_ik_samples(graph, arm, args.second_stage_samples, np.random.default_rng(seed),
                                            components) if args.second_stage_samples else None)
                 for samples in args.samples:
-                    patch_samples = patch_ik_samples(graph, arm, samples, np.random.default_rng(seed), components)
+                    # The same seed samples the same solutions: the second step's set serves its own count.
+                    patch_samples = (second if samples == args.second_stage_samples else
+                                     patch_ik_samples(graph, arm, samples, np.random.default_rng(seed), components))
                     profiles = {}
                     for method in TABLE_ORDER:
                         bar.set_description(f"{name} seed {seed} m={samples} {method}")
