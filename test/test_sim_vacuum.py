@@ -51,17 +51,20 @@ def _odometry_error_after_driving(ros_graph, config_dir, alpha: float) -> float:
     twist.linear.x, twist.angular.z = 0.3, 0.4
     first_x = truths[-1].pose.position.x
 
+    # The window is judged on the pairs it is measured with: /odom can arrive later than /ground_truth/pose, so
+    # the latest pair of one step can be older than truths[-1] (a fresh-clone CI run measured from a pair taken
+    # before the robot moved, and 6 s later had driven only half the window).
     def moving():
         cmd.publish(twist)
-        return truths[-1].pose.position.x != first_x
+        return _same_instant(odoms, truths)[1].pose.position.x != first_x
 
-    # Commands sent before discovery completes are lost: measure from the moment the robot moves.
+    # Commands sent before discovery completes are lost: measure from a step at which the robot already moves.
     wait_for(moving, 30, "the robot to start moving")
     start_odom, start_truth = _same_instant(odoms, truths)
 
     def far_enough():
         cmd.publish(twist)
-        return _stamp(truths[-1]) - _stamp(start_truth) > 6.0
+        return _stamp(_same_instant(odoms, truths)[1]) - _stamp(start_truth) > 6.0
 
     wait_for(far_enough, 30, "6 s of simulated driving")
     cmd.publish(Twist())
