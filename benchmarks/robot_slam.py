@@ -37,18 +37,18 @@ MODES = ("visual", "odometry", "visual+odometry")
 def record_sequence(scenario_name: str, waypoints, frames: int, camera_rate: float, odom_noise: float, seed: int,
                     size=(640, 480)):
     """[(stamp, rgb, depth, base pose in odom 4x4, true camera pose 4x4)], the camera intrinsics, the extrinsics."""
-    from ament_index_python.packages import get_package_share_directory
-
+    from cleanbot_models.odometry_motion_model import OdometryMotionModel
+    from cleanbot_models.scenario import find_scenario
     from cleanbot_sim.camera import CameraIntrinsics
-    from cleanbot_sim.odometry_noise import OdometryNoise
     from cleanbot_sim.path_following import FollowerGains
     from cleanbot_sim.record import drive_along, planar_pose
-    from cleanbot_sim.scenario import load_scenario
     from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
 
-    scenario = load_scenario(scenario_name, [Path(get_package_share_directory("cleanbot_sim")) / "scenarios"])
-    camera = CameraIntrinsics.from_vertical_fov(*size, 45.6)   # the Kinect's field of view
-    config = VacuumConfig(rate_hz=5 * camera_rate, camera=camera, odometry_noise=OdometryNoise(*[odom_noise] * 4))
+    scenario = find_scenario(scenario_name)
+    camera = CameraIntrinsics.from_vertical_fov(*size, 45.6)  # the Kinect's field of view
+    config = VacuumConfig(
+        rate_hz=5 * camera_rate, camera=camera, odometry_noise=OdometryMotionModel.with_alphas(*[odom_noise] * 4)
+    )
     sim = VacuumSimulation(scenario, config, seed)
     sequence = []
     for step in drive_along(sim, waypoints, FollowerGains(linear_speed_m_s=0.25), camera_rate, frames):
@@ -60,7 +60,8 @@ def record_sequence(scenario_name: str, waypoints, frames: int, camera_rate: flo
 
 def calibrate_motion_model(sequence, extrinsics, start_alpha: float = 0.01):
     """Scale the alphas so consecutive-frame odometry errors have chi-square mean 3 (covariance ~ alpha)."""
-    from cleanbot_slam.odometry_edges import OdometryMotionModel, odometry_edge
+    from cleanbot_models.odometry_motion_model import OdometryMotionModel
+    from cleanbot_slam.odometry_edges import odometry_edge
     from cleanbot_slam.rigid import squared_mahalanobis
 
     model = OdometryMotionModel(*[start_alpha] * 4)
@@ -136,8 +137,9 @@ def main() -> int:
     parser.add_argument("--robust-kernel", default="dcs", choices=("none", "huber", "dcs"))
     parser.add_argument("--kernel-parameter", type=float, default=1.0)
     args = parser.parse_args()
-    from cleanbot_tools.ament import ensure_ament_prefix
     from tqdm import tqdm
+
+    from cleanbot_tools.ament import ensure_ament_prefix
     ensure_ament_prefix()
 
     validation, camera, extrinsics = record_sequence("apartment", VALIDATION, 120, args.camera_rate, args.odom_noise,
@@ -177,10 +179,19 @@ def main() -> int:
                         f"{'beats' if by_mode['visual+odometry'] < best_single else 'does NOT beat'} "
                         f"both visual ({by_mode['visual']:.4f}) and odometry ({by_mode['odometry']:.4f})")
     print("\n".join(verdicts))
-    path = write_result("robot_slam", {
-        "machine": machine(), "versions": versions("opencv-python-headless", "gtsam", "pybullet", "numpy"),
-        "args": vars(args), "calibrated_alpha": model.alpha1, "calibrated_pixel_sigma": pixel_sigma, "rows": rows, "verdicts": verdicts,
-        "thesis_table_3_5": "Pioneer sequences: visual 0.272-0.413 m, odometry 0.15-0.42 m, both 0.062-0.385 m"})
+    path = write_result(
+        "robot_slam",
+        {
+            "machine": machine(),
+            "versions": versions("opencv-python-headless", "gtsam", "pybullet", "numpy"),
+            "args": vars(args),
+            "calibrated_alpha": model.alpha1,
+            "calibrated_pixel_sigma": pixel_sigma,
+            "rows": rows,
+            "verdicts": verdicts,
+            "thesis_table_3_5": "Pioneer sequences: visual 0.272-0.413 m, odometry 0.15-0.42 m, both 0.062-0.385 m",
+        },
+    )
     print(f"wrote {path}", file=sys.stderr)
     return 0
 

@@ -14,15 +14,14 @@ import sys
 import time
 from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).parent))
 from common import machine, versions, write_result  # noqa: E402
 
+from cleanbot_models.scenario import find_scenario
 from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_sim.path_following import FollowerGains, follow_command
-from cleanbot_sim.scenario import load_scenario
 from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
 from cleanbot_tools.ament import ensure_ament_prefix
 from cleanbot_tools.images import image_to_msg
@@ -59,9 +58,16 @@ def run(scenario, camera: CameraIntrinsics | None, camera_rate_hz: float, second
             frames += 1
     wall = time.perf_counter() - start
     sim.close()
-    return {"camera": f"{camera.width}x{camera.height}" if camera else "off", "camera_rate_hz": camera_rate_hz if camera else 0,
-            "simulated_s": sim.time_s, "wall_s": wall, "sim_s_per_wall_s": sim.time_s / wall, "frames": frames,
-            "ms_per_frame": 1000 * wall / frames if frames else None, "distance_m": sim.distance_m}
+    return {
+        "camera": f"{camera.width}x{camera.height}" if camera else "off",
+        "camera_rate_hz": camera_rate_hz if camera else 0,
+        "simulated_s": sim.time_s,
+        "wall_s": wall,
+        "sim_s_per_wall_s": sim.time_s / wall,
+        "frames": frames,
+        "ms_per_frame": 1000 * wall / frames if frames else None,
+        "distance_m": sim.distance_m,
+    }
 
 
 def main() -> int:
@@ -71,7 +77,7 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     ensure_ament_prefix()
-    scenario = load_scenario("apartment", [Path(get_package_share_directory("cleanbot_sim")) / "scenarios"])
+    scenario = find_scenario("apartment")
     rows = [run(scenario, None, 0.0, args.seconds, args.seed)]
     for width, height in ((640, 480), (320, 240)):
         rows.append(run(scenario, CameraIntrinsics.from_vertical_fov(width, height, 45.6), args.camera_rate,

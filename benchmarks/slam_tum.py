@@ -32,7 +32,7 @@ def run_one_feature_type(kind: str, repetitions: int, folder: Path) -> dict:
     from cleanbot_slam.evaluation import absolute_trajectory_error
     from cleanbot_slam.frontend import FrontendConfig, PinholeIntrinsics
     from cleanbot_slam.offline import run_tum_folder
-    from cleanbot_slam.tum import read_tum_trajectory
+    from cleanbot_tools.tum import read_tum_trajectory
 
     ground_truth = read_tum_trajectory(folder / "groundtruth.txt")
     # "orb:L" is ORB with L pyramid levels (the frontend's default is 8).
@@ -56,7 +56,10 @@ def main() -> int:
     parser.add_argument("--repetitions", type=int, default=10)
     parser.add_argument("--features", nargs="+", default=["orb", "orb:1", "sift"],
                         help="feature types; orb:L is ORB with L pyramid levels")
-    parser.add_argument("--data", default=os.environ.get("CLEANBOT_DATA", str(Path(__file__).resolve().parents[1] / ".." / "shared" / "data")))
+    parser.add_argument(
+        "--data",
+        default=os.environ.get("CLEANBOT_DATA", str(Path(__file__).resolve().parents[1] / ".." / "shared" / "data")),
+    )
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     folder = Path(args.data) / "tum" / "rgbd_dataset_freiburg1_xyz_first100"
@@ -78,7 +81,9 @@ def main() -> int:
               f"{row['frontend_fps_mean']:>13.1f} {row['backend_s_mean']:>10.2f} {row['peak_rss_mb']:>8.0f}")
     info = machine()
     print(f"machine: {info['cpu']}, {info['cores']} cores; seeds 0..{args.repetitions - 1}; 100 frames of fr1/xyz")
-    print(f"wrote {write_result('slam_tum', {'rows': rows, 'machine': info, 'rgbdslam_ate_m': RGBDSLAM_ATE_M, 'versions': versions('opencv-python-headless', 'gtsam', 'numpy')})}")
+    result = {"rows": rows, "machine": info, "rgbdslam_ate_m": RGBDSLAM_ATE_M,
+              "versions": versions("opencv-python-headless", "gtsam", "numpy")}
+    print(f"wrote {write_result('slam_tum', result)}")
     return 0
 
 

@@ -1,6 +1,7 @@
 """Benchmark: the TSP/GTSP solver layer on every TSPLIB and GTSPLIB instance of the shared data, every backend.
 
-    .venv/bin/python benchmarks/tsp_solvers.py [--seed 0] [--ortools-time-limit 3] [--only tsp|gtsp] [--data ../shared/data]
+    .venv/bin/python benchmarks/tsp_solvers.py [--seed 0] [--ortools-time-limit 3] [--only tsp|gtsp]
+        [--data ../shared/data]
 
 TSP rows: `lkh` (the default) and `ortools` (guided local search for --ortools-time-limit seconds). GTSP rows:
 `lkh` (the default: LKH on the same-size transformation, then the g-tour improver), `lkh transform only`
@@ -50,7 +51,10 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--ortools-time-limit", type=float, default=3.0)
     parser.add_argument("--only", choices=["tsp", "gtsp"])
-    parser.add_argument("--data", default=os.environ.get("CLEANBOT_DATA", str(Path(__file__).resolve().parents[1] / ".." / "shared" / "data")))
+    parser.add_argument(
+        "--data",
+        default=os.environ.get("CLEANBOT_DATA", str(Path(__file__).resolve().parents[1] / ".." / "shared" / "data")),
+    )
     args = parser.parse_args()
     data = Path(args.data)
     if not (data / "tsplib").is_dir() or not (data / "gtsplib").is_dir():

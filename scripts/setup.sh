@@ -27,6 +27,11 @@ for arg in "$@"; do
 done
 
 START_MS=$(($(date +%s%N) / 1000000))
+# One set-up at a time per venv: two test runs started together (two checkouts sharing a venv, or a developer's
+# shell beside CI) would otherwise build into the same prefix at once.
+mkdir -p "$(dirname "$VENV")"
+exec 9>"$VENV.setup.lock"
+flock 9
 say() { local now=$(($(date +%s%N) / 1000000)); printf '[setup %4d.%01ds] %s\n' $(((now - START_MS) / 1000)) $((((now - START_MS) % 1000) / 100)) "$*" >&2; }
 
 # --- 1. Debian packages ---------------------------------------------------------------------------

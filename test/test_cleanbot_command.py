@@ -144,7 +144,11 @@ def test_topics_echo_and_hz_see_the_simulator(ros_graph, config_dir, tmp_path):
         if "/dirt_sensor [cleanbot_msgs/msg/DirtSensorReading]" in topics.stdout or time.monotonic() > deadline:
             break
     assert topics.returncode == 0
-    for expected in ("/clock [rosgraph_msgs/msg/Clock]", "/tf [tf2_msgs/msg/TFMessage]", "/odom [nav_msgs/msg/Odometry]"):
+    for expected in (
+        "/clock [rosgraph_msgs/msg/Clock]",
+        "/tf [tf2_msgs/msg/TFMessage]",
+        "/odom [nav_msgs/msg/Odometry]",
+    ):
         assert expected in topics.stdout
 
     echo = run_cleanbot("echo", "/ground_truth/pose", "--count", "1", "--timeout", "20", env=env)

@@ -31,7 +31,9 @@ def test_config_file_matches_the_declared_parameters(ros_context, config_dir, mo
     overrides = [Parameter(name, value=value) for name, value in REQUIRED.get(config, {}).items()]
     node = ros_context.add(node_class(context=ros_context.context, parameter_overrides=overrides))
     declared = set(node._parameters) - BUILT_IN
-    assert declared == set(values), f"only in the node: {declared - set(values)}; only in {config}: {set(values) - declared}"
+    assert declared == set(values), (
+        f"only in the node: {declared - set(values)}; only in {config}: {set(values) - declared}"
+    )
     for name, value in values.items():
         if name in REQUIRED.get(config, {}):
             continue

@@ -1,15 +1,15 @@
 """graph_backend in-process (isolated context): updates in, optimised trajectory and TUM file out."""
 import numpy as np
-from cleanbot_msgs.msg import PoseGraphEdge, PoseGraphNode, PoseGraphUpdate
-from cleanbot_msgs.srv import SaveTrajectory
 from nav_msgs.msg import Path
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
+from cleanbot_msgs.msg import PoseGraphEdge, PoseGraphNode, PoseGraphUpdate
+from cleanbot_msgs.srv import SaveTrajectory
 from cleanbot_slam.nodes.graph_backend import GraphBackendNode
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
-from cleanbot_slam.tum import read_tum_trajectory
 from cleanbot_tools.testing import wait_for
+from cleanbot_tools.tum import read_tum_trajectory
 
 
 def _call(node, client, request):

@@ -42,14 +42,20 @@ def test_the_shipped_main_graph_loads():
     assert [n.name for n in load_graph(CONFIG / "graphs" / "main.yaml").nodes] == ["sim", "dirt_map", "drive_path"]
 
 
-@pytest.mark.parametrize("text,message", [
-    ("nodes: []\n", "non-empty 'nodes' list"),
-    ("nodes:\n  - {package: cleanbot_sim}\n", "'executable' is missing"),
-    ("nodes:\n  - {package: cleanbot_sim, executable: sim, colour: red}\n", "unknown keys ['colour']"),
-    ("nodes:\n  - {package: cleanbot_sim, executable: sim}\n  - {package: cleanbot_sim, executable: sim}\n", "appears twice"),
-    ("nodes:\n  - {package: cleanbot_sim, executable: sim, parameters: [missing.yaml]}\n", "does not exist"),
-    ("nodes: [\n", "line"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        ("nodes: []\n", "non-empty 'nodes' list"),
+        ("nodes:\n  - {package: cleanbot_sim}\n", "'executable' is missing"),
+        ("nodes:\n  - {package: cleanbot_sim, executable: sim, colour: red}\n", "unknown keys ['colour']"),
+        (
+            "nodes:\n  - {package: cleanbot_sim, executable: sim}\n  - {package: cleanbot_sim, executable: sim}\n",
+            "appears twice",
+        ),
+        ("nodes:\n  - {package: cleanbot_sim, executable: sim, parameters: [missing.yaml]}\n", "does not exist"),
+        ("nodes: [\n", "line"),
+    ],
+)
 def test_bad_graph_files_say_what_is_wrong(tmp_path, text, message):
     graph = tmp_path / "bad.yaml"
     graph.write_text(text)

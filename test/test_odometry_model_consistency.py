@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 
-from cleanbot_sim.odometry_noise import OdometryNoise, noisy_odometry_step
+from cleanbot_models.odometry_motion_model import OdometryMotionModel, sample_odometry_step
 from cleanbot_sim.robot_frames import RobotFrames
-from cleanbot_slam.odometry_edges import OdometryMotionModel, odometry_edge
+from cleanbot_slam.odometry_edges import odometry_edge
 
 
 def planar(x, y, yaw):
@@ -23,7 +23,7 @@ def log_xyz_rpy(matrix):
 
 def test_sampled_errors_match_the_predicted_covariance():
     alpha = 0.02
-    noise = OdometryNoise(alpha, alpha, alpha, alpha)
+    noise = OdometryMotionModel.with_alphas(alpha, alpha, alpha, alpha)
     # Tiny floors so the motion model alone explains the planar errors; z/roll/pitch carry no error here.
     model = OdometryMotionModel(alpha, alpha, alpha, alpha, 1e-6, 1e-6, 1e-6, 1e-6)
     extrinsics = RobotFrames().base_from_optical()
@@ -31,9 +31,8 @@ def test_sampled_errors_match_the_predicted_covariance():
     edge = odometry_edge(0, 1, planar(*start), planar(*end), extrinsics, model)
     rng = np.random.default_rng(0)
     distances = []
-    planar_dims = None
     for _ in range(4000):
-        noisy = noisy_odometry_step(start, start, end, noise, rng)
+        noisy = sample_odometry_step(start, start, end, noise, rng)
         measured = np.linalg.inv(extrinsics) @ planar(*noisy) @ extrinsics   # camera motion from noisy odometry
         error = log_xyz_rpy(np.linalg.inv(edge.relative) @ measured)
         distances.append(error @ edge.information @ error)

@@ -6,28 +6,42 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from cleanbot_sim.record import main as record_main
-from cleanbot_slam.tum import ros1_typestore
-from cleanbot_slam.tum import read_tum_trajectory
+from cleanbot_tools.tum import read_tum_trajectory, ros1_typestore
 from helpers import ROOT
 
 SAMPLE = ROOT / "bags" / "sim_apartment"
-EXPECTED = {"/camera/rgb/image_color": "sensor_msgs/msg/Image", "/camera/depth/image": "sensor_msgs/msg/Image",
-            "/camera/rgb/camera_info": "sensor_msgs/msg/CameraInfo", "/camera/depth/camera_info": "sensor_msgs/msg/CameraInfo",
-            "/tf": "tf/msg/tfMessage", "/pose": "nav_msgs/msg/Odometry"}
+EXPECTED = {
+    "/camera/rgb/image_color": "sensor_msgs/msg/Image",
+    "/camera/depth/image": "sensor_msgs/msg/Image",
+    "/camera/rgb/camera_info": "sensor_msgs/msg/CameraInfo",
+    "/camera/depth/camera_info": "sensor_msgs/msg/CameraInfo",
+    "/tf": "tf/msg/tfMessage",
+    "/pose": "nav_msgs/msg/Odometry",
+}
 
 
 def _read(bag: Path):
     with AnyReader([bag], default_typestore=ros1_typestore()) as reader:
         topics = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
-        frames = [reader.deserialize(raw, c.msgtype) for c, _, raw in
-                  reader.messages([c for c in reader.connections if c.topic in ("/camera/rgb/image_color", "/camera/depth/image")])]
+        frames = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages(
+                [c for c in reader.connections if c.topic in ("/camera/rgb/image_color", "/camera/depth/image")]
+            )
+        ]
     return topics, frames
 
 
 def _check_bag(bag: Path, groundtruth: Path, frames_expected: int, width: int, height: int):
     topics, frames = _read(bag)
     assert {t: m for t, (m, _) in topics.items()} == EXPECTED
-    for topic in ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info", "/camera/depth/camera_info", "/tf"):
+    for topic in (
+        "/camera/rgb/image_color",
+        "/camera/depth/image",
+        "/camera/rgb/camera_info",
+        "/camera/depth/camera_info",
+        "/tf",
+    ):
         assert topics[topic][1] == frames_expected, topic
     assert topics["/pose"][1] >= frames_expected
     rgb = [f for f in frames if f.encoding == "rgb8"]

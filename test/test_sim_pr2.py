@@ -1,14 +1,14 @@
 """The simulator as a PR2 driver stand-in, over topics and the arm action: limits, execution, wiping."""
 import numpy as np
 from builtin_interfaces.msg import Duration
-from cleanbot_msgs.action import ExecuteTrajectory
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from cleanbot_models.pr2 import RIGHT_ARM_JOINTS
+from cleanbot_models.scenario import find_scenario
+from cleanbot_msgs.action import ExecuteTrajectory
 from cleanbot_sim.manipulation import ManipulationSimulation
-from cleanbot_sim.pr2 import RIGHT_ARM_JOINTS
-from cleanbot_sim.scenario import load_scenario
 from cleanbot_sim.table_surface import PAINT
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.images import msg_to_image
@@ -35,12 +35,14 @@ def _execute(client, trajectory, timeout_s=60.0):
 
 def test_pr2_arm_rejects_bad_trajectories_executes_good_ones_and_wipes_paint(ros_graph, tmp_path):
     # The ch. 5 table with paint that always comes off, so the test is exact.
-    (tmp_path / "certain_table.yaml").write_text("base: table\ntable:\n  center: [0.58, -0.2]\n  size: [0.46, 0.7]\n"
-                                                 "  height_m: 0.6\n  paint_spots: 6\n  seed: 1\n  p_remove_paint: 1.0\n")
+    (tmp_path / "certain_table.yaml").write_text(
+        "base: table\ntable:\n  center: [0.58, -0.2]\n  size: [0.46, 0.7]\n"
+        "  height_m: 0.6\n  paint_spots: 6\n  seed: 1\n  p_remove_paint: 1.0\n"
+    )
     ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
                          params={"scenario": "certain_table", "scenario_dir": str(tmp_path), "real_time_factor": 2.0,
                                  "camera_rate_hz": 2.0, "camera_width": 320, "camera_height": 240})
-    model = ManipulationSimulation(load_scenario("certain_table", [tmp_path, CONFIG / "scenarios"]))
+    model = ManipulationSimulation(find_scenario("certain_table", [tmp_path]))
     node = ros_graph.context.node("pr2_probe")
     states, images, infos = [], [], []
     node.create_subscription(JointState, "/joint_states", states.append, 50)

@@ -1,18 +1,24 @@
 """Two of our nodes talking over cleanbot_msgs types: sim -> /dirt_sensor -> dirt_map -> /dirt_map."""
 import numpy as np
-from cleanbot_msgs.msg import DirtMap, DirtSensorReading
 from geometry_msgs.msg import PoseStamped, Twist
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
+from cleanbot_msgs.msg import DirtMap, DirtSensorReading
 from cleanbot_tools.testing import wait_for
 
 
 def test_dirt_map_learns_which_cells_the_simulated_robot_cleaned(ros_graph, config_dir):
     ros_graph.start_node("cleanbot_sim", "sim", params_file=config_dir / "sim.yaml",
                          params={"real_time_factor": 2.0, "seed": 5})
-    ros_graph.start_node("cleanbot_dirt", "dirt_map", "-r", "pose:=/ground_truth/pose",
-                         params_file=config_dir / "dirt_map.yaml", params={"use_sim_time": True, "publish_period_s": 0.5})
+    ros_graph.start_node(
+        "cleanbot_dirt",
+        "dirt_map",
+        "-r",
+        "pose:=/ground_truth/pose",
+        params_file=config_dir / "dirt_map.yaml",
+        params={"use_sim_time": True, "publish_period_s": 0.5},
+    )
     node = ros_graph.context.node("dirt_probe")
     readings, maps, poses = [], [], []
     node.create_subscription(DirtSensorReading, "/dirt_sensor", readings.append, 50)

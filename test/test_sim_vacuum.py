@@ -3,8 +3,6 @@ import math
 
 import numpy as np
 import pytest
-from cleanbot_msgs.msg import DirtSensorReading
-from cleanbot_msgs.srv import GetDirtMap, SetSeed, SpreadDirt
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -12,6 +10,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, LaserScan
 from std_srvs.srv import Trigger
 
+from cleanbot_msgs.msg import DirtSensorReading
+from cleanbot_msgs.srv import GetDirtMap, SetSeed, SpreadDirt
 from cleanbot_tools.images import msg_to_image
 from cleanbot_tools.testing import wait_for
 
@@ -76,7 +76,9 @@ def _odometry_error_after_driving(ros_graph, config_dir, alpha: float) -> float:
     oyaw0 = _yaw(start_odom.pose.pose.orientation)
     odx = odom.pose.pose.position.x - start_odom.pose.pose.position.x
     ody = odom.pose.pose.position.y - start_odom.pose.pose.position.y
-    odom_local = np.array([math.cos(oyaw0) * odx + math.sin(oyaw0) * ody, -math.sin(oyaw0) * odx + math.cos(oyaw0) * ody])
+    odom_local = np.array(
+        [math.cos(oyaw0) * odx + math.sin(oyaw0) * ody, -math.sin(oyaw0) * odx + math.cos(oyaw0) * ody]
+    )
     sim.stop()
     assert np.linalg.norm(truth_local) > 1.0
     return float(np.linalg.norm(truth_local - odom_local))
@@ -89,8 +91,12 @@ def test_odometry_drift_is_zero_without_noise_and_grows_with_it(ros_graph, confi
 
 
 def test_scan_camera_and_map_match_the_known_apartment(ros_graph, config_dir):
-    ros_graph.start_node("cleanbot_sim", "sim", params_file=config_dir / "sim.yaml",
-                         params={"camera_rate_hz": 5.0, "camera_width": 320, "camera_height": 240, "scan_noise_m": 0.005})
+    ros_graph.start_node(
+        "cleanbot_sim",
+        "sim",
+        params_file=config_dir / "sim.yaml",
+        params={"camera_rate_hz": 5.0, "camera_width": 320, "camera_height": 240, "scan_noise_m": 0.005},
+    )
     node = ros_graph.context.node("sensor_probe")
     scans, infos, depths, rgbs, maps = [], [], [], [], []
     node.create_subscription(LaserScan, "/scan", scans.append, qos_profile_sensor_data)
@@ -144,8 +150,12 @@ def test_dirt_is_removed_with_p_clean_and_the_sensor_counts_it(ros_graph, config
     """Statistical check over seeded passes: fully covered cells lose p_clean of their dirt (binomial), the
     sensor's counts have the removed amount as mean (Poisson), cells never driven over keep their dirt."""
     p_clean = 0.6
-    ros_graph.start_node("cleanbot_sim", "sim", params_file=config_dir / "sim.yaml",
-                         params={"real_time_factor": 2.0, "p_clean": p_clean, "scan_rate_hz": 0.0, "cmd_vel_timeout_s": 60.0})
+    ros_graph.start_node(
+        "cleanbot_sim",
+        "sim",
+        params_file=config_dir / "sim.yaml",
+        params={"real_time_factor": 2.0, "p_clean": p_clean, "scan_rate_hz": 0.0, "cmd_vel_timeout_s": 60.0},
+    )
     node = ros_graph.context.node("dirt_probe")
     ctx = ros_graph.context
     readings, truths = [], []
@@ -162,8 +172,12 @@ def test_dirt_is_removed_with_p_clean_and_the_sensor_counts_it(ros_graph, config
         assert ctx.call(node, Trigger, "/sim/reset", Trigger.Request()).success
         wait_for(lambda: truths[-1].pose.position.x < 1.5, 10, "ground truth after the reset")
         before = ctx.call(node, GetDirtMap, "/ground_truth/dirt", GetDirtMap.Request()).map
-        response = ctx.call(node, SpreadDirt, "/sim/spread_dirt",
-                            SpreadDirt.Request(x_m=xs.ravel().tolist(), y_m=ys.ravel().tolist(), amount=[100] * xs.size))
+        response = ctx.call(
+            node,
+            SpreadDirt,
+            "/sim/spread_dirt",
+            SpreadDirt.Request(x_m=xs.ravel().tolist(), y_m=ys.ravel().tolist(), amount=[100] * xs.size),
+        )
         assert response.success and response.specks_added == 100 * xs.size
         start_count = len(readings)
         forward = Twist()
@@ -172,8 +186,8 @@ def test_dirt_is_removed_with_p_clean_and_the_sensor_counts_it(ros_graph, config
         wait_for(lambda: truths[-1].pose.position.x > 3.0, 60, "the robot to pass the dirty strip")
         cmd.publish(Twist())
         stopped_at = _stamp(truths[-1])
-        wait_for(lambda: len(readings) > start_count and _stamp(readings[-1]) > stopped_at + 0.5, 20,
-                 "the dirt readings up to after the stop")
+        wait_for(lambda count=start_count, stop=stopped_at: len(readings) > count and _stamp(readings[-1]) > stop + 0.5,
+                 20, "the dirt readings up to after the stop")
         after = ctx.call(node, GetDirtMap, "/ground_truth/dirt", GetDirtMap.Request()).map
         b = np.array(before.expected_dirt).reshape(60, 80)
         a = np.array(after.expected_dirt).reshape(60, 80)
@@ -208,7 +222,9 @@ def test_bad_inputs_are_reported_and_the_simulator_keeps_running(ros_graph, conf
     response = ros_graph.context.call(node, SpreadDirt, "/sim/spread_dirt",
                                       SpreadDirt.Request(x_m=[50.0], y_m=[1.0], amount=[3]))
     assert not response.success and "outside the dirt map" in response.message
-    response = ros_graph.context.call(node, SpreadDirt, "/sim/spread_dirt", SpreadDirt.Request(x_m=[1.0], y_m=[], amount=[3]))
+    response = ros_graph.context.call(
+        node, SpreadDirt, "/sim/spread_dirt", SpreadDirt.Request(x_m=[1.0], y_m=[], amount=[3])
+    )
     assert not response.success and "same length" in response.message
     seen = len(clocks)
     wait_for(lambda: len(clocks) > seen + 10, 10, "the clock to keep running")

@@ -6,15 +6,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from cleanbot_msgs.msg import PoseGraphEdge, PoseGraphUpdate
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 
+from cleanbot_msgs.msg import PoseGraphEdge, PoseGraphUpdate
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
-from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder
 from cleanbot_tools.images import camera_info_msg, image_to_msg
 from cleanbot_tools.stamps import s_to_stamp
 from cleanbot_tools.testing import wait_for
+from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder
 from helpers import CONFIG
 
 FRAME_ID = "openni_rgb_optical_frame"
@@ -158,15 +158,23 @@ def test_colour_and_depth_of_different_sizes_are_a_clear_error_and_the_next_fram
 
 # Each wrong input, and what its error line must name.
 WRONG_ENCODINGS = {
-    "colour mono8": (lambda f: {"rgb_msg": _image("mono8", load_rgb(f.rgb_path)[:, :, 1])}, ["colour image", "mono8", "rgb8", "bgr8"]),
-    "colour yuv422": (lambda f: {"rgb_msg": _image("yuv422", np.zeros((480, 640, 2), np.uint8))},
-                      ["colour image", "yuv422"]),
-    "depth as mono8": (lambda f: {"depth_msg": _image("mono8", np.zeros((480, 640), np.uint8))},
-                                  ["depth image", "mono8", "32FC1", "16UC1"]),
-    "depth 8UC1": (lambda f: {"depth_msg": _image("8UC1", np.zeros((480, 640), np.uint8))},
-                   ["depth image", "8UC1"]),
-    "colour rgb8 with half its bytes": (lambda f: {"rgb_msg": _cut_in_half(_image("rgb8", load_rgb(f.rgb_path)))},
-                                        ["colour image", "rgb8", "640x480"]),
+    "colour mono8": (
+        lambda f: {"rgb_msg": _image("mono8", load_rgb(f.rgb_path)[:, :, 1])},
+        ["colour image", "mono8", "rgb8", "bgr8"],
+    ),
+    "colour yuv422": (
+        lambda f: {"rgb_msg": _image("yuv422", np.zeros((480, 640, 2), np.uint8))},
+        ["colour image", "yuv422"],
+    ),
+    "depth as mono8": (
+        lambda f: {"depth_msg": _image("mono8", np.zeros((480, 640), np.uint8))},
+        ["depth image", "mono8", "32FC1", "16UC1"],
+    ),
+    "depth 8UC1": (lambda f: {"depth_msg": _image("8UC1", np.zeros((480, 640), np.uint8))}, ["depth image", "8UC1"]),
+    "colour rgb8 with half its bytes": (
+        lambda f: {"rgb_msg": _cut_in_half(_image("rgb8", load_rgb(f.rgb_path)))},
+        ["colour image", "rgb8", "640x480"],
+    ),
 }
 
 
@@ -186,7 +194,9 @@ def test_a_wrong_encoding_is_a_clear_error_and_the_next_frame_goes_through(front
 
 
 @pytest.mark.parametrize("list_file", ["rgb.txt", "depth.txt"])
-def test_bag_player_stops_on_a_malformed_tum_folder_naming_file_and_line(ros_graph, shared_data_dir, tmp_path, list_file):
+def test_bag_player_stops_on_a_malformed_tum_folder_naming_file_and_line(
+    ros_graph, shared_data_dir, tmp_path, list_file
+):
     real = shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100"
     folder = tmp_path / "rgbd_dataset_freiburg1_xyz_malformed"
     folder.mkdir()

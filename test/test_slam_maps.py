@@ -2,14 +2,14 @@
 -> map_builder, which writes the point cloud, OctoMap, TSDF mesh and occupancy grid at the SLAM poses, publishes
 map/cloud, and whose OctoMap has the desk occupied and the space in front of the camera free."""
 import numpy as np
-from cleanbot_msgs.srv import ExportMap
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 
+from cleanbot_msgs.srv import ExportMap
 from cleanbot_slam.frontend import PinholeIntrinsics
 from cleanbot_slam.maps import frame_points, occupancy_at
-from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder
+from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder
 from helpers import CONFIG
 
 FR1 = PinholeIntrinsics(517.306408, 516.469215, 318.643040, 255.313989)

@@ -1,13 +1,13 @@
 """SLAM over topics on the 100 real TUM frames: bag_player (folder, and a ROS 1 bag in the TUM layout) ->
 rgbd_frontend -> graph_backend -> a saved TUM trajectory, scored with the benchmark's ATE."""
 import pytest
-from cleanbot_msgs.srv import SaveTrajectory
 from std_srvs.srv import Trigger
 
+from cleanbot_msgs.srv import SaveTrajectory
 from cleanbot_slam.evaluation import absolute_trajectory_error
 from cleanbot_slam.frontend import PinholeIntrinsics
-from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder, read_tum_trajectory
 from cleanbot_tools.testing import wait_for
+from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder, read_tum_trajectory
 from helpers import CONFIG
 
 FR1 = PinholeIntrinsics(517.306408, 516.469215, 318.643040, 255.313989)

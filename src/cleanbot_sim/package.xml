@@ -9,8 +9,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>cleanbot_msgs</exec_depend>
   <exec_depend>cleanbot_tools</exec_depend>
-  <exec_depend>cleanbot_dirt</exec_depend>
-  <exec_depend>cleanbot_slam</exec_depend>
+  <exec_depend>cleanbot_models</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

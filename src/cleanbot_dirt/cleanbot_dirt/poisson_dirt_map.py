@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cleanbot_dirt.grid import GridGeometry
+from cleanbot_models.grid import GridGeometry
 from cleanbot_tools.files import atomic_write
 
 
@@ -105,7 +105,7 @@ class PoissonDirtMap:
                      exposure_s=self.exposure_s, last_cleaned_s=self.last_cleaned_s)
 
     @classmethod
-    def load(cls, path: str | Path) -> "PoissonDirtMap":
+    def load(cls, path: str | Path) -> PoissonDirtMap:
         try:
             data = np.load(path)
             grid = GridGeometry(float(data["resolution_m"]), int(data["width"]), int(data["height"]),

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from cleanbot_dirt.grid import GridGeometry
 from cleanbot_dirt.poisson_dirt_map import PoissonDirtMap
+from cleanbot_models.grid import GridGeometry
 
 
 def _traverse(dirt_map, rng, true_rate, stamp):

@@ -25,7 +25,7 @@ class CameraIntrinsics:
     cy: float
 
     @classmethod
-    def from_vertical_fov(cls, width: int, height: int, fov_y_deg: float) -> "CameraIntrinsics":
+    def from_vertical_fov(cls, width: int, height: int, fov_y_deg: float) -> CameraIntrinsics:
         """Square pixels, principal point at the image centre; fy = (H/2) / tan(fov_y/2)."""
         if width < 1 or height < 1 or not 1.0 <= fov_y_deg < 179.0:
             raise ValueError(f"camera needs a positive size and a field of view in [1, 179) deg, got "

@@ -1,17 +1,17 @@
 """Core types -> messages for cleanbot_sim (the only module of the package that builds messages)."""
 from __future__ import annotations
 
-import math
-
-from geometry_msgs.msg import PoseStamped, Quaternion, TransformStamped
+from geometry_msgs.msg import PoseStamped, Quaternion
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import LaserScan
 
+from cleanbot_models.planar import quaternion_of_yaw
 from cleanbot_tools.stamps import s_to_stamp
 
 
 def yaw_to_quaternion(yaw: float) -> Quaternion:
-    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+    x, y, z, w = quaternion_of_yaw(yaw)
+    return Quaternion(x=x, y=y, z=z, w=w)
 
 
 def pose_stamped(pose, stamp_s: float, frame_id: str) -> PoseStamped:
@@ -38,16 +38,6 @@ def odometry(pose, velocity, stamp_s: float, odom_frame: str, base_frame: str, p
     msg.pose.covariance = covariance
     msg.twist.twist.linear.x = float(velocity[0])
     msg.twist.twist.angular.z = float(velocity[1])
-    return msg
-
-
-def transform(pose, stamp_s: float, parent: str, child: str) -> TransformStamped:
-    msg = TransformStamped()
-    msg.header.stamp = s_to_stamp(stamp_s)
-    msg.header.frame_id = parent
-    msg.child_frame_id = child
-    msg.transform.translation.x, msg.transform.translation.y = float(pose[0]), float(pose[1])
-    msg.transform.rotation = yaw_to_quaternion(pose[2])
     return msg
 
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from cleanbot_dirt.cleaning_unit import CleaningUnit, covered_fraction
-from cleanbot_dirt.grid import GridGeometry
-from cleanbot_sim.scenario import Scenario
+from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_models.grid import GridGeometry
+from cleanbot_models.scenario import Scenario
 
 
 class DirtWorld:
@@ -30,12 +30,14 @@ class DirtWorld:
         self._passed_specks = np.zeros(grid.shape, dtype=np.int64)  # specks behind the unit, in the current pass
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, p_clean: float, rng: np.random.Generator) -> "DirtWorld":
+    def from_scenario(cls, scenario: Scenario, p_clean: float, rng: np.random.Generator) -> DirtWorld:
         grid = GridGeometry.covering(*scenario.floor_min, *scenario.floor_max, scenario.dirt_cell_size_m)
         rate = np.full(grid.shape, scenario.dirt_base_rate_per_h / 3600.0)
         xs, ys = grid.cell_centres()
         for region in scenario.dirt_regions:
-            inside = (xs >= region.min_xy[0]) & (xs < region.max_xy[0]) & (ys >= region.min_xy[1]) & (ys < region.max_xy[1])
+            inside = (
+                (xs >= region.min_xy[0]) & (xs < region.max_xy[0]) & (ys >= region.min_xy[1]) & (ys < region.max_xy[1])
+            )
             rate[inside] = region.rate_per_h / 3600.0
         return cls(grid, rate, p_clean, rng)
 

@@ -7,31 +7,14 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from cleanbot_models.pr2 import Sponge
+from cleanbot_models.scenario import Scenario
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_sim.pr2 import Pr2
-from cleanbot_sim.scenario import Scenario
 from cleanbot_sim.table_surface import TableSurface
 from cleanbot_sim.textures import texture_folder
 from cleanbot_sim.world import BulletWorld
-
-
-@dataclass(frozen=True)
-class Sponge:
-    """A sponge held in the gripper: its contact face lies `reach_m` along the tool frame's x axis (out of the
-    gripper), facing that way; face_size across it."""
-    face_size: tuple[float, float] = (0.09, 0.06)
-    thickness_m: float = 0.04
-    reach_m: float = 0.05
-
-    def face_pose(self, tool_pose: np.ndarray) -> np.ndarray:
-        """The contact face: origin at its centre, z along tool x (into the wiped surface)."""
-        face = np.eye(4)
-        face[:3, 0] = tool_pose[:3, 1]
-        face[:3, 1] = tool_pose[:3, 2]
-        face[:3, 2] = tool_pose[:3, 0]
-        face[:3, 3] = tool_pose[:3, 3] + self.reach_m * tool_pose[:3, 0]
-        return face
 
 
 @dataclass(frozen=True)
@@ -76,11 +59,15 @@ class ManipulationSimulation:
     def _build_table(self) -> None:
         s, client = self.scenario.table, self.world.client
         half = (s.size_xy[0] / 2, s.size_xy[1] / 2, (s.height_m - 0.001) / 2)
-        p.createMultiBody(baseMass=0,
-                          baseCollisionShapeIndex=p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client),
-                          baseVisualShapeIndex=p.createVisualShape(p.GEOM_BOX, halfExtents=half,
-                                                                   rgbaColor=(0.55, 0.4, 0.25, 1), physicsClientId=client),
-                          basePosition=(s.center_xy[0], s.center_xy[1], half[2]), physicsClientId=client)
+        p.createMultiBody(
+            baseMass=0,
+            baseCollisionShapeIndex=p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client),
+            baseVisualShapeIndex=p.createVisualShape(
+                p.GEOM_BOX, halfExtents=half, rgbaColor=(0.55, 0.4, 0.25, 1), physicsClientId=client
+            ),
+            basePosition=(s.center_xy[0], s.center_xy[1], half[2]),
+            physicsClientId=client,
+        )
         # The top is a mesh of its own with explicit texture coordinates: u along x, v along y.
         x0, x1 = -s.size_xy[0] / 2, s.size_xy[0] / 2
         y0, y1 = -s.size_xy[1] / 2, s.size_xy[1] / 2
@@ -88,8 +75,12 @@ class ManipulationSimulation:
         uvs = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
         top = p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=[0, 1, 2, 0, 2, 3], uvs=uvs,
                                   normals=[(0, 0, 1)] * 4, physicsClientId=client)
-        self._table_top = p.createMultiBody(baseMass=0, baseVisualShapeIndex=top,
-                                            basePosition=(s.center_xy[0], s.center_xy[1], s.top_z), physicsClientId=client)
+        self._table_top = p.createMultiBody(
+            baseMass=0,
+            baseVisualShapeIndex=top,
+            basePosition=(s.center_xy[0], s.center_xy[1], s.top_z),
+            physicsClientId=client,
+        )
         self._refresh_table_texture()
 
     def _refresh_table_texture(self) -> None:

@@ -5,13 +5,15 @@ import math
 
 import numpy as np
 
-from cleanbot_dirt.grid import GridGeometry
-from cleanbot_sim.scenario import Scenario, obstacle_boxes
+from cleanbot_models.grid import GridGeometry
+from cleanbot_models.scenario import Scenario, obstacle_boxes
 
 FREE, OCCUPIED = 0, 100
 
 
-def occupancy_grid(scenario: Scenario, resolution_m: float, samples_per_axis: int = 3) -> tuple[GridGeometry, np.ndarray]:
+def occupancy_grid(
+    scenario: Scenario, resolution_m: float, samples_per_axis: int = 3
+) -> tuple[GridGeometry, np.ndarray]:
     """A cell is occupied when any of its sample points lies inside a footprint; cells are [row, col] = [y, x]."""
     grid = GridGeometry.covering(*scenario.floor_min, *scenario.floor_max, resolution_m)
     offsets = (np.arange(samples_per_axis) + 0.5) / samples_per_axis

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from cleanbot_tools.angles import wrap_angle
+from cleanbot_models.planar import wrap_angle
 
 
 @dataclass(frozen=True)

@@ -7,34 +7,15 @@ so the arm follows the accepted trajectory exactly (a real controller would add 
 from __future__ import annotations
 
 import math
-import sysconfig
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from cleanbot_models.planar import wrap_angle
+from cleanbot_models.pr2 import HEAD_CAMERA_AHEAD_M, HEAD_CAMERA_LINK, RIGHT_ARM_JOINTS, TOOL_LINK, pr2_urdf
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.quiet import quiet_output
 from cleanbot_sim.textures import texture_file
-from cleanbot_tools.angles import wrap_angle
-
-RIGHT_ARM_JOINTS = ("r_shoulder_pan_joint", "r_shoulder_lift_joint", "r_upper_arm_roll_joint", "r_elbow_flex_joint",
-                    "r_forearm_roll_joint", "r_wrist_flex_joint", "r_wrist_roll_joint")
-TOOL_LINK = "r_gripper_tool_frame"
-# The thesis's PR2 carried a Kinect on its head. Ours looks along the URDF's wide-stereo optical frame, set
-# HEAD_CAMERA_AHEAD_M in front of it: pybullet's CPU renderer can freeze for good when the camera sits inside
-# a mesh (bullet3 issue 2297), and the wide-stereo frame lies inside the head's (seen here at head tilt 0.95).
-HEAD_CAMERA_LINK = "wide_stereo_optical_frame"
-HEAD_CAMERA_AHEAD_M = 0.10
-
-
-def pr2_urdf() -> Path:
-    """pr2.urdf as shipped by the example-robot-data wheel (its meshes use package://example-robot-data/...)."""
-    share = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share"
-    path = share / "example-robot-data" / "robots" / "pr2_description" / "urdf" / "pr2.urdf"
-    if not path.is_file():
-        raise FileNotFoundError(f"the PR2 model is missing ({path}); install example-robot-data (scripts/setup.sh)")
-    return path
 
 
 class TrajectoryRejected(ValueError):
@@ -154,8 +135,15 @@ class Pr2:
                 found = q.copy()
                 break
             all_q = [p.getJointState(self.body, j, physicsClientId=self.client)[0] for j in movable]
-            linear, angular = p.calculateJacobian(self.body, self._link_index[TOOL_LINK], [0.0, 0.0, 0.0], all_q,
-                                                  [0.0] * len(movable), [0.0] * len(movable), physicsClientId=self.client)
+            linear, angular = p.calculateJacobian(
+                self.body,
+                self._link_index[TOOL_LINK],
+                [0.0, 0.0, 0.0],
+                all_q,
+                [0.0] * len(movable),
+                [0.0] * len(movable),
+                physicsClientId=self.client,
+            )
             jacobian = np.vstack([np.asarray(linear)[:, columns], np.asarray(angular)[:, columns]])
             error = np.concatenate([position_error, rotation_error])
             step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 1e-3 * np.eye(6), error)

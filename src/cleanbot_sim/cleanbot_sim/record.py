@@ -17,14 +17,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from cleanbot_models.odometry_motion_model import OdometryMotionModel
+from cleanbot_models.scenario import find_scenario
 from cleanbot_sim.camera import CameraIntrinsics
-from cleanbot_sim.odometry_noise import OdometryNoise
 from cleanbot_sim.path_following import FollowerGains, follow_command
-from cleanbot_sim.scenario import load_scenario
-from cleanbot_sim.tum_bag import TumBagWriter, Transform
+from cleanbot_sim.tum_bag import Transform, TumBagWriter
 from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
-from cleanbot_slam.tum import write_tum_trajectory
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.tum import write_tum_trajectory
 
 
 def _waypoint(text: str) -> tuple[float, float]:
@@ -57,14 +57,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def record(args: argparse.Namespace, out=sys.stderr) -> dict:
-    from ament_index_python.packages import get_package_share_directory
-
     if args.frames < 1 or args.camera_rate <= 0:
         raise UserError("--frames and --camera-rate must be positive")
-    dirs = [Path(args.scenario_dir)] if args.scenario_dir else []
-    scenario = load_scenario(args.scenario, dirs + [Path(get_package_share_directory("cleanbot_sim")) / "scenarios"])
+    scenario = find_scenario(args.scenario, [args.scenario_dir])
     intrinsics = CameraIntrinsics.from_vertical_fov(args.width, args.height, 45.6)
-    noise = OdometryNoise(*([args.odom_noise] * 4))
+    noise = OdometryMotionModel.with_alphas(*([args.odom_noise] * 4))
     # Three simulation steps per frame: frames come at an even rate, ground truth three times as often.
     sim = VacuumSimulation(scenario, VacuumConfig(rate_hz=3 * args.camera_rate, camera=intrinsics,
                                                   odometry_noise=noise), args.seed)
@@ -81,9 +78,14 @@ def record(args: argparse.Namespace, out=sys.stderr) -> dict:
             truth.append(step.camera_pose)
             bag.write_odometry(t, sim.odom_pose, sim.velocity, frames.odom, frames.base)
             if step.rgb is not None:
-                bag.write_transforms(t, [Transform(frames.odom, frames.base, planar_pose(sim.odom_pose)),
-                                         Transform(frames.base, frames.camera_link, frames.base_from_camera_link()),
-                                         Transform(frames.camera_link, frames.optical, frames.camera_link_from_optical())])
+                bag.write_transforms(
+                    t,
+                    [
+                        Transform(frames.odom, frames.base, planar_pose(sim.odom_pose)),
+                        Transform(frames.base, frames.camera_link, frames.base_from_camera_link()),
+                        Transform(frames.camera_link, frames.optical, frames.camera_link_from_optical()),
+                    ],
+                )
                 bag.write_frame(t, step.rgb, step.depth, intrinsics, frames.optical)
                 bar.update(1)
     write_tum_trajectory(output / "groundtruth.txt", stamps, truth)
@@ -143,9 +145,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"record_tum_bag: error: {exc}", file=sys.stderr)
         return 2
     counts = ", ".join(f"{topic} {n}" for topic, n in sorted(summary["counts"].items()))
-    print(f"wrote {summary['bag']} ({summary['bytes'] / 1e6:.1f} MB): {counts}; robot drove {summary['distance_m']:.2f} m "
-          f"in {summary['seconds_simulated']:.2f} s simulated ({summary['seconds_wall']:.1f} s wall); "
-          f"{summary['ground_truth_poses']} ground-truth poses in groundtruth.txt")
+    print(
+        f"wrote {summary['bag']} ({summary['bytes'] / 1e6:.1f} MB): {counts}; "
+        f"robot drove {summary['distance_m']:.2f} m in {summary['seconds_simulated']:.2f} s simulated "
+        f"({summary['seconds_wall']:.1f} s wall); "
+        f"{summary['ground_truth_poses']} ground-truth poses in groundtruth.txt"
+    )
     return 0
 
 

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import TransformStamped
+from scipy.spatial.transform import Rotation
 
 from cleanbot_tools.transforms import matrix_transform
-from scipy.spatial.transform import Rotation
 
 # camera_link (x forward, y left, z up) -> optical frame (z forward, x right, y down).
 LINK_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

@@ -6,29 +6,11 @@ camera sees in its next image because the table-top texture is drawn from the gr
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from cleanbot_models.scenario import TableSetup
+
 PAINT = 0
-
-
-@dataclass(frozen=True)
-class TableSetup:
-    center_xy: tuple[float, float] = (0.75, -0.2)
-    size_xy: tuple[float, float] = (0.8, 0.8)
-    height_m: float = 0.6
-    cell_size_m: float = 0.02
-    cloth_colors: tuple[tuple[int, int, int], ...] = ((245, 245, 240),)   # one colour, or two (left | right halves)
-    paint_color: tuple[int, int, int] = (230, 120, 30)
-    paint_spots: int = 6
-    spot_radius_m: float = 0.05
-    p_remove_paint: float = 0.93
-    seed: int = 0
-
-    @property
-    def top_z(self) -> float:
-        return self.height_m
 
 
 class TableSurface:

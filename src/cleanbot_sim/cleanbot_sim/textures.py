@@ -15,7 +15,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-KINDS = ("posters", "sparse", "noise", "stripes", "tiles", "plain")
+from cleanbot_models.scenario import TEXTURE_KINDS
+
+KINDS = TEXTURE_KINDS   # the names a scenario may use; each has a generator below
 SIZE = 256
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from rosbags.rosbag1 import Writer
 from scipy.spatial.transform import Rotation
 
-from cleanbot_slam.tum import ros1_typestore
+from cleanbot_tools.tum import ros1_typestore
 
 TOPIC_RGB = "/camera/rgb/image_color"
 TOPIC_DEPTH = "/camera/depth/image"
@@ -50,7 +50,7 @@ class TumBagWriter:
         self._seq = {}
         self.counts: dict[str, int] = {}
 
-    def __enter__(self) -> "TumBagWriter":
+    def __enter__(self) -> TumBagWriter:
         self._writer.open()
         for topic, msgtype in ((TOPIC_RGB, "sensor_msgs/msg/Image"), (TOPIC_DEPTH, "sensor_msgs/msg/Image"),
                                (TOPIC_RGB_INFO, "sensor_msgs/msg/CameraInfo"),

@@ -10,14 +10,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cleanbot_dirt.cleaning_unit import CleaningUnit
+from cleanbot_models.cleaning_unit import CleaningUnit
+from cleanbot_models.odometry_motion_model import NOISE_FREE, OdometryMotionModel, sample_odometry_step
+from cleanbot_models.scenario import Scenario
 from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_sim.diff_drive import DiffDriveLimits, integrate, limit_velocity
 from cleanbot_sim.dirt_world import DirtWorld
 from cleanbot_sim.laser import ScanGeometry
-from cleanbot_sim.odometry_noise import OdometryNoise, noisy_odometry_step
 from cleanbot_sim.robot_frames import RobotFrames
-from cleanbot_sim.scenario import Scenario
 from cleanbot_sim.world import BulletWorld
 
 
@@ -25,7 +25,7 @@ from cleanbot_sim.world import BulletWorld
 class VacuumConfig:
     rate_hz: float = 50.0
     limits: DiffDriveLimits = DiffDriveLimits()
-    odometry_noise: OdometryNoise = OdometryNoise()
+    odometry_noise: OdometryMotionModel = NOISE_FREE
     cmd_timeout_s: float = 0.5
     cleaning_unit: CleaningUnit = CleaningUnit()
     p_clean: float = 0.8
@@ -95,7 +95,7 @@ class VacuumSimulation:
         self.pose, self.velocity = candidate, velocity
         self.time_s += dt
         self.distance_m += math.hypot(candidate[0] - previous[0], candidate[1] - previous[1])
-        self.odom_pose = noisy_odometry_step(self.odom_pose, previous, candidate, self.config.odometry_noise, self.rng)
+        self.odom_pose = sample_odometry_step(self.odom_pose, previous, candidate, self.config.odometry_noise, self.rng)
         if candidate != previous:
             self.removed_since_reading += self.dirt.clean([previous, candidate], self.config.cleaning_unit, self.time_s)
         return bumped

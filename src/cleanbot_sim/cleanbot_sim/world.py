@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 
+from cleanbot_models.scenario import Scenario, SurfaceLook, obstacle_boxes
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.camera import CameraIntrinsics, metric_depth, projection_matrix, view_matrix
-from cleanbot_sim.scenario import Scenario, SurfaceLook, obstacle_boxes
 from cleanbot_sim.textures import texture_file
 
 ROBOT_RADIUS_M = 0.17   # Roomba 560: 0.34 m diameter
@@ -59,7 +59,9 @@ class BulletWorld:
         if shape.kind == "box":
             half = [v / 2 for v in shape.size]
             collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
-            visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=(*shape.rgb, 1), physicsClientId=client)
+            visual = p.createVisualShape(
+                p.GEOM_BOX, halfExtents=half, rgbaColor=(*shape.rgb, 1), physicsClientId=client
+            )
         else:
             radius, length = shape.size[0], shape.size[1]
             collision = p.createCollisionShape(p.GEOM_CYLINDER, radius=radius, height=length, physicsClientId=client)
@@ -81,7 +83,11 @@ class BulletWorld:
             for j in range(ny):
                 for k in range(nz):
                     dx, dy = (i + 0.5) * tile[0] - size[0] / 2, (j + 0.5) * tile[1] - size[1] / 2
-                    position = (center[0] + c * dx - s * dy, center[1] + s * dx + c * dy, z_bottom + (k + 0.5) * tile[2])
+                    position = (
+                        center[0] + c * dx - s * dy,
+                        center[1] + s * dx + c * dy,
+                        z_bottom + (k + 0.5) * tile[2],
+                    )
                     body = p.createMultiBody(baseMass=0, baseVisualShapeIndex=visual, basePosition=position,
                                              baseOrientation=quaternion, physicsClientId=self.client)
                     texture = self._texture(look, seed * 1000 + i * 100 + j * 10 + k)

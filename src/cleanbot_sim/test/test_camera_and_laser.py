@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
+from cleanbot_models.scenario import Box, Scenario, Wall
 from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_sim.laser import ScanGeometry
-from cleanbot_sim.scenario import Box, Scenario, Wall
 from cleanbot_sim.world import BulletWorld
 
 # One wall whose face is the plane x = 3.0, and a pillar in front of it.
@@ -30,7 +30,9 @@ def test_back_projected_depth_lies_on_the_known_surfaces(world, intrinsics):
     _, depth = world.render(intrinsics, WORLD_FROM_OPTICAL, 0.05, 10.0)
     v, u = np.nonzero(np.isfinite(depth))
     z = depth[v, u].astype(float)
-    optical = np.stack([(u - intrinsics.cx) * z / intrinsics.fx, (v - intrinsics.cy) * z / intrinsics.fy, z, np.ones_like(z)])
+    optical = np.stack(
+        [(u - intrinsics.cx) * z / intrinsics.fx, (v - intrinsics.cy) * z / intrinsics.fy, z, np.ones_like(z)]
+    )
     points = (WORLD_FROM_OPTICAL @ optical)[:3].T
     on_wall = np.abs(points[:, 0] - 3.0) < 0.01
     pillar_front = (np.abs(points[:, 0] - 1.9) < 0.01) & (np.abs(points[:, 1] - 0.5) < 0.11)

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from cleanbot_dirt.cleaning_unit import CleaningUnit
-from cleanbot_dirt.grid import GridGeometry
+from cleanbot_models.cleaning_unit import CleaningUnit
+from cleanbot_models.grid import GridGeometry
 from cleanbot_sim.dirt_world import DirtWorld
 
 GRID = GridGeometry(0.10, 30, 10)

@@ -1,13 +1,10 @@
-from pathlib import Path
 
+from cleanbot_models.scenario import find_scenario
 from cleanbot_sim.occupancy import FREE, OCCUPIED, occupancy_grid
-from cleanbot_sim.scenario import load_scenario
-
-CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 
 
 def test_apartment_grid_marks_walls_doorways_and_furniture():
-    grid, cells = occupancy_grid(load_scenario("apartment", [CONFIG]), 0.05)
+    grid, cells = occupancy_grid(find_scenario("apartment"), 0.05)
     assert (grid.width, grid.height) == (160, 120)
 
     def at(x, y):
@@ -23,7 +20,7 @@ def test_apartment_grid_marks_walls_doorways_and_furniture():
 
 
 def test_featurepoor_variant_keeps_the_geometry_and_changes_the_look():
-    rich = load_scenario("apartment", [CONFIG])
-    poor = load_scenario("apartment_featurepoor", [CONFIG])
+    rich = find_scenario("apartment")
+    poor = find_scenario("apartment_featurepoor")
     assert poor.walls == rich.walls and poor.boxes == rich.boxes
     assert poor.appearance.walls.texture == "sparse" and rich.appearance.walls.texture == "posters"

@@ -1,20 +1,17 @@
 """The PR2 stand-in and the ch. 5 table, in-process: limits, execution, IK, wiping, and what the head camera sees."""
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cleanbot_models.scenario import find_scenario
 from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.pr2 import RIGHT_ARM_JOINTS, TrajectoryRejected
-from cleanbot_sim.scenario import load_scenario
 from cleanbot_sim.table_surface import PAINT
-
-CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 
 
 @pytest.fixture(scope="module")
 def sim():
-    s = ManipulationSimulation(load_scenario("table", [CONFIG]))
+    s = ManipulationSimulation(find_scenario("table"))
     yield s
     s.close()
 
@@ -53,7 +50,9 @@ def test_joint_limit_and_speed_violations_are_rejected_with_the_reason(sim):
         sim.pr2.validate(RIGHT_ARM_JOINTS, [2.0], [bad])
     fast = start.copy()
     fast[0] += 1.0
-    with pytest.raises(TrajectoryRejected, match=r"r_shoulder_pan_joint would move at 10.000 rad/s, above its limit of 2.088"):
+    with pytest.raises(
+        TrajectoryRejected, match=r"r_shoulder_pan_joint would move at 10.000 rad/s, above its limit of 2.088"
+    ):
         sim.pr2.validate(RIGHT_ARM_JOINTS, [0.1], [fast])
     with pytest.raises(TrajectoryRejected, match="exactly the right-arm joints"):
         sim.pr2.validate(["l_elbow_flex_joint"] * 7, [1.0], [start])
@@ -110,7 +109,7 @@ def test_wiping_a_painted_cell_changes_its_class_and_the_next_image(sim):
 
 
 def test_the_objects_scenario_shows_the_chair_and_the_car_where_they_stand():
-    sim = ManipulationSimulation(load_scenario("objects", [CONFIG]))
+    sim = ManipulationSimulation(find_scenario("objects"))
     try:
         assert sim.table is None and {p.name for p in sim.scenario.objects} >= {"chair_seat", "car_body"}
         rgb, depth = sim.render()

@@ -1,22 +1,19 @@
-from pathlib import Path
 
 import pytest
 
-from cleanbot_sim.scenario import load_scenario
+from cleanbot_models.scenario import find_scenario, load_scenario
 from cleanbot_sim.world import ROBOT_RADIUS_M, BulletWorld
 from cleanbot_tools.errors import UserError
-
-CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 
 
 @pytest.fixture(scope="module")
 def apartment():
-    return load_scenario("apartment", [CONFIG])
+    return find_scenario("apartment")
 
 
 def test_unknown_scenario_lists_the_available_ones():
     with pytest.raises(UserError, match=r"unknown scenario 'moon' \(available: .*apartment"):
-        load_scenario("moon", [CONFIG])
+        find_scenario("moon")
 
 
 def test_broken_scenario_file_is_a_clear_error(tmp_path):

@@ -5,12 +5,12 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 
+from cleanbot_slam.pose_graph import Edge
 from cleanbot_tools.stamps import s_to_stamp, stamp_to_s
 from cleanbot_tools.transforms import matrix_to_pose, pose_to_matrix, transform_to_matrix
-from cleanbot_slam.pose_graph import Edge
 
 __all__ = ["stamp_to_s", "s_to_stamp", "pose_to_matrix", "matrix_to_pose", "edge_from_msg", "edge_to_msg", "path_msg",
-           "update_msg", "depth_from_msg", "transform_to_matrix"]
+           "update_msg", "depth_from_msg", "rgbd_from_msgs", "transform_to_matrix"]
 
 
 def edge_from_msg(msg) -> Edge:
@@ -74,3 +74,25 @@ def depth_from_msg(msg) -> np.ndarray:
         return depth
     raise ValueError(f"depth images must be 32FC1 (m) or 16UC1 (mm), got '{msg.encoding}'")
 
+
+def rgbd_from_msgs(rgb_msg, depth_msg) -> tuple[np.ndarray, np.ndarray]:
+    """(rgb uint8 H x W x 3, depth float32 metres with NaN where invalid) of one RGB-D pair: the one decoder of the
+    frontend and the map builder. ValueError says which image is wrong and how."""
+    from cleanbot_tools.images import msg_to_image
+    if rgb_msg.encoding not in ("rgb8", "bgr8"):
+        raise ValueError(f"colour image: encoding must be rgb8 or bgr8, got '{rgb_msg.encoding}'")
+    if depth_msg.encoding not in ("32FC1", "16UC1"):
+        raise ValueError(f"depth image: encoding must be 32FC1 (m) or 16UC1 (mm), got '{depth_msg.encoding}'")
+    try:
+        rgb = msg_to_image(rgb_msg)
+    except ValueError as exc:
+        raise ValueError(f"colour image: {exc}") from None
+    rgb = rgb[:, :, ::-1].copy() if rgb_msg.encoding == "bgr8" else rgb.copy()
+    try:
+        depth = depth_from_msg(depth_msg)
+    except ValueError as exc:
+        raise ValueError(f"depth image: {exc}") from None
+    if rgb.shape[:2] != depth.shape:
+        raise ValueError(f"colour {rgb.shape[1]}x{rgb.shape[0]} and depth {depth.shape[1]}x{depth.shape[0]} images "
+                         f"differ in size")
+    return rgb, depth

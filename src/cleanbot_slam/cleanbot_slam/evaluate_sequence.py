@@ -45,14 +45,18 @@ def build_parser() -> argparse.ArgumentParser:
     from cleanbot_slam.pose_graph import ROBUST_KERNELS
     parser = argparse.ArgumentParser(prog=PROGRAM, description=__doc__.split("\n\n")[0])
     parser.add_argument("folder", type=Path, help="TUM dataset folder (rgb.txt, depth.txt, rgb/, depth/)")
-    parser.add_argument("--ground-truth", type=Path, help="TUM trajectory to score against (default: <folder>/groundtruth.txt)")
+    parser.add_argument(
+        "--ground-truth", type=Path, help="TUM trajectory to score against (default: <folder>/groundtruth.txt)"
+    )
     parser.add_argument("--features", nargs="+", default=["orb"], metavar="TYPE", help="feature types, one run each")
     parser.add_argument("--repetitions", type=int, default=1, help="runs per feature type, seeds S, S+1, ...")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first repetition")
     parser.add_argument("--robust-kernel", default="huber", choices=ROBUST_KERNELS, help="kernel of the optimisation")
     parser.add_argument("--kernel-parameter", type=float, default=1.0, help="Huber threshold or DCS parameter")
     parser.add_argument("--max-frames", type=int, default=None, help="only the first N frames")
-    parser.add_argument("--camera", default="", help="intrinsics entry of tum_cameras.yaml (default: from the folder's name)")
+    parser.add_argument(
+        "--camera", default="", help="intrinsics entry of tum_cameras.yaml (default: from the folder's name)"
+    )
     parser.add_argument("--out", type=Path, help="output folder (default: results/<folder name>)")
     return parser
 
@@ -106,7 +110,7 @@ def evaluate(args: argparse.Namespace) -> tuple[list[RunFigures], Path]:
     from cleanbot_slam.frontend import FrontendConfig
     from cleanbot_slam.offline import run_tum_folder
     from cleanbot_slam.plots import plot_error_over_time, plot_trajectory_top_view
-    from cleanbot_slam.tum import read_tum_folder, read_tum_trajectory, write_tum_trajectory
+    from cleanbot_tools.tum import read_tum_folder, read_tum_trajectory, write_tum_trajectory
 
     ground_truth_file = check_arguments(args)
     ground_truth = read_tum_trajectory(ground_truth_file)
@@ -138,7 +142,9 @@ def evaluate(args: argparse.Namespace) -> tuple[list[RunFigures], Path]:
     return figures, out
 
 
-def write_results_json(path: Path, args: argparse.Namespace, ground_truth_file: Path, figures: list[RunFigures]) -> None:
+def write_results_json(
+    path: Path, args: argparse.Namespace, ground_truth_file: Path, figures: list[RunFigures]
+) -> None:
     from cleanbot_tools.files import atomic_write
     record = {"folder": str(args.folder.resolve()), "ground_truth": str(ground_truth_file.resolve()),
               "robust_kernel": args.robust_kernel, "kernel_parameter": args.kernel_parameter,
@@ -155,9 +161,11 @@ def results_table(figures: list[RunFigures]) -> str:
     lines = [f"{'features':>8} {'seed':>5} {'frames':>6} {'edges':>6} {'ATE RMSE (m)':>12} {'ATE mean (m)':>12} "
              f"{'ATE max (m)':>11} {'RPE (m/s)':>9} {'RPE (deg/s)':>11} {'frontend fps':>12} {'backend s':>9}"]
     for f in figures:
-        lines.append(f"{f.features:>8} {f.seed:>5} {f.frames:>6} {f.edges:>6} {f.ate_rmse_m:>12.5f} {f.ate_mean_m:>12.5f} "
-                     f"{f.ate_max_m:>11.5f} {optional(f.rpe_translation_m, 9, 5)} {optional(f.rpe_rotation_deg, 11, 3)} "
-                     f"{f.frontend_fps:>12.1f} {f.backend_s:>9.2f}")
+        lines.append(
+            f"{f.features:>8} {f.seed:>5} {f.frames:>6} {f.edges:>6} {f.ate_rmse_m:>12.5f} {f.ate_mean_m:>12.5f} "
+            f"{f.ate_max_m:>11.5f} {optional(f.rpe_translation_m, 9, 5)} {optional(f.rpe_rotation_deg, 11, 3)} "
+            f"{f.frontend_fps:>12.1f} {f.backend_s:>9.2f}"
+        )
     for kind in dict.fromkeys(f.features for f in figures):
         ates = [f.ate_rmse_m for f in figures if f.features == kind]
         if len(ates) > 1:

@@ -12,24 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cleanbot_slam.rigid import align_rigid
-
-
-def associate(first_stamps, second_stamps, max_difference: float = 0.02, offset: float = 0.0) -> np.ndarray:
-    """Index pairs (i, j) with |first[i] - (second[j] + offset)| < max_difference, closest pairs first, each
-    index used once; sorted by the first stamp (evaluate_ate.py's association)."""
-    first = np.asarray(first_stamps, float)
-    second = np.asarray(second_stamps, float) + offset
-    i, j = np.nonzero(np.abs(first[:, None] - second[None, :]) < max_difference)
-    order = np.argsort(np.abs(first[i] - second[j]), kind="stable")
-    used_first, used_second, pairs = set(), set(), []
-    for k in order:
-        a, b = int(i[k]), int(j[k])
-        if a not in used_first and b not in used_second:
-            used_first.add(a)
-            used_second.add(b)
-            pairs.append((a, b))
-    pairs.sort()
-    return np.array(pairs, dtype=int).reshape(-1, 2)
+from cleanbot_tools.tum import associate
 
 
 @dataclass(frozen=True)

@@ -8,12 +8,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cleanbot_models.odometry_motion_model import OdometryMotionModel
 from cleanbot_slam.candidates import CandidatePolicy, select_candidates
 from cleanbot_slam.features import ORB_PYRAMID_LEVELS, Features, Matcher, extract, make_detector
-from cleanbot_slam.odometry_edges import OdometryMotionModel, odometry_edge
+from cleanbot_slam.odometry_edges import odometry_edge
 from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_VISUAL, Edge
-from cleanbot_slam.rigid import (estimate_rigid_transform, information_in_local_frame, point_covariances,
-                                 squared_mahalanobis)
+from cleanbot_slam.rigid import (
+    estimate_rigid_transform,
+    information_in_local_frame,
+    point_covariances,
+    squared_mahalanobis,
+)
 
 
 @dataclass(frozen=True)
@@ -167,7 +172,10 @@ class RgbdFrontend:
             return True
         predicted = odometry_edge(edge.from_id, edge.to_id, old.base_pose, odometry.base_pose,
                                   odometry.base_from_camera, self.config.odometry)
-        if squared_mahalanobis(predicted.relative, edge.relative, predicted.information) <= self.config.odometry_gate_chi2:
+        if (
+            squared_mahalanobis(predicted.relative, edge.relative, predicted.information)
+            <= self.config.odometry_gate_chi2
+        ):
             return True
         self.gated_edges += 1
         return False
@@ -203,8 +211,10 @@ class RgbdFrontend:
         last = self.poses[max(self.keyframes)]
         relative = np.linalg.inv(last) @ pose
         angle = float(np.arccos(np.clip((np.trace(relative[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)))
-        return (self.config.keyframe_translation_m > 0 and np.linalg.norm(relative[:3, 3]) >= self.config.keyframe_translation_m) \
-            or (self.config.keyframe_rotation_rad > 0 and angle >= self.config.keyframe_rotation_rad)
+        return (
+            self.config.keyframe_translation_m > 0
+            and np.linalg.norm(relative[:3, 3]) >= self.config.keyframe_translation_m
+        ) or (self.config.keyframe_rotation_rad > 0 and angle >= self.config.keyframe_rotation_rad)
 
     def _match(self, new: FrameData, old: FrameData, seed: int) -> Edge | None:
         pairs = self._matcher.match(new.features, old.features)

@@ -88,8 +88,12 @@ def tsdf_mesh(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.02, trunca
         height, width = depth.shape
         intrinsic = o3d.camera.PinholeCameraIntrinsic(width, height, k.fx, k.fy, k.cx, k.cy)
         image = o3d.geometry.RGBDImage.create_from_color_and_depth(
-            o3d.geometry.Image(np.ascontiguousarray(rgb)), o3d.geometry.Image(np.nan_to_num(depth, nan=0.0).astype(np.float32)),
-            depth_scale=1.0, depth_trunc=max_depth_m, convert_rgb_to_intensity=False)
+            o3d.geometry.Image(np.ascontiguousarray(rgb)),
+            o3d.geometry.Image(np.nan_to_num(depth, nan=0.0).astype(np.float32)),
+            depth_scale=1.0,
+            depth_trunc=max_depth_m,
+            convert_rgb_to_intensity=False,
+        )
         volume.integrate(image, intrinsic, np.linalg.inv(pose))
     mesh = volume.extract_triangle_mesh()
     mesh.compute_vertex_normals()
@@ -128,7 +132,7 @@ def occupancy_grid(tree, resolution_m: float, min_z_m: float, max_z_m: float) ->
     grid = np.full((shape[1], shape[0]), UNKNOWN, np.int8)
     # Free first, occupied last, so an obstacle anywhere in the band wins over the free space around it.
     for occupied in (False, True):
-        for x, y, size, is_occupied in data[data[:, 3] == occupied]:
+        for x, y, size, _ in data[data[:, 3] == occupied]:
             c0, r0 = np.floor(((x - size / 2, y - size / 2) - origin) / resolution_m + 1e-9).astype(int)
             c1, r1 = np.ceil(((x + size / 2, y + size / 2) - origin) / resolution_m - 1e-9).astype(int)
             grid[r0:max(r1, r0 + 1), c0:max(c1, c0 + 1)] = OCCUPIED if occupied else FREE

@@ -44,5 +44,7 @@ class OdometryBuffer:
                 pose[:3, 3] = (1 - w) * a[:3, 3] + w * b[:3, 3]
                 pose[:3, :3] = Slerp([0.0, 1.0], Rotation.from_matrix([a[:3, :3], b[:3, :3]]))(w).as_matrix()
                 return pose
-        nearest = min((i for i in (k - 1, k) if 0 <= i < len(self._stamps)), key=lambda i: abs(self._stamps[i] - stamp_s))
+        nearest = min(
+            (i for i in (k - 1, k) if 0 <= i < len(self._stamps)), key=lambda i: abs(self._stamps[i] - stamp_s)
+        )
         return self._poses[nearest].copy() if abs(self._stamps[nearest] - stamp_s) <= max_gap_s else None

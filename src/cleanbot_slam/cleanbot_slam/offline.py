@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 from cleanbot_slam.frontend import FrontendConfig, PinholeIntrinsics, RgbdFrontend
 from cleanbot_slam.pose_graph import KIND_IDENTITY, PoseGraph
-from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder
+from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder
 
 
 @dataclass(frozen=True)
@@ -62,5 +62,12 @@ def run_tum_folder(folder: str | Path, intrinsics: PinholeIntrinsics, config: Fr
     graph, frontend_s, identity = built.graph, built.frontend_s, built.identity_edges
     optimised = graph.optimise(robust_kernel, kernel_parameter)
     vertices = sorted(optimised.poses)
-    return OfflineResult(np.array([graph.stamps[v] for v in vertices]), np.array([optimised.poses[v] for v in vertices]),
-                         frontend_s, optimised.seconds, len(vertices), len(graph.edges), identity)
+    return OfflineResult(
+        np.array([graph.stamps[v] for v in vertices]),
+        np.array([optimised.poses[v] for v in vertices]),
+        frontend_s,
+        optimised.seconds,
+        len(vertices),
+        len(graph.edges),
+        identity,
+    )

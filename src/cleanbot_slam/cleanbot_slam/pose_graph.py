@@ -141,7 +141,7 @@ class IncrementalPoseGraph:
         """Add vertices {id: (stamp, initial pose)} and edges between known or new vertices; returns seconds."""
         start = time.perf_counter()
         graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
-        for vertex, (stamp, pose) in vertices.items():
+        for vertex, (_, pose) in vertices.items():
             if vertex in self.stamps:
                 raise ValueError(f"vertex {vertex} is already in the graph")
             pose = checked_pose(vertex, pose)

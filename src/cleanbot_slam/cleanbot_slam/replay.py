@@ -5,13 +5,13 @@ a bag yields its messages as CDR bytes on their recorded topics, ROS 1 ones conv
 """
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
-from cleanbot_slam.tum import TumFormatError, load_depth, load_rgb, read_tum_folder, ros1_typestore
+from cleanbot_tools.tum import TumFormatError, load_depth, load_rgb, read_tum_folder, ros1_typestore
 
 TUM_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info", "/camera/depth/camera_info",
               "/tf", "/pose")

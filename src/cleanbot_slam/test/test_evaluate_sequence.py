@@ -98,5 +98,7 @@ def test_bad_input_is_one_clear_line_and_status_2(case, expected, tum_folder, tm
     assert done.returncode == 2, done.stdout + done.stderr
     assert "Traceback" not in done.stderr
     errors = [line for line in done.stderr.splitlines() if line.strip()]
-    assert len(errors) == 1 and errors[0].startswith("evaluate_sequence: error: ") and expected in errors[0], done.stderr
+    assert len(errors) == 1 and errors[0].startswith("evaluate_sequence: error: ") and expected in errors[0], (
+        done.stderr
+    )
     assert not (tmp_path / "out").exists()

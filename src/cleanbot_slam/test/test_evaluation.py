@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from cleanbot_slam.evaluation import absolute_trajectory_error, align_rigid, associate, relative_pose_error
-from cleanbot_slam.tum import read_tum_trajectory
+from cleanbot_slam.evaluation import absolute_trajectory_error, align_rigid, relative_pose_error
+from cleanbot_tools.tum import associate, read_tum_trajectory
 
 
 def test_ate_of_the_rgbdslam_reference_matches_the_benchmark(shared_data_dir):
@@ -43,8 +43,16 @@ def test_rpe_is_zero_for_a_rigidly_moved_copy_and_sees_a_drift():
     t = np.arange(0, 5, 0.1)
     poses = np.tile(np.eye(4), (len(t), 1, 1))
     poses[:, 0, 3] = t
-    moved = np.einsum("ij,njk->nik", np.block([[Rotation.from_euler("z", 30, degrees=True).as_matrix(), np.ones((3, 1))],
-                                                [np.zeros((1, 3)), np.ones((1, 1))]]), poses)
+    moved = np.einsum(
+        "ij,njk->nik",
+        np.block(
+            [
+                [Rotation.from_euler("z", 30, degrees=True).as_matrix(), np.ones((3, 1))],
+                [np.zeros((1, 3)), np.ones((1, 1))],
+            ]
+        ),
+        poses,
+    )
     assert relative_pose_error(t, poses, t, moved).translation_rmse_m == pytest.approx(0.0, abs=1e-9)
     drifting = poses.copy()
     drifting[:, 0, 3] *= 1.1   # 10 % too far: 0.1 m per 1 m travelled in 1 s

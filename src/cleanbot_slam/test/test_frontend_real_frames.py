@@ -6,7 +6,7 @@ from cleanbot_slam.evaluation import absolute_trajectory_error
 from cleanbot_slam.frontend import FrontendConfig, PinholeIntrinsics, RgbdFrontend
 from cleanbot_slam.offline import run_tum_folder
 from cleanbot_slam.pose_graph import KIND_VISUAL
-from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder, read_tum_trajectory
+from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder, read_tum_trajectory
 
 FR1 = PinholeIntrinsics(517.306408, 516.469215, 318.643040, 255.313989)
 
@@ -37,7 +37,9 @@ def test_bad_images_are_clear_errors(folder):
             frontend.add_frame(0.0, np.zeros((480, 640, 3), np.uint8), np.zeros((240, 320), np.float32))
         # Depth all NaN: no 3D points, so the frame is tied to its predecessor by a weak identity edge.
         frontend.add_frame(0.0, load_rgb(read_tum_folder(folder)[0].rgb_path), np.full((480, 640), np.nan, np.float32))
-        result = frontend.add_frame(0.1, load_rgb(read_tum_folder(folder)[1].rgb_path), np.full((480, 640), np.nan, np.float32))
+        result = frontend.add_frame(
+            0.1, load_rgb(read_tum_folder(folder)[1].rgb_path), np.full((480, 640), np.nan, np.float32)
+        )
         assert result.keypoints == 0 and [e.kind for e in result.edges] == [2]
     finally:
         frontend.close()

@@ -3,11 +3,18 @@ surface occupied and the space in front of the camera free."""
 import numpy as np
 import pytest
 
-from cleanbot_slam.evaluation import associate
 from cleanbot_slam.frontend import PinholeIntrinsics
-from cleanbot_slam.maps import (frame_points, occupancy_at, octomap, point_cloud, tsdf_mesh, write_mesh, write_octomap,
-                                write_point_cloud)
-from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder, read_tum_trajectory
+from cleanbot_slam.maps import (
+    frame_points,
+    occupancy_at,
+    octomap,
+    point_cloud,
+    tsdf_mesh,
+    write_mesh,
+    write_octomap,
+    write_point_cloud,
+)
+from cleanbot_tools.tum import associate, load_depth, load_rgb, read_tum_folder, read_tum_trajectory
 
 FR1 = PinholeIntrinsics(517.306408, 516.469215, 318.643040, 255.313989)
 
@@ -54,6 +61,7 @@ def test_occupancy_grid_projects_the_height_band_of_a_ray_cast_wall(tmp_path):
     """A wall 2 m ahead seen from a camera 0.3 m above the floor: the wall's cells are occupied, the cells the
     rays crossed are free, the cells behind the wall unknown; the PGM/YAML pair is the map_server format."""
     import octomap as om
+
     from cleanbot_slam.maps import FREE, OCCUPIED, UNKNOWN, occupancy_grid, write_occupancy_grid
     tree = om.OcTree(0.05)
     ys, zs = np.meshgrid(np.linspace(-0.5, 0.5, 41), np.linspace(0.1, 0.6, 21))
@@ -82,6 +90,7 @@ def test_occupancy_grid_projects_the_height_band_of_a_ray_cast_wall(tmp_path):
 def test_the_floor_is_not_an_obstacle_when_its_voxels_end_at_the_band():
     """Voxels of 5 cm on a floor at z = 0 end exactly at the band's 5 cm floor: they are floor, not obstacles."""
     import octomap as om
+
     from cleanbot_slam.maps import OCCUPIED, occupancy_grid
     tree = om.OcTree(0.05)
     xs, ys = np.meshgrid(np.linspace(0.5, 2.0, 31), np.linspace(-0.5, 0.5, 21))

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from cleanbot_models.odometry_motion_model import OdometryMotionModel, motion_covariance, planar_increment
 from cleanbot_slam.frontend import FrontendConfig, OdometrySample, PinholeIntrinsics, RgbdFrontend
-from cleanbot_slam.odometry_edges import OdometryMotionModel, motion_covariance, odometry_edge, planar_increment
+from cleanbot_slam.odometry_edges import odometry_edge
 from cleanbot_slam.pose_graph import KIND_ODOMETRY, PoseGraph
 
 
@@ -75,7 +76,9 @@ def test_keyframes_only_when_moved_far_enough():
     config = FrontendConfig(use_visual=False, keyframe_translation_m=0.25)
     frontend = RgbdFrontend(PinholeIntrinsics(525.0, 525.0, 319.5, 239.5), config)
     rgb, depth = np.zeros((48, 64, 3), np.uint8), np.full((48, 64), np.nan, np.float32)
-    flags = [frontend.add_frame(float(i), rgb, depth, OdometrySample(planar(0.1 * i, 0, 0), BASE_FROM_CAMERA)).is_keyframe
-             for i in range(8)]
+    flags = [
+        frontend.add_frame(float(i), rgb, depth, OdometrySample(planar(0.1 * i, 0, 0), BASE_FROM_CAMERA)).is_keyframe
+        for i in range(8)
+    ]
     frontend.close()
     assert flags == [True, False, False, True, False, False, True, False]

@@ -4,10 +4,9 @@ match of a repetitive pattern) is dropped, and the odometry edge carries the fra
 import numpy as np
 import pytest
 
-from cleanbot_slam.evaluation import associate
 from cleanbot_slam.frontend import FrontendConfig, OdometrySample, PinholeIntrinsics, RgbdFrontend
 from cleanbot_slam.pose_graph import KIND_ODOMETRY, KIND_VISUAL
-from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder, read_tum_trajectory
+from cleanbot_tools.tum import associate, load_depth, load_rgb, read_tum_folder, read_tum_trajectory
 
 FR1 = PinholeIntrinsics(517.306408, 516.469215, 318.643040, 255.313989)
 

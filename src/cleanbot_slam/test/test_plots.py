@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from cleanbot_slam.evaluation import absolute_trajectory_error, associate
+from cleanbot_slam.evaluation import absolute_trajectory_error
 from cleanbot_slam.plots import plot_error_over_time, plot_trajectory_top_view
-from cleanbot_slam.tum import read_tum_trajectory
+from cleanbot_tools.tum import associate, read_tum_trajectory
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

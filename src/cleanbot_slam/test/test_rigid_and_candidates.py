@@ -85,8 +85,11 @@ def test_matcher_finds_the_same_true_pairs_again_from_its_kept_index():
     rng = np.random.default_rng(4)
     train = rng.integers(0, 256, (300, 32), dtype=np.uint8)
     query = train.copy()
-    query[:, 0] ^= 1   # one flipped bit: every query's nearest is its own row
-    new, old = Features(np.zeros((300, 2), np.float32), query, True), Features(np.zeros((300, 2), np.float32), train, True)
+    query[:, 0] ^= 1  # one flipped bit: every query's nearest is its own row
+    new, old = (
+        Features(np.zeros((300, 2), np.float32), query, True),
+        Features(np.zeros((300, 2), np.float32), train, True),
+    )
     matcher = Matcher(True, 0.8)
     first, second = matcher.match(new, old), matcher.match(new, old)
     assert np.array_equal(first, second)

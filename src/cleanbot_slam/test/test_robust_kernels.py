@@ -10,7 +10,7 @@ from cleanbot_slam.evaluation import absolute_trajectory_error
 from cleanbot_slam.frontend import FrontendConfig, PinholeIntrinsics
 from cleanbot_slam.offline import build_pose_graph
 from cleanbot_slam.pose_graph import KIND_VISUAL, Edge
-from cleanbot_slam.tum import read_tum_trajectory
+from cleanbot_tools.tum import read_tum_trajectory
 
 FR1 = PinholeIntrinsics(517.306408, 516.469215, 318.643040, 255.313989)
 

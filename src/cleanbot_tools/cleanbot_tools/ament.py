@@ -62,4 +62,6 @@ def _package_prefix(package: str) -> str:
         cleanbot = [name for name in known if name.startswith("cleanbot")]
         hint = f" (cleanbot packages: {', '.join(cleanbot)})" if cleanbot else ""
         prefix_path = os.environ.get("AMENT_PREFIX_PATH", "")
-        raise UserError(f"package '{package}' not found in the ament index (AMENT_PREFIX_PATH={prefix_path}){hint}") from None
+        raise UserError(
+            f"package '{package}' not found in the ament index (AMENT_PREFIX_PATH={prefix_path}){hint}"
+        ) from None

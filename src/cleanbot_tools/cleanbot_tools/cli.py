@@ -66,12 +66,16 @@ def build_parser() -> argparse.ArgumentParser:
     run = verbs.add_parser("run", help="run one node from the ament index, as `ros2 run` does")
     run.add_argument("package")
     run.add_argument("executable")
-    run.add_argument("arguments", nargs=argparse.REMAINDER, help="passed to the node (e.g. --ros-args --params-file f.yaml)")
+    run.add_argument(
+        "arguments", nargs=argparse.REMAINDER, help="passed to the node (e.g. --ros-args --params-file f.yaml)"
+    )
     run.set_defaults(func=_run)
 
     launch = verbs.add_parser("launch", help="bring up a node graph described in config/graphs")
     launch.add_argument("graph", help="a graph YAML file, or the name of one in config/graphs/")
-    launch.add_argument("--timeout", type=float, default=None, help="stop every node after this many seconds (status 1)")
+    launch.add_argument(
+        "--timeout", type=float, default=None, help="stop every node after this many seconds (status 1)"
+    )
     launch.add_argument("--stop-timeout", type=float, default=5.0, help="seconds each node gets to stop on SIGINT")
     launch.set_defaults(func=_launch)
 

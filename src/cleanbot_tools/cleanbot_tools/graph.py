@@ -54,7 +54,10 @@ class NodeSpec:
         for path in self.parameter_files:
             cmd += ["--params-file", str(path)]
         for key, value in self.parameter_values.items():
-            cmd += ["-p", f"{key}:={yaml.safe_dump(value, default_flow_style=True).strip().removesuffix('...').strip()}"]
+            cmd += [
+                "-p",
+                f"{key}:={yaml.safe_dump(value, default_flow_style=True).strip().removesuffix('...').strip()}",
+            ]
         for source, target in self.remappings.items():
             cmd += ["-r", f"{source}:={target}"]
         return cmd

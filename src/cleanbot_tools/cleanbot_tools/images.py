@@ -14,7 +14,9 @@ def image_to_msg(array: np.ndarray, encoding: str, stamp, frame_id: str) -> Imag
     dtype, channels = _ENCODINGS[encoding]
     array = np.ascontiguousarray(array, dtype=dtype)
     if array.ndim != (3 if channels > 1 else 2) or (channels > 1 and array.shape[2] != channels):
-        raise ValueError(f"a {encoding} image needs shape (H, W{', %d' % channels if channels > 1 else ''}), got {array.shape}")
+        raise ValueError(
+            f"a {encoding} image needs shape (H, W{f', {channels}' if channels > 1 else ''}), got {array.shape}"
+        )
     msg = Image(height=array.shape[0], width=array.shape[1], encoding=encoding, is_bigendian=0)
     msg.step = array.shape[1] * channels * array.itemsize
     msg.data = array.tobytes()
@@ -40,7 +42,9 @@ def msg_to_image(msg: Image) -> np.ndarray:
     return array.reshape(msg.height, msg.width, channels) if channels > 1 else array.reshape(msg.height, msg.width)
 
 
-def camera_info_msg(width: int, height: int, fx: float, fy: float, cx: float, cy: float, stamp, frame_id: str) -> CameraInfo:
+def camera_info_msg(
+    width: int, height: int, fx: float, fy: float, cx: float, cy: float, stamp, frame_id: str
+) -> CameraInfo:
     """Pinhole camera without distortion (the simulator's cameras render exactly this model)."""
     msg = CameraInfo(width=width, height=height, distortion_model="plumb_bob")
     msg.d = [0.0] * 5

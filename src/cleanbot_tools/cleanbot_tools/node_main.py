@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 import signal
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
@@ -32,7 +32,9 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threa
         return 2
     stop = []
     # The handler only takes note: raising from it could interrupt a callback half-way.
-    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        sig: signal.signal(sig, lambda signum, _frame: stop.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)
+    }
     node = None
     try:
         try:

@@ -18,7 +18,9 @@ def declare(node: Node, name: str, default, description: str, value_range: tuple
         if isinstance(default, int):
             descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
         else:
-            descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)
+            ]
     try:
         value = node.declare_parameter(name, default, descriptor).value
     except Exception as exc:  # rclpy raises InvalidParameterValueException for out-of-range overrides

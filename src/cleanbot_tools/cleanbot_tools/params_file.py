@@ -27,7 +27,9 @@ def _has_ros_parameters(section: dict, path: Path, depth: int) -> bool:
     for key, value in section.items():
         if key == "ros__parameters":
             if not isinstance(value, dict):
-                raise UserError(f"parameters file '{path}': 'ros__parameters' must be a mapping, got {type(value).__name__}")
+                raise UserError(
+                    f"parameters file '{path}': 'ros__parameters' must be a mapping, got {type(value).__name__}"
+                )
             found = True
         elif isinstance(value, dict) and depth < 8:
             found = _has_ros_parameters(value, path, depth + 1) or found

@@ -19,8 +19,8 @@ import subprocess
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pytest
 
@@ -33,7 +33,9 @@ def wait_for(predicate: Callable[[], bool], timeout_s: float, what: str, on_time
     while not predicate():
         if time.monotonic() > deadline:
             extra = on_timeout() if on_timeout else ""
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}" + (f"\n{extra}" if extra else ""))
+            raise AssertionError(
+                f"timed out after {timeout_s:g} s waiting for {what}" + (f"\n{extra}" if extra else "")
+            )
         time.sleep(0.02)
 
 
@@ -129,7 +131,9 @@ class NodeProcess:
     def wait_for_output(self, text: str, timeout_s: float) -> None:
         wait_for(lambda: text in self.output() or not self.is_running(), timeout_s,
                  f"'{text}' in the output of {self.name}", self.output)
-        assert text in self.output(), f"{self.name} exited ({self.process.returncode}) before printing '{text}':\n{self.output()}"
+        assert text in self.output(), (
+            f"{self.name} exited ({self.process.returncode}) before printing '{text}':\n{self.output()}"
+        )
 
     def stop(self, timeout_s: float = 5.0) -> int:
         self.stopped = True

@@ -31,7 +31,12 @@ def matrix_to_pose(matrix: np.ndarray) -> Pose:
     pose = Pose()
     pose.position.x, pose.position.y, pose.position.z = (float(v) for v in matrix[:3, 3])
     x, y, z, w = Rotation.from_matrix(matrix[:3, :3]).as_quat()
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = float(x), float(y), float(z), float(w)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
+        float(x),
+        float(y),
+        float(z),
+        float(w),
+    )
     return pose
 
 
@@ -46,6 +51,14 @@ def transform_to_matrix(transform) -> np.ndarray:
     return matrix
 
 
+def planar_matrix(x: float, y: float, yaw: float) -> np.ndarray:
+    """The 4x4 transform of a planar pose (x, y, yaw) on the floor plane."""
+    matrix = np.eye(4)
+    matrix[:2, :2] = [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]
+    matrix[0, 3], matrix[1, 3] = x, y
+    return matrix
+
+
 def matrix_transform(matrix: np.ndarray, stamp, parent: str, child: str) -> TransformStamped:
     """A 4x4 homogeneous transform as TransformStamped (parent -> child)."""
     if not math.isclose(float(np.linalg.det(matrix[:3, :3])), 1.0, abs_tol=1e-9):
@@ -57,3 +70,8 @@ def matrix_transform(matrix: np.ndarray, stamp, parent: str, child: str) -> Tran
         pose.position.x, pose.position.y, pose.position.z)
     msg.transform.rotation = pose.orientation
     return msg
+
+
+def planar_transform(pose, stamp, parent: str, child: str) -> TransformStamped:
+    """A planar pose (x, y, yaw) as TransformStamped (parent -> child): the floor robot's odom -> base_link."""
+    return matrix_transform(planar_matrix(float(pose[0]), float(pose[1]), float(pose[2])), stamp, parent, child)

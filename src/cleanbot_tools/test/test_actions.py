@@ -23,7 +23,9 @@ class _AnswersBeforeFiling:
 
     def send_goal_request(self, request):
         response = ExecuteTrajectory.Impl.SendGoalService.Response(accepted=True)
-        self.answered = threading.Thread(target=_run, args=(self.client.execute({"goal": (SEQUENCE_NUMBER, response)}),))
+        self.answered = threading.Thread(
+            target=_run, args=(self.client.execute({"goal": (SEQUENCE_NUMBER, response)}),)
+        )
         self.answered.start()
         self.answered.join(timeout=0.5)
         return SEQUENCE_NUMBER

@@ -46,7 +46,9 @@ def test_required_node_failure_stops_the_others_and_returns_failure(tmp_path):
 def test_optional_node_exit_keeps_the_graph_running_until_the_required_one_finishes(tmp_path):
     optional = _script(tmp_path, "optional", "exit 1")
     worker = _script(tmp_path, "worker", "sleep 1; echo done")
-    graph = GraphSpec(tmp_path, "", (NodeSpec("optional", "p", optional, required=False), NodeSpec("worker", "p", worker)))
+    graph = GraphSpec(
+        tmp_path, "", (NodeSpec("optional", "p", optional, required=False), NodeSpec("worker", "p", worker))
+    )
     out = io.StringIO()
     assert GraphLauncher(graph, out=out).run(timeout_s=30) == EXIT_DONE
     assert "node 'optional' exited with status 1 (not required" in out.getvalue()

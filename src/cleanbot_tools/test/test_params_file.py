@@ -30,5 +30,16 @@ def test_missing_file_is_reported(tmp_path):
 
 
 def test_params_files_are_found_only_inside_ros_args():
-    argv = ["--params-file", "not-this", "--ros-args", "-r", "a:=b", "--params-file", "f1.yaml", "--", "--params-file", "x"]
+    argv = [
+        "--params-file",
+        "not-this",
+        "--ros-args",
+        "-r",
+        "a:=b",
+        "--params-file",
+        "f1.yaml",
+        "--",
+        "--params-file",
+        "x",
+    ]
     assert params_files_in_ros_args(argv) == ["f1.yaml"]

@@ -21,7 +21,9 @@ def _packed_cloud(points, *, big_endian=False, dtype="f4", point_step=32, offset
             buffer[start:start + int(dtype[1])] = np.array(p[axis], order + dtype).tobytes()
     datatype = PointField.FLOAT32 if dtype == "f4" else PointField.FLOAT64
     msg = PointCloud2(height=height, width=width, point_step=point_step, row_step=row_step, is_bigendian=big_endian)
-    msg.fields = [PointField(name=name, offset=offset, datatype=datatype, count=1) for name, offset in zip("xyz", offsets)]
+    msg.fields = [
+        PointField(name=name, offset=offset, datatype=datatype, count=1) for name, offset in zip("xyz", offsets)
+    ]
     msg.fields.insert(1, PointField(name="intensity", offset=0, datatype=PointField.UINT8, count=1))
     msg.data = bytes(buffer)
     return msg

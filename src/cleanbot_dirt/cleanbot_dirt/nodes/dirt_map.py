@@ -12,21 +12,22 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from cleanbot_msgs.msg import DirtMap, DirtSensorReading
-from cleanbot_msgs.srv import ExportMap
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from cleanbot_dirt.cleaning_unit import CleaningUnit, covered_fraction
-from cleanbot_dirt.convert import dirt_map_to_msg, pose_to_xy_yaw
-from cleanbot_tools.stamps import stamp_to_s
-from cleanbot_dirt.grid import GridGeometry
+from cleanbot_dirt.convert import dirt_map_to_msg
 from cleanbot_dirt.poisson_dirt_map import PoissonDirtMap
+from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_models.grid import GridGeometry
+from cleanbot_models.planar import pose_to_xy_yaw
+from cleanbot_msgs.msg import DirtMap, DirtSensorReading
+from cleanbot_msgs.srv import ExportMap
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
+from cleanbot_tools.qos import LATCHED
+from cleanbot_tools.stamps import stamp_to_s
 
 
 class DirtMapNode(Node):
@@ -63,8 +64,7 @@ class DirtMapNode(Node):
         self._readings = 0
         self._traversals = 0
         self._total_count = 0
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-        self._publisher = self.create_publisher(DirtMap, "dirt_map", latched)
+        self._publisher = self.create_publisher(DirtMap, "dirt_map", LATCHED)
         self.create_subscription(PoseStamped, "pose", self._on_pose, 50)
         self.create_subscription(DirtSensorReading, "dirt_sensor", self._on_reading, 50)
         self.create_service(ExportMap, "~/export", self._on_export)
@@ -133,7 +133,10 @@ class DirtMapNode(Node):
             response.success, response.message = False, "no path given and no map_file parameter set"
             return response
         self._map.save(path)
-        response.success, response.message = True, f"saved dirt map with {self._map.observed_cells()} learned cells to {path}"
+        response.success, response.message = (
+            True,
+            f"saved dirt map with {self._map.observed_cells()} learned cells to {path}",
+        )
         return response
 
     def summary(self) -> str:

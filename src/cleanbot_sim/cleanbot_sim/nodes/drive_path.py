@@ -11,7 +11,7 @@ from geometry_msgs.msg import PoseStamped, Twist
 from rclpy.node import Node
 from rclpy.task import Future
 
-from cleanbot_dirt.convert import pose_to_xy_yaw
+from cleanbot_models.planar import pose_to_xy_yaw
 from cleanbot_sim.path_following import FollowerGains, follow_command
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.node_main import run_node
@@ -26,12 +26,13 @@ class DrivePathNode(Node):
         if len(flat) < 2 or len(flat) % 2 or not all(math.isfinite(v) for v in flat):
             raise UserError(f"parameter 'waypoints' needs an even number of finite values, got {list(flat)}")
         self._waypoints = [(float(flat[i]), float(flat[i + 1])) for i in range(0, len(flat), 2)]
-        self._gains = FollowerGains(p("linear_speed_m_s", 0.3, "cruise speed", (0.01, 2.0)),
-                                    p("angular_gain", 2.5, "turn rate per radian of heading error", (0.1, 20.0)),
-                                    p("max_angular_rad_s", 1.5, "turn rate limit", (0.1, 10.0)),
-                                    p("turn_in_place_rad", 0.5, "heading error above which the robot turns in place",
-                                      (0.05, math.pi)),
-                                    p("tolerance_m", 0.05, "distance at which a waypoint counts as reached", (0.005, 1.0)))
+        self._gains = FollowerGains(
+            p("linear_speed_m_s", 0.3, "cruise speed", (0.01, 2.0)),
+            p("angular_gain", 2.5, "turn rate per radian of heading error", (0.1, 20.0)),
+            p("max_angular_rad_s", 1.5, "turn rate limit", (0.1, 10.0)),
+            p("turn_in_place_rad", 0.5, "heading error above which the robot turns in place", (0.05, math.pi)),
+            p("tolerance_m", 0.05, "distance at which a waypoint counts as reached", (0.005, 1.0)),
+        )
         self._timeout_s = p("timeout_s", 300.0, "give up after this much (simulated) time", (1.0, 1e6))
         rate = p("control_rate_hz", 20.0, "control loop rate", (1.0, 500.0))
         self._cmd = self.create_publisher(Twist, "cmd_vel", 10)
@@ -62,7 +63,9 @@ class DrivePathNode(Node):
             self.get_logger().info(f"driving through {len(self._waypoints)} waypoints from "
                                    f"({self._pose[0]:.2f}, {self._pose[1]:.2f})")
         if now_s - self._start_s > self._timeout_s:
-            self._finish(1, f"timed out after {self._timeout_s:g} s at waypoint {self._next + 1} of {len(self._waypoints)}")
+            self._finish(
+                1, f"timed out after {self._timeout_s:g} s at waypoint {self._next + 1} of {len(self._waypoints)}"
+            )
             return
         v, w, reached = follow_command(self._pose, self._waypoints[self._next], self._gains)
         if reached:
@@ -80,8 +83,10 @@ class DrivePathNode(Node):
         elapsed = self.get_clock().now().nanoseconds * 1e-9 - (self._start_s or 0.0)
         goal = self._waypoints[min(self._next, len(self._waypoints) - 1)]
         error = math.hypot(self._pose[0] - goal[0], self._pose[1] - goal[1])
-        self.get_logger().info(f"{why}: drove {self._distance_m:.2f} m in {elapsed:.1f} s (simulated), "
-                               f"{self._next} of {len(self._waypoints)} waypoints, final position error {error * 100:.1f} cm")
+        self.get_logger().info(
+            f"{why}: drove {self._distance_m:.2f} m in {elapsed:.1f} s (simulated), "
+            f"{self._next} of {len(self._waypoints)} waypoints, final position error {error * 100:.1f} cm"
+        )
         self.exit_code = code
         self.finished.set_result(code)
 

@@ -13,32 +13,25 @@ from __future__ import annotations
 import math
 import threading
 import time
-from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from cleanbot_dirt.cleaning_unit import CleaningUnit
+from cleanbot_models.cleaning_unit import CleaningUnit
+from cleanbot_models.odometry_motion_model import OdometryMotionModel
+from cleanbot_models.scenario import find_scenario
 from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_sim.diff_drive import DiffDriveLimits
 from cleanbot_sim.laser import ScanGeometry
 from cleanbot_sim.manipulation import ManipulationConfig, ManipulationSimulation
-from cleanbot_sim.odometry_noise import OdometryNoise
 from cleanbot_sim.robot_frames import RobotFrames
-from cleanbot_sim.scenario import load_scenario
 from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.stamps import s_to_stamp
-
-
-def scenario_search_dirs(extra: str) -> list[Path]:
-    dirs = [Path(extra)] if extra else []
-    return dirs + [Path(get_package_share_directory("cleanbot_sim")) / "scenarios"]
 
 
 def _period(rate_hz: float) -> float | None:
@@ -51,8 +44,10 @@ class SimNode(Node):
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         name = p("scenario", "apartment", "scenario name (config/scenarios/<name>.yaml) or path of a scenario file")
         scenario_dir = p("scenario_dir", "", "extra folder searched for scenarios before the installed ones")
-        scenario = load_scenario(name, scenario_search_dirs(scenario_dir))
-        self._rtf = p("real_time_factor", 1.0, "simulated seconds per wall second (0: as fast as possible)", (0.0, 1000.0))
+        scenario = find_scenario(name, [scenario_dir])
+        self._rtf = p(
+            "real_time_factor", 1.0, "simulated seconds per wall second (0: as fast as possible)", (0.0, 1000.0)
+        )
         seed = p("seed", 0, "seed of every random draw of the simulator", (0, 2**31 - 1))
         rate_hz = p("rate_hz", 50.0, "simulation steps per simulated second", (1.0, 2000.0))
         camera_period = _period(p("camera_rate_hz", 0.0, "RGB-D frames per simulated second (0: off)", (0.0, 100.0)))
@@ -65,8 +60,12 @@ class SimNode(Node):
         vacuum, vacuum_periods = self._declare_vacuum(rate_hz, intrinsics if camera_period else None, near, far)
         joint_states_period = _period(p("joint_states_rate_hz", 50.0, "PR2: /joint_states per simulated second",
                                         (0.0, 1000.0)))
-        contact = p("sponge_contact_tolerance_m", 0.01, "PR2: the sponge wipes when its face is this close to the table",
-                    (0.0, 0.1))
+        contact = p(
+            "sponge_contact_tolerance_m",
+            0.01,
+            "PR2: the sponge wipes when its face is this close to the table",
+            (0.0, 0.1),
+        )
 
         self.lock = threading.Lock()   # the simulation step and the arm action run on different threads
         self._published: dict[str, int] = {}
@@ -100,29 +99,41 @@ class SimNode(Node):
         self._map_resolution = p("map_resolution_m", 0.05, "cell size of the published /map", (0.01, 1.0))
         config = VacuumConfig(
             rate_hz=rate_hz,
-            limits=DiffDriveLimits(p("max_linear_m_s", 0.5, "top speed", (0.0, 5.0)),
-                                   p("max_angular_rad_s", 4.2, "top turn rate", (0.0, 20.0)),
-                                   p("max_linear_accel_m_s2", 1.0, "acceleration limit", (0.01, 50.0)),
-                                   p("max_angular_accel_rad_s2", 8.0, "angular acceleration limit", (0.01, 100.0))),
-            odometry_noise=OdometryNoise(*(p(f"odom_alpha{i}", 0.0, f"odometry motion-model noise alpha{i}",
-                                             (0.0, 10.0)) for i in range(1, 5))),
+            limits=DiffDriveLimits(
+                p("max_linear_m_s", 0.5, "top speed", (0.0, 5.0)),
+                p("max_angular_rad_s", 4.2, "top turn rate", (0.0, 20.0)),
+                p("max_linear_accel_m_s2", 1.0, "acceleration limit", (0.01, 50.0)),
+                p("max_angular_accel_rad_s2", 8.0, "angular acceleration limit", (0.01, 100.0)),
+            ),
+            odometry_noise=OdometryMotionModel.with_alphas(
+                *(p(f"odom_alpha{i}", 0.0, f"odometry motion-model noise alpha{i}", (0.0, 10.0)) for i in range(1, 5))
+            ),
             cmd_timeout_s=p("cmd_vel_timeout_s", 0.5, "stop when no /cmd_vel arrived for this long", (0.01, 60.0)),
-            cleaning_unit=CleaningUnit(p("cleaning_width_m", 0.30, "width of the cleaning unit", (0.01, 2.0)),
-                                       p("cleaning_depth_m", 0.05, "depth of the cleaning unit", (0.001, 2.0)),
-                                       p("cleaning_offset_m", 0.0, "unit centre ahead of the robot centre", (-1.0, 1.0))),
+            cleaning_unit=CleaningUnit(
+                p("cleaning_width_m", 0.30, "width of the cleaning unit", (0.01, 2.0)),
+                p("cleaning_depth_m", 0.05, "depth of the cleaning unit", (0.001, 2.0)),
+                p("cleaning_offset_m", 0.0, "unit centre ahead of the robot centre", (-1.0, 1.0)),
+            ),
             p_clean=p("p_clean", 0.8, "probability that the unit removes a speck it passes (Eq. 7.4)", (0.0, 1.0)),
-            frames=RobotFrames(odom=p("odom_frame", "odom", "odometry frame"),
-                               base=p("base_frame", "base_link", "robot frame"),
-                               camera_x_m=p("camera_x_m", 0.12, "camera ahead of the robot centre", (-1.0, 1.0)),
-                               camera_z_m=p("camera_z_m", 0.30, "camera height above the floor", (0.0, 3.0)),
-                               camera_pitch_rad=p("camera_pitch_rad", 0.0, "camera tilt, positive looks down", (-1.5, 1.5)),
-                               laser_z_m=p("laser_z_m", 0.15, "height of the laser's scan plane", (0.0, 3.0))),
-            scan=ScanGeometry(p("scan_beams", 360, "beams per scan", (1, 10000)),
-                              math.radians(p("scan_fov_deg", 360.0, "field of view of the scan", (1.0, 360.0))),
-                              p("scan_min_range_m", 0.2, "rays start this far out (outside the robot)", (0.0, 10.0)),
-                              p("scan_max_range_m", 6.0, "maximum range", (0.1, 100.0)),
-                              p("scan_noise_m", 0.01, "standard deviation of the range noise", (0.0, 1.0))),
-            camera=camera, camera_near_m=near, camera_far_m=far)
+            frames=RobotFrames(
+                odom=p("odom_frame", "odom", "odometry frame"),
+                base=p("base_frame", "base_link", "robot frame"),
+                camera_x_m=p("camera_x_m", 0.12, "camera ahead of the robot centre", (-1.0, 1.0)),
+                camera_z_m=p("camera_z_m", 0.30, "camera height above the floor", (0.0, 3.0)),
+                camera_pitch_rad=p("camera_pitch_rad", 0.0, "camera tilt, positive looks down", (-1.5, 1.5)),
+                laser_z_m=p("laser_z_m", 0.15, "height of the laser's scan plane", (0.0, 3.0)),
+            ),
+            scan=ScanGeometry(
+                p("scan_beams", 360, "beams per scan", (1, 10000)),
+                math.radians(p("scan_fov_deg", 360.0, "field of view of the scan", (1.0, 360.0))),
+                p("scan_min_range_m", 0.2, "rays start this far out (outside the robot)", (0.0, 10.0)),
+                p("scan_max_range_m", 6.0, "maximum range", (0.1, 100.0)),
+                p("scan_noise_m", 0.01, "standard deviation of the range noise", (0.0, 1.0)),
+            ),
+            camera=camera,
+            camera_near_m=near,
+            camera_far_m=far,
+        )
         return config, periods
 
     def send(self, publisher, message) -> None:

@@ -1,8 +1,6 @@
 """The sim node's topics and services for the vacuum robot (Roomba 560 stand-in)."""
 from __future__ import annotations
 
-from cleanbot_msgs.msg import DirtSensorReading
-from cleanbot_msgs.srv import GetDirtMap, SetSeed, SpreadDirt
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.qos import qos_profile_sensor_data
@@ -11,12 +9,16 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
-from cleanbot_dirt.convert import dirt_grid_msg
+from cleanbot_msgs.msg import DirtSensorReading
+from cleanbot_msgs.srv import GetDirtMap, SetSeed, SpreadDirt
 from cleanbot_sim import convert
-from cleanbot_sim.nodes.sim_common import LATCHED, CameraPublisher, Periodic
+from cleanbot_sim.nodes.sim_common import CameraPublisher, Periodic
 from cleanbot_sim.occupancy import occupancy_grid
 from cleanbot_sim.vacuum import VacuumSimulation
+from cleanbot_tools.grid_messages import dirt_grid_msg, occupancy_grid_msg
+from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import s_to_stamp
+from cleanbot_tools.transforms import planar_transform
 
 
 class VacuumInterface:
@@ -31,7 +33,9 @@ class VacuumInterface:
         # Every count matters to whoever learns from it: a deep history, so a slow reader loses none.
         self._dirt_pub = node.create_publisher(DirtSensorReading, "dirt_sensor", 1000)
         self._scan_pub = node.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
-        self._camera = CameraPublisher(node, sim.config.camera, sim.config.frames.optical) if sim.config.camera else None
+        self._camera = (
+            CameraPublisher(node, sim.config.camera, sim.config.frames.optical) if sim.config.camera else None
+        )
         node.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, 10)
         node.create_service(Trigger, "~/reset", self._on_reset)
         node.create_service(SetSeed, "~/set_seed", self._on_set_seed)
@@ -55,14 +59,7 @@ class VacuumInterface:
 
     def _occupancy_msg(self, resolution_m: float) -> OccupancyGrid:
         grid, cells = occupancy_grid(self.sim.scenario, resolution_m)
-        msg = OccupancyGrid()
-        msg.header.frame_id = "map"
-        msg.info.resolution = float(resolution_m)
-        msg.info.width, msg.info.height = grid.width, grid.height
-        msg.info.origin.position.x, msg.info.origin.position.y = grid.origin_x_m, grid.origin_y_m
-        msg.info.origin.orientation.w = 1.0
-        msg.data = cells.ravel().tolist()
-        return msg
+        return occupancy_grid_msg(cells, resolution_m, (grid.origin_x_m, grid.origin_y_m), "map")
 
     # --- inputs --------------------------------------------------------------------------------
     def _on_cmd_vel(self, msg: Twist) -> None:
@@ -117,8 +114,14 @@ class VacuumInterface:
         bumped = sim.step()
         t = sim.time_s
         stamp = s_to_stamp(t)
-        send(self._odom_pub, convert.odometry(sim.odom_pose, sim.velocity, t, frames.odom, frames.base, self._odom_variance))
-        send(self._tf_pub, TFMessage(transforms=[convert.transform(sim.odom_pose, t, frames.odom, frames.base)]))
+        send(
+            self._odom_pub,
+            convert.odometry(sim.odom_pose, sim.velocity, t, frames.odom, frames.base, self._odom_variance),
+        )
+        send(
+            self._tf_pub,
+            TFMessage(transforms=[planar_transform(sim.odom_pose, s_to_stamp(t), frames.odom, frames.base)]),
+        )
         send(self._truth_pub, convert.pose_stamped(sim.pose, t, "map"))
         send(self._bumper_pub, Bool(data=bumped))
         if self._periodic.due("dirt", t):

@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
-from cleanbot_msgs.msg import PoseGraphUpdate
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
@@ -17,6 +16,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
+from cleanbot_msgs.msg import PoseGraphUpdate
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.replay import ReplayError, bag_messages, bag_topic_types, camera_for_folder, folder_frames
 from cleanbot_tools.errors import UserError
@@ -46,7 +46,9 @@ class BagPlayerNode(Node):
             raise UserError(f"source '{source}' does not exist")
         self._rate = p("rate", 1.0, "real-time factor (ignored in lock-step)", (0.01, 1000.0))
         self._lock_step = p("lock_step", False, "publish the next colour frame only after the previous one's update")
-        self._lock_timeout_s = p("lock_step_timeout_s", 30.0, "give up waiting for an update after this long", (0.1, 3600.0))
+        self._lock_timeout_s = p(
+            "lock_step_timeout_s", 30.0, "give up waiting for an update after this long", (0.1, 3600.0)
+        )
         self._max_frames = p("max_frames", 0, "stop after this many colour frames (0: all)", (0, 10**9))
         self._wait_for = p("wait_for_subscribers", 1, "colour-image subscribers to wait for before starting", (0, 100))
         camera = p("camera", "", "folders: freiburg1/2/3 intrinsics ('' = from the folder's name)")
@@ -94,7 +96,9 @@ class BagPlayerNode(Node):
         c = self._camera
         for frame in folder_frames(self._source, self._max_frames):
             rgb_stamp, depth_stamp = s_to_stamp(frame.rgb_stamp_s), s_to_stamp(frame.depth_stamp_s)
-            info = camera_info_msg(c["width"], c["height"], c["fx"], c["fy"], c["cx"], c["cy"], rgb_stamp, self._frame_id)
+            info = camera_info_msg(
+                c["width"], c["height"], c["fx"], c["fy"], c["cx"], c["cy"], rgb_stamp, self._frame_id
+            )
             info.d = [float(v) for v in c.get("distortion", [0.0] * 5)]
             yield frame.rgb_stamp_s, [
                 ("/camera/rgb/camera_info", CameraInfo, info),
@@ -132,7 +136,9 @@ class BagPlayerNode(Node):
                         if self._waiting_since is None:
                             self._waiting_since = time.monotonic()
                         if time.monotonic() - self._waiting_since > self._lock_timeout_s:
-                            self._finish(1, f"no pose-graph update for the last frame within {self._lock_timeout_s:g} s")
+                            self._finish(
+                                1, f"no pose-graph update for the last frame within {self._lock_timeout_s:g} s"
+                            )
                         return
                     self._finish(0, "replay finished")
                     return

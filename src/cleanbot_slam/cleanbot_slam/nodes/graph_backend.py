@@ -10,23 +10,24 @@ map -> odom follow each frame.
 from __future__ import annotations
 
 import numpy as np
-from cleanbot_msgs.msg import PoseGraphUpdate
-from cleanbot_msgs.srv import SaveTrajectory
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
+from cleanbot_msgs.msg import PoseGraphUpdate
+from cleanbot_msgs.srv import SaveTrajectory
 from cleanbot_slam import convert
+from cleanbot_slam.evaluation import absolute_trajectory_error, relative_pose_error
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.pose_graph import ROBUST_KERNELS, IncrementalPoseGraph, PoseGraph
-from cleanbot_slam.evaluation import absolute_trajectory_error, relative_pose_error
-from cleanbot_slam.tum import read_tum_trajectory, write_tum_trajectory
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.node_main import run_node
-from cleanbot_tools.transforms import matrix_transform
 from cleanbot_tools.parameters import declare
+from cleanbot_tools.qos import LATCHED
+from cleanbot_tools.transforms import matrix_transform
+from cleanbot_tools.tum import read_tum_trajectory, write_tum_trajectory
 
 
 class GraphBackendNode(Node):
@@ -41,7 +42,9 @@ class GraphBackendNode(Node):
                           (0, 1000000))
         self._max_iterations = p("max_iterations", 100, "Levenberg-Marquardt iteration cap", (1, 100000))
         self._frame_id = p("map_frame", "map", "frame of the optimised trajectory")
-        self._save_on_exit = p("save_trajectory_on_exit", "", "optimise and write the TUM trajectory here at exit ('' = no)")
+        self._save_on_exit = p(
+            "save_trajectory_on_exit", "", "optimise and write the TUM trajectory here at exit ('' = no)"
+        )
         self._ground_truth = p("ground_truth", "", "TUM ground truth to score the trajectory against at exit ('' = no)")
         self._mode = p("mode", "offline", "offline (LM when asked) or online (iSAM2 every update)")
         if self._mode not in ("offline", "online"):
@@ -54,8 +57,7 @@ class GraphBackendNode(Node):
         self._odom_poses: dict[int, np.ndarray] = {}
         self._update_seconds: list[float] = []
         self._updates = 0
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-        self._path_pub = self.create_publisher(Path, "trajectory", latched)
+        self._path_pub = self.create_publisher(Path, "trajectory", LATCHED)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", QoSProfile(depth=100))
         self.create_subscription(PoseGraphUpdate, "pose_graph/updates", self._on_update, POSE_GRAPH_QOS)
         self.create_service(Trigger, "~/optimize", self._on_optimize)
@@ -147,9 +149,11 @@ class GraphBackendNode(Node):
                 try:
                     ate = absolute_trajectory_error(*read_tum_trajectory(self._ground_truth), stamps, poses)
                     rpe = relative_pose_error(*read_tum_trajectory(self._ground_truth), stamps, poses)
-                    self.get_logger().info(f"ATE {ate.rmse_m:.4f} m RMSE over {ate.pairs} poses (max {ate.max_m:.4f} m); "
-                                           f"RPE {rpe.translation_rmse_m:.4f} m / {rpe.rotation_rmse_deg:.2f} deg per "
-                                           f"{rpe.interval_s:g} s, against {self._ground_truth}")
+                    self.get_logger().info(
+                        f"ATE {ate.rmse_m:.4f} m RMSE over {ate.pairs} poses (max {ate.max_m:.4f} m); "
+                        f"RPE {rpe.translation_rmse_m:.4f} m / {rpe.rotation_rmse_deg:.2f} deg per "
+                        f"{rpe.interval_s:g} s, against {self._ground_truth}"
+                    )
                 except (OSError, ValueError) as exc:
                     self.get_logger().error(f"cannot score against the ground truth: {exc}")
         super().destroy_node()

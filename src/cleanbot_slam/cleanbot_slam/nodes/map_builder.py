@@ -18,21 +18,22 @@ import time
 from pathlib import Path as FilePath
 
 import numpy as np
-from cleanbot_msgs.srv import ExportMap
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
+from cleanbot_msgs.srv import ExportMap
 from cleanbot_slam import maps
-from cleanbot_slam.convert import depth_from_msg, pose_to_matrix, stamp_to_s
+from cleanbot_slam.convert import pose_to_matrix, rgbd_from_msgs, stamp_to_s
 from cleanbot_slam.frontend import PinholeIntrinsics
 from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
-from cleanbot_tools.images import msg_to_image
+from cleanbot_tools.grid_messages import occupancy_grid_msg
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.point_clouds import points_to_cloud
+from cleanbot_tools.qos import LATCHED
 
 KINDS = ("point_cloud", "octomap", "mesh", "occupancy_grid")
 
@@ -67,7 +68,6 @@ class MapBuilderNode(Node):
         self._trajectory: list[tuple[float, np.ndarray]] = []
         self._trajectory_changed = False
         reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
         # Building a map takes seconds: it runs in its own thread so the frames that arrive meanwhile are taken
         # (with one thread, images queued behind a 2 s cloud build were lost).
         self.executor_threads = 2
@@ -75,10 +75,12 @@ class MapBuilderNode(Node):
         receiving, building = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
         self.create_subscription(Image, "camera/rgb/image_color", self._on_rgb, reliable, callback_group=receiving)
         self.create_subscription(Image, "camera/depth/image", self._on_depth, reliable, callback_group=receiving)
-        self.create_subscription(CameraInfo, "camera/rgb/camera_info", self._on_info, reliable, callback_group=receiving)
-        self.create_subscription(Path, "trajectory", self._on_trajectory, latched, callback_group=receiving)
-        self._cloud_pub = self.create_publisher(PointCloud2, "map/cloud", latched)
-        self._grid_pub = self.create_publisher(OccupancyGrid, "map/grid", latched)
+        self.create_subscription(
+            CameraInfo, "camera/rgb/camera_info", self._on_info, reliable, callback_group=receiving
+        )
+        self.create_subscription(Path, "trajectory", self._on_trajectory, LATCHED, callback_group=receiving)
+        self._cloud_pub = self.create_publisher(PointCloud2, "map/cloud", LATCHED)
+        self._grid_pub = self.create_publisher(OccupancyGrid, "map/grid", LATCHED)
         self.create_service(ExportMap, "~/export_map", self._on_export, callback_group=building)
         if self._cloud_period > 0:
             self.create_timer(self._cloud_period, self._publish_cloud_if_changed, callback_group=building)
@@ -103,14 +105,7 @@ class MapBuilderNode(Node):
             if (self._paired - 1) % self._keep_every:
                 continue
             try:
-                if rgb_msg.encoding not in ("rgb8", "bgr8"):
-                    raise ValueError(f"colour image: encoding must be rgb8 or bgr8, got '{rgb_msg.encoding}'")
-                rgb = msg_to_image(rgb_msg)
-                rgb = rgb[:, :, ::-1].copy() if rgb_msg.encoding == "bgr8" else rgb.copy()
-                depth = depth_from_msg(depth_msg)
-                if rgb.shape[:2] != depth.shape:
-                    raise ValueError(f"colour {rgb.shape[1]}x{rgb.shape[0]} and depth {depth.shape[1]}x"
-                                     f"{depth.shape[0]} images differ in size")
+                rgb, depth = rgbd_from_msgs(rgb_msg, depth_msg)
             except ValueError as exc:
                 self.get_logger().error(f"not mapping the frame at {stamp_s:.3f} s: {exc}", throttle_duration_sec=5.0)
                 continue
@@ -157,15 +152,7 @@ class MapBuilderNode(Node):
                                                     self.get_clock().now().to_msg(), np.asarray(cloud.colors)))
 
     def _grid_msg(self, grid: np.ndarray, origin) -> OccupancyGrid:
-        msg = OccupancyGrid()
-        msg.header.frame_id = self._frame_id
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.info.resolution = float(self._grid_resolution)
-        msg.info.height, msg.info.width = grid.shape
-        msg.info.origin.position.x, msg.info.origin.position.y = origin
-        msg.info.origin.orientation.w = 1.0
-        msg.data = grid.ravel().tolist()
-        return msg
+        return occupancy_grid_msg(grid, self._grid_resolution, origin, self._frame_id, self.get_clock().now().to_msg())
 
     def _on_export(self, request: ExportMap.Request, response: ExportMap.Response):
         response.success = False

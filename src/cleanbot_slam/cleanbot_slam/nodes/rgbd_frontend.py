@@ -10,29 +10,29 @@ from __future__ import annotations
 
 import time
 
-from cleanbot_msgs.msg import PoseGraphUpdate
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from tf2_msgs.msg import TFMessage
 
+from cleanbot_models.odometry_motion_model import OdometryMotionModel
+from cleanbot_msgs.msg import PoseGraphUpdate
 from cleanbot_slam.candidates import CandidatePolicy
-from cleanbot_slam.convert import depth_from_msg, pose_to_matrix, stamp_to_s, transform_to_matrix, update_msg
+from cleanbot_slam.convert import pose_to_matrix, rgbd_from_msgs, stamp_to_s, transform_to_matrix, update_msg
 from cleanbot_slam.features import FEATURE_TYPES
 from cleanbot_slam.frontend import FrontendConfig, OdometrySample, PinholeIntrinsics, RgbdFrontend
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
 from cleanbot_slam.odometry_buffer import OdometryBuffer
-from cleanbot_slam.odometry_edges import OdometryMotionModel
 from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_ODOMETRY, KIND_VISUAL
-
-EDGE_KIND_NAMES = {KIND_VISUAL: "visual", KIND_ODOMETRY: "odometry", KIND_IDENTITY: "identity"}
 from cleanbot_slam.transform_tree import TransformTree
 from cleanbot_tools.errors import UserError
-from cleanbot_tools.images import msg_to_image
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
+from cleanbot_tools.qos import TF_STATIC_SUBSCRIPTION
+
+EDGE_KIND_NAMES = {KIND_VISUAL: "visual", KIND_ODOMETRY: "odometry", KIND_IDENTITY: "identity"}
 
 
 class RgbdFrontendNode(Node):
@@ -45,20 +45,27 @@ class RgbdFrontendNode(Node):
         self._config = FrontendConfig(
             feature_type=feature_type,
             max_features=p("max_features", 1000, "features per frame", (10, 100000)),
-            orb_pyramid_levels=p("orb_pyramid_levels", 8, "ORB pyramid levels (1: most precise keypoints on the TUM "
-                                 "frames, but no scale invariance)", (1, 16)),
+            orb_pyramid_levels=p(
+                "orb_pyramid_levels",
+                8,
+                "ORB pyramid levels (1: most precise keypoints on the TUM frames, but no scale invariance)",
+                (1, 16),
+            ),
             ratio=p("ratio", 0.8, "Lowe's ratio test threshold", (0.1, 1.0)),
             min_depth_m=p("min_depth_m", 0.3, "nearest valid depth", (0.0, 100.0)),
             max_depth_m=p("max_depth_m", 5.0, "farthest valid depth", (0.1, 100.0)),
             ransac_iterations=p("ransac_iterations", 200, "RANSAC hypotheses per candidate", (1, 100000)),
             min_inliers=p("min_inliers", 15, "inliers an edge needs", (4, 100000)),
             pixel_sigma=p("pixel_sigma", 0.5, "keypoint position noise in pixels", (0.01, 100.0)),
-            candidates=CandidatePolicy(p("candidates_predecessors", 8, "n: immediate predecessors", (0, 1000)),
-                                       p("candidates_geodesic", 2, "k: from the geodesic neighbourhood", (0, 1000)),
-                                       p("candidates_random", 3, "l: random earlier frames", (0, 1000)),
-                                       p("geodesic_depth", 3, "hops of the geodesic neighbourhood", (1, 100))),
-            identity_information=p("identity_information", 1e-6, "information of the fallback identity edge",
-                                   (1e-12, 1.0)),
+            candidates=CandidatePolicy(
+                p("candidates_predecessors", 8, "n: immediate predecessors", (0, 1000)),
+                p("candidates_geodesic", 2, "k: from the geodesic neighbourhood", (0, 1000)),
+                p("candidates_random", 3, "l: random earlier frames", (0, 1000)),
+                p("geodesic_depth", 3, "hops of the geodesic neighbourhood", (1, 100)),
+            ),
+            identity_information=p(
+                "identity_information", 1e-6, "information of the fallback identity edge", (1e-12, 1.0)
+            ),
             workers=p("workers", 2, "threads matching against candidates", (1, 64)),
             seed=p("seed", 0, "seed of the random candidates and RANSAC", (0, 2**31 - 1)),
             use_visual=p("use_visual", True, "match features (false: odometry edges only)"),
@@ -67,16 +74,30 @@ class RgbdFrontendNode(Node):
                 p("odometry_alpha2", 0.01, "rotation variance per squared translation (rad^2/m^2)", (0.0, 100.0)),
                 p("odometry_alpha3", 0.05, "translation variance per squared translation", (0.0, 100.0)),
                 p("odometry_alpha4", 0.01, "translation variance per squared rotation (m^2/rad^2)", (0.0, 100.0)),
-                p("odometry_min_translation_sigma_m", 0.002, "floor of the odometry translation deviation",
-                  (1e-9, 10.0)),
+                p(
+                    "odometry_min_translation_sigma_m",
+                    0.002,
+                    "floor of the odometry translation deviation",
+                    (1e-9, 10.0),
+                ),
                 p("odometry_min_rotation_sigma_rad", 0.002, "floor of the odometry rotation deviation", (1e-9, 10.0)),
                 p("odometry_planar_sigma_m", 0.01, "deviation of z for a floor robot", (1e-9, 10.0)),
-                p("odometry_planar_sigma_rad", 0.01, "deviation of roll and pitch for a floor robot", (1e-9, 10.0))),
-            keyframe_translation_m=p("keyframe_translation_m", 0.0,
-                                     "new keyframe after this translation (0 and rotation 0: every frame)", (0.0, 100.0)),
+                p("odometry_planar_sigma_rad", 0.01, "deviation of roll and pitch for a floor robot", (1e-9, 10.0)),
+            ),
+            keyframe_translation_m=p(
+                "keyframe_translation_m",
+                0.0,
+                "new keyframe after this translation (0 and rotation 0: every frame)",
+                (0.0, 100.0),
+            ),
             keyframe_rotation_rad=p("keyframe_rotation_rad", 0.0, "new keyframe after this rotation", (0.0, 10.0)),
-            odometry_gate_chi2=p("odometry_gate_chi2", 22.5, "drop visual edges this far (squared Mahalanobis) "
-                                 "from the odometry's motion (0: keep all)", (0.0, 1e9)))
+            odometry_gate_chi2=p(
+                "odometry_gate_chi2",
+                22.5,
+                "drop visual edges this far (squared Mahalanobis) from the odometry's motion (0: keep all)",
+                (0.0, 1e9),
+            ),
+        )
         self._use_odometry = p("use_odometry", True, "add odometry edges when odom and the extrinsics arrive")
         self._base_frame = p("base_frame", "base_link", "robot frame the odometry moves")
         self._odometry_gap = p("max_odometry_gap_s", 0.1, "use odometry at most this far from a frame's time",
@@ -104,9 +125,7 @@ class RgbdFrontendNode(Node):
             # Odometry, /tf and images come on separate topics: a frame may arrive before its odometry.
             self.create_timer(0.05, self._pair)
             self.create_subscription(TFMessage, "/tf", self._on_tf, QoSProfile(depth=100))
-            static = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                                reliability=ReliabilityPolicy.RELIABLE)
-            self.create_subscription(TFMessage, "/tf_static", self._on_tf, static)
+            self.create_subscription(TFMessage, "/tf_static", self._on_tf, TF_STATIC_SUBSCRIPTION)
         self._frames, self._seconds = 0, 0.0
         self._edges = {"visual": 0, "odometry": 0, "identity": 0}
 
@@ -198,20 +217,7 @@ class RgbdFrontendNode(Node):
 
     def _process(self, rgb_msg: Image, depth_msg: Image, stamp_s: float) -> None:
         try:
-            if rgb_msg.encoding not in ("rgb8", "bgr8"):
-                raise ValueError(f"colour image: encoding must be rgb8 or bgr8, got '{rgb_msg.encoding}'")
-            if depth_msg.encoding not in ("32FC1", "16UC1"):
-                raise ValueError(f"depth image: encoding must be 32FC1 (m) or 16UC1 (mm), got '{depth_msg.encoding}'")
-            try:
-                rgb = msg_to_image(rgb_msg)
-            except ValueError as exc:
-                raise ValueError(f"colour image: {exc}") from None
-            if rgb_msg.encoding == "bgr8":
-                rgb = rgb[:, :, ::-1]
-            try:
-                depth = depth_from_msg(depth_msg)
-            except ValueError as exc:
-                raise ValueError(f"depth image: {exc}") from None
+            rgb, depth = rgbd_from_msgs(rgb_msg, depth_msg)
             odometry = self._odometry_at(stamp_s, depth_msg.header.frame_id or rgb_msg.header.frame_id)
             result = self._frontend.add_frame(stamp_s, rgb, depth, odometry)
         except ValueError as exc:
@@ -226,9 +232,11 @@ class RgbdFrontendNode(Node):
         self._seconds += sum(result.seconds.values())
         if result.index % 10 == 0:
             inliers = [e.inlier_count for e in result.edges]
-            self.get_logger().info(f"frame {result.index}: {result.keypoints} keypoints with depth, {len(result.edges)} "
-                                   f"edges (best {max(inliers, default=0)} inliers), "
-                                   f"{1000 * sum(result.seconds.values()):.0f} ms")
+            self.get_logger().info(
+                f"frame {result.index}: {result.keypoints} keypoints with depth, {len(result.edges)} "
+                f"edges (best {max(inliers, default=0)} inliers), "
+                f"{1000 * sum(result.seconds.values()):.0f} ms"
+            )
 
     def destroy_node(self):
         if self._frames:

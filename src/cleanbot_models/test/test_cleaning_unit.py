@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from cleanbot_dirt.cleaning_unit import CleaningUnit, covered_fraction
-from cleanbot_dirt.grid import GridGeometry
+from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_models.grid import GridGeometry
 
 GRID = GridGeometry(0.10, 40, 30)
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from cleanbot_slam.tum import TumFormatError, read_tum_trajectory, write_tum_trajectory
+from cleanbot_tools.tum import TumFormatError, read_tum_trajectory, write_tum_trajectory
 
 
 def test_trajectory_round_trips_through_a_tum_file(tmp_path):
@@ -33,13 +33,15 @@ def test_zero_quaternion_is_rejected(tmp_path):
 
 
 def test_the_real_tum_ground_truth_is_read(shared_data_dir):
-    stamps, poses = read_tum_trajectory(shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100" / "groundtruth.txt")
+    stamps, poses = read_tum_trajectory(
+        shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100" / "groundtruth.txt"
+    )
     assert len(stamps) > 100 and np.all(np.diff(stamps) > 0)
     assert np.allclose(np.linalg.det(poses[:, :3, :3]), 1.0)
 
 
 def test_the_tum_folder_pairs_each_colour_frame_with_its_depth(shared_data_dir):
-    from cleanbot_slam.tum import load_depth, load_rgb, read_tum_folder
+    from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder
     frames = read_tum_folder(shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100")
     assert len(frames) >= 95
     assert all(abs(f.stamp_s - f.depth_stamp_s) < 0.02 for f in frames)
@@ -49,13 +51,13 @@ def test_the_tum_folder_pairs_each_colour_frame_with_its_depth(shared_data_dir):
 
 
 def test_a_malformed_file_list_line_names_file_and_line(tmp_path):
-    from cleanbot_slam.tum import read_file_list
+    from cleanbot_tools.tum import read_file_list
     (tmp_path / "rgb.txt").write_text("# color images\n1.0 rgb/1.png\nbroken\n")
     with pytest.raises(TumFormatError, match=r"rgb.txt line 3: expected 'timestamp filename'"):
         read_file_list(tmp_path / "rgb.txt")
 
 
 def test_a_folder_without_lists_is_rejected(tmp_path):
-    from cleanbot_slam.tum import read_tum_folder
+    from cleanbot_tools.tum import read_tum_folder
     with pytest.raises(TumFormatError, match="depth.txt is missing|rgb.txt is missing"):
         read_tum_folder(tmp_path)

@@ -1,5 +1,8 @@
 """Scenarios: rooms described in YAML (config/scenarios/<name>.yaml), so adding a room needs no code change.
 
+This is the scene description every package shares: the simulator builds its pybullet world from it, the arm
+planner its collision scene, and find_scenario is the one lookup by name.
+
     description: text
     floor: {min: [x, y], max: [x, y]}              # metres, map frame
     walls:                                          # straight wall segments
@@ -30,9 +33,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from cleanbot_sim.table_surface import TableSetup
+from scipy.spatial.transform import Rotation
+
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.yaml_file import read_yaml
+
+# The surface textures a scenario's appearance may name (the simulator's textures.py draws each of them).
+TEXTURE_KINDS = ("posters", "sparse", "noise", "stripes", "tiles", "plain")
+# The parts that make up each object to cover (config/scenarios/objects.yaml). The toy car's stand is an obstacle,
+# not part of the car.
+SCENARIO_OBJECTS = {"chair": ("chair_seat", "chair_back", "chair_leg_1", "chair_leg_2", "chair_leg_3", "chair_leg_4"),
+                    "toy_car": ("car_body", "car_cabin", "wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")}
+# Scenario name the arm planner and its benchmarks use when none is given.
+DEFAULT_PR2_SCENARIO = "objects"
 
 
 @dataclass(frozen=True)
@@ -75,6 +88,24 @@ class Pr2Setup:
     torso_m: float = 0.2
     head_pan_tilt: tuple[float, float] = (0.0, 0.7)
     arm_start: tuple[float, ...] = (-0.5, 0.3, -0.5, -1.6, 0.0, -1.0, 0.0)
+
+
+@dataclass(frozen=True)
+class TableSetup:
+    center_xy: tuple[float, float] = (0.75, -0.2)
+    size_xy: tuple[float, float] = (0.8, 0.8)
+    height_m: float = 0.6
+    cell_size_m: float = 0.02
+    cloth_colors: tuple[tuple[int, int, int], ...] = ((245, 245, 240),)   # one colour, or two (left | right halves)
+    paint_color: tuple[int, int, int] = (230, 120, 30)
+    paint_spots: int = 6
+    spot_radius_m: float = 0.05
+    p_remove_paint: float = 0.93
+    seed: int = 0
+
+    @property
+    def top_z(self) -> float:
+        return self.height_m
 
 
 @dataclass(frozen=True)
@@ -123,6 +154,74 @@ def obstacle_boxes(scenario: Scenario) -> list[tuple[tuple[float, float], tuple[
     return boxes
 
 
+def object_parts(scenario: Scenario, object_name: str) -> list[ObjectPart]:
+    """The parts of a named object: a key of SCENARIO_OBJECTS, or one part's own name."""
+    by_name = {part.name: part for part in scenario.objects}
+    if object_name in SCENARIO_OBJECTS:
+        names = SCENARIO_OBJECTS[object_name]
+    elif object_name in by_name:
+        names = (object_name,)
+    else:
+        known = ", ".join(scenario_object_names(scenario) + sorted(by_name)) or "none"
+        raise ValueError(f"scenario '{scenario.name}' has no object '{object_name}' (known: {known})")
+    missing = [n for n in names if n not in by_name]
+    if missing:
+        raise ValueError(f"scenario '{scenario.name}' lacks the parts {missing} of '{object_name}'")
+    return [by_name[n] for n in names]
+
+
+def scenario_object_names(scenario: Scenario) -> list[str]:
+    """The SCENARIO_OBJECTS whose parts are all in the scenario."""
+    present = {part.name for part in scenario.objects}
+    return [name for name, parts in SCENARIO_OBJECTS.items() if set(parts) <= present]
+
+
+def part_rotation(part: ObjectPart) -> np.ndarray:
+    """The part's rotation matrix; rpy as pybullet's getQuaternionFromEuler reads it: roll about x, then pitch
+    about y, then yaw about z, all fixed axes."""
+    return Rotation.from_euler("xyz", part.rpy).as_matrix()
+
+
+def scene_parts(scenario: Scenario, include_floor: bool = True) -> list[ObjectPart]:
+    """Every solid of the scenario as ObjectPart boxes and cylinders: walls and furniture (standing on the floor),
+    the objects' parts, and optionally the floor as a 5 cm slab below z = 0."""
+    parts = []
+    for index, (centre, size, yaw) in enumerate(obstacle_boxes(scenario)):
+        parts.append(ObjectPart(f"obstacle_{index}", "box", (centre[0], centre[1], size[2] / 2), tuple(size),
+                                (0.0, 0.0, yaw)))
+    parts.extend(scenario.objects)
+    if include_floor:
+        (x0, y0), (x1, y1) = scenario.floor_min, scenario.floor_max
+        parts.append(ObjectPart("floor", "box", ((x0 + x1) / 2, (y0 + y1) / 2, -0.025), (x1 - x0, y1 - y0, 0.05)))
+    return parts
+
+
+def scenario_search_dirs(extra_dirs=()) -> list[Path]:
+    """Where scenarios are looked up, in order: extra_dirs (empty strings skipped), the installed scenarios of
+    this package (share/cleanbot_models/scenarios), and config/scenarios of a source checkout above this file."""
+    dirs = [Path(d) for d in extra_dirs if str(d)]
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            dirs.append(Path(get_package_share_directory("cleanbot_models")) / "scenarios")
+        except PackageNotFoundError:
+            pass
+    except ImportError:   # no ament index (plain Python on the sources): the source tree below is enough
+        pass
+    dirs += [parent / "config" / "scenarios" for parent in Path(__file__).resolve().parents]
+    unique = []
+    for folder in dirs:
+        if folder.is_dir() and folder not in unique:
+            unique.append(folder)
+    return unique
+
+
+def find_scenario(name_or_path: str, extra_dirs=()) -> Scenario:
+    """The one scenario lookup of cleanbot: a scenario by name in extra_dirs, then the installed and source-tree
+    scenarios (scenario_search_dirs), or by the path of its YAML file. UserError says what is available."""
+    return load_scenario(name_or_path, scenario_search_dirs(extra_dirs))
+
+
 def available_scenarios(search_dirs: list[Path]) -> list[str]:
     return sorted({p.stem for d in search_dirs if d.is_dir() for p in d.glob("*.yaml")})
 
@@ -160,12 +259,11 @@ def _read_with_base(path: Path, search_dirs: list[Path], seen: tuple) -> dict:
 
 
 def _look(value, default: SurfaceLook) -> SurfaceLook:
-    from cleanbot_sim.textures import KINDS
     if value is None:
         return default
     texture = str(value.get("texture", default.texture))
-    if texture not in KINDS:
-        raise ValueError(f"unknown texture '{texture}' (known: {', '.join(KINDS)})")
+    if texture not in TEXTURE_KINDS:
+        raise ValueError(f"unknown texture '{texture}' (known: {', '.join(TEXTURE_KINDS)})")
     color = tuple(int(v) for v in value.get("color", default.color))
     if len(color) != 3 or not all(0 <= v <= 255 for v in color):
         raise ValueError(f"a colour is [r, g, b] in 0..255, got {value.get('color')}")
@@ -214,7 +312,9 @@ def _object_part(data: dict, index: int) -> ObjectPart:
     kind = str(data.get("kind", "box"))
     size = tuple(float(v) for v in data["size"])
     if kind not in ("box", "cylinder") or len(size) != (3 if kind == "box" else 2) or min(size) <= 0:
-        raise ValueError(f"object part {index}: a box needs size [sx, sy, sz], a cylinder [radius, length], all positive")
+        raise ValueError(
+            f"object part {index}: a box needs size [sx, sy, sz], a cylinder [radius, length], all positive"
+        )
     color = tuple(int(v) / 255.0 for v in data.get("color", (150, 150, 150)))
     return ObjectPart(str(data.get("name", f"part{index}")), kind, tuple(float(v) for v in data["center"]), size,
                       tuple(float(v) for v in data.get("rpy", (0.0, 0.0, 0.0))), color)
@@ -225,8 +325,12 @@ def _pr2(data: dict) -> Pr2Setup:
     arm = tuple(float(v) for v in data.get("arm_start", default.arm_start))
     if len(arm) != 7:
         raise ValueError("robot arm_start needs the 7 right-arm joint values")
-    return Pr2Setup(tuple(float(v) for v in data.get("base", default.base_xy_yaw)), float(data.get("torso_m", default.torso_m)),
-                    tuple(float(v) for v in data.get("head_pan_tilt", default.head_pan_tilt)), arm)
+    return Pr2Setup(
+        tuple(float(v) for v in data.get("base", default.base_xy_yaw)),
+        float(data.get("torso_m", default.torso_m)),
+        tuple(float(v) for v in data.get("head_pan_tilt", default.head_pan_tilt)),
+        arm,
+    )
 
 
 def _table(data: dict) -> TableSetup:

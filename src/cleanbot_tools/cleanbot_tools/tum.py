@@ -6,7 +6,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -65,7 +64,9 @@ def write_tum_trajectory(path: str | Path, stamps, poses) -> None:
         for i in order:
             t = poses[i, :3, 3]
             q = quaternions[i]
-            handle.write(f"{stamps[i]:.6f} {t[0]:.6f} {t[1]:.6f} {t[2]:.6f} {q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f}\n")
+            handle.write(
+                f"{stamps[i]:.6f} {t[0]:.6f} {t[1]:.6f} {t[2]:.6f} {q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f}\n"
+            )
 
 
 # Depth PNGs of the TUM benchmark store metres * 5000; 0 means no reading.
@@ -95,10 +96,27 @@ def read_file_list(path: str | Path) -> list[tuple[float, str]]:
     return entries
 
 
+def associate(first_stamps, second_stamps, max_difference: float = 0.02, offset: float = 0.0) -> np.ndarray:
+    """Index pairs (i, j) with |first[i] - (second[j] + offset)| < max_difference, closest pairs first, each
+    index used once; sorted by the first stamp (the TUM tools' association, as their associate.py and
+    evaluate_ate.py do it)."""
+    first = np.asarray(first_stamps, float)
+    second = np.asarray(second_stamps, float) + offset
+    i, j = np.nonzero(np.abs(first[:, None] - second[None, :]) < max_difference)
+    order = np.argsort(np.abs(first[i] - second[j]), kind="stable")
+    used_first, used_second, pairs = set(), set(), []
+    for k in order:
+        a, b = int(i[k]), int(j[k])
+        if a not in used_first and b not in used_second:
+            used_first.add(a)
+            used_second.add(b)
+            pairs.append((a, b))
+    pairs.sort()
+    return np.array(pairs, dtype=int).reshape(-1, 2)
+
+
 def read_tum_folder(folder: str | Path, max_difference: float = 0.02) -> list[RgbdFrame]:
     """Colour frames of a TUM dataset folder with the depth image nearest in time (within max_difference)."""
-    from cleanbot_slam.evaluation import associate
-
     folder = Path(folder)
     for name in ("rgb.txt", "depth.txt"):
         if not (folder / name).is_file():

@@ -25,7 +25,7 @@ class GridGeometry:
             raise ValueError(f"grid must have at least one cell, got {self.width} x {self.height}")
 
     @classmethod
-    def covering(cls, min_x: float, min_y: float, max_x: float, max_y: float, resolution_m: float) -> "GridGeometry":
+    def covering(cls, min_x: float, min_y: float, max_x: float, max_y: float, resolution_m: float) -> GridGeometry:
         """The smallest grid of this resolution that covers the rectangle."""
         width = max(1, int(np.ceil((max_x - min_x) / resolution_m - 1e-9)))
         height = max(1, int(np.ceil((max_y - min_y) / resolution_m - 1e-9)))

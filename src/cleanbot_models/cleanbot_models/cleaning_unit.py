@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cleanbot_dirt.grid import GridGeometry
+from cleanbot_models.grid import GridGeometry
 
 
 @dataclass(frozen=True)
