@@ -2,7 +2,8 @@
 
 A bad command line or parameters file, or a node whose parameters fail validation, ends with one line
 on stderr and status 2 instead of a traceback. A node that finishes its own work (it sets a `finished`
-future) ends the process with its `exit_code`. SIGINT and SIGTERM stop the node cleanly: it is destroyed
+future) ends the process with its `exit_code`. An unexpected exception in a callback is logged and the node
+keeps running (guarded_node). SIGINT and SIGTERM stop the node cleanly: it is destroyed
 (and can log its summary and save its files) before the ROS context shuts down.
 """
 from __future__ import annotations
@@ -19,6 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from cleanbot_tools.ament import ensure_ament_prefix
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.guarded_node import GuardedNode
 
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threads: int = 1) -> int:
@@ -50,7 +52,12 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threa
         # Short waits: a Python signal handler runs only when the wait returns to the interpreter, and a
         # node on simulated time may have nothing to wake it once the clock stops.
         while rclpy.ok() and not stop and not (finished is not None and finished.done()):
-            executor.spin_once(timeout_sec=0.2)
+            try:
+                executor.spin_once(timeout_sec=0.2)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as exc:   # a callback outside GuardedNode's wrappers (guarded_node docstring)
+                _report(node, exc)
         return int(getattr(node, "exit_code", 0)) if finished is not None and finished.done() else 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
@@ -61,6 +68,13 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threa
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _report(node: Node, exc: Exception) -> None:
+    if isinstance(node, GuardedNode):
+        node.report_unexpected_error(exc, "a callback")
+    else:
+        node.get_logger().error(f"unexpected error in a callback, kept running: {type(exc).__name__}: {exc}")
 
 
 def _executable_name(make_node) -> str:

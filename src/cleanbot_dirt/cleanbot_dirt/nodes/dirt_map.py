@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from cleanbot_dirt.convert import dirt_map_to_msg
@@ -24,13 +23,14 @@ from cleanbot_models.planar import pose_to_xy_yaw
 from cleanbot_msgs.msg import DirtMap, DirtSensorReading
 from cleanbot_msgs.srv import ExportMap
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import stamp_to_s
 
 
-class DirtMapNode(Node):
+class DirtMapNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("dirt_map", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731

@@ -8,17 +8,17 @@ from __future__ import annotations
 import math
 
 from geometry_msgs.msg import PoseStamped, Twist
-from rclpy.node import Node
 from rclpy.task import Future
 
 from cleanbot_models.planar import pose_to_xy_yaw
 from cleanbot_sim.path_following import FollowerGains, follow_command
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 
 
-class DrivePathNode(Node):
+class DrivePathNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("drive_path", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731

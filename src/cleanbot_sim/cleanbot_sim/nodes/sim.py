@@ -17,7 +17,6 @@ import time
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from cleanbot_models.cleaning_unit import CleaningUnit
@@ -29,6 +28,7 @@ from cleanbot_sim.laser import ScanGeometry
 from cleanbot_sim.manipulation import ManipulationConfig, ManipulationSimulation
 from cleanbot_sim.robot_frames import RobotFrames
 from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.stamps import s_to_stamp
@@ -38,7 +38,7 @@ def _period(rate_hz: float) -> float | None:
     return 1.0 / rate_hz if rate_hz > 0 else None
 
 
-class SimNode(Node):
+class SimNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("sim", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731

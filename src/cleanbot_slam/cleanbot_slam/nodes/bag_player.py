@@ -10,7 +10,6 @@ from pathlib import Path
 from ament_index_python.packages import get_package_share_directory
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -20,6 +19,7 @@ from cleanbot_msgs.msg import PoseGraphUpdate
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.replay import ReplayError, bag_messages, bag_topic_types, camera_for_folder, folder_frames
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.images import camera_info_msg, image_to_msg
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
@@ -34,7 +34,7 @@ def _message_class(msgtype: str):
     return import_message_type(msgtype)
 
 
-class BagPlayerNode(Node):
+class BagPlayerNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("bag_player", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731

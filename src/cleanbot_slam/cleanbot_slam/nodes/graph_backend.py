@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 from nav_msgs.msg import Path
-from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
@@ -23,6 +22,7 @@ from cleanbot_slam.evaluation import absolute_trajectory_error, relative_pose_er
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.pose_graph import ROBUST_KERNELS, IncrementalPoseGraph, PoseGraph
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.qos import LATCHED
@@ -30,7 +30,7 @@ from cleanbot_tools.transforms import matrix_transform
 from cleanbot_tools.tum import read_tum_trajectory, write_tum_trajectory
 
 
-class GraphBackendNode(Node):
+class GraphBackendNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("graph_backend", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731

@@ -20,7 +20,6 @@ from pathlib import Path as FilePath
 import numpy as np
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
@@ -30,6 +29,7 @@ from cleanbot_slam.convert import pose_to_matrix, rgbd_from_msgs, stamp_to_s
 from cleanbot_slam.frontend import PinholeIntrinsics
 from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
 from cleanbot_tools.grid_messages import occupancy_grid_msg
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.point_clouds import points_to_cloud
@@ -38,7 +38,7 @@ from cleanbot_tools.qos import LATCHED
 KINDS = ("point_cloud", "octomap", "mesh", "occupancy_grid")
 
 
-class MapBuilderNode(Node):
+class MapBuilderNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("map_builder", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731

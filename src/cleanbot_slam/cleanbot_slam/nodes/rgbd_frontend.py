@@ -11,7 +11,6 @@ from __future__ import annotations
 import time
 
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 from tf2_msgs.msg import TFMessage
@@ -28,6 +27,7 @@ from cleanbot_slam.odometry_buffer import OdometryBuffer
 from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_ODOMETRY, KIND_VISUAL
 from cleanbot_slam.transform_tree import TransformTree
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.qos import TF_STATIC_SUBSCRIPTION
@@ -35,7 +35,7 @@ from cleanbot_tools.qos import TF_STATIC_SUBSCRIPTION
 EDGE_KIND_NAMES = {KIND_VISUAL: "visual", KIND_ODOMETRY: "odometry", KIND_IDENTITY: "identity"}
 
 
-class RgbdFrontendNode(Node):
+class RgbdFrontendNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("rgbd_frontend", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
