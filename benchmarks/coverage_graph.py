@@ -1,13 +1,13 @@
 """Benchmark: the surface model and Euclidean graph of the simulator's two objects (thesis Sec. 4.1.1-4.1.2), and
 the cost of one IK call of the PR2 right arm.
 
-    PYTHONPATH=src/cleanbot_coverage:src/cleanbot_sim:src/cleanbot_tools \
+    PYTHONPATH=src/cleanbot_coverage:src/cleanbot_models:src/cleanbot_sim:src/cleanbot_tools \
         .venv/bin/python benchmarks/coverage_graph.py [--spacing 0.01] [--noise 0.0] [--seed 0]
 
-For each object of config/scenarios/objects.yaml (chair, toy_car): cloud points seen from the head camera, patch
-candidates and selected patches, reachable patches, kept and rejected edges, connected components, and the time
-of each stage. Then IK timings: a cold solve (no seed), a warm solve (seeded 0.05 rad away), an unreachable pose,
-and null-space sampling of 1, 3 and 100 solutions per pose. Prints tables and writes
+For each object of config/scenarios/objects.yaml (chair, toy_car): cloud points seen from the simulated head camera
+(cleanbot_sim.object_scanner), patch candidates and selected patches, reachable patches, kept and rejected edges,
+connected components, and the time of each stage. Then IK timings: a cold solve (no seed), a warm solve (seeded 0.05
+rad away), an unreachable pose, and null-space sampling of 1, 3 and 100 solutions per pose. Prints tables and writes
 results/benchmarks/coverage_graph.json.
 """
 from __future__ import annotations
@@ -23,12 +23,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 from common import machine, versions, write_result  # noqa: E402
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose  # noqa: E402
-from cleanbot_coverage.euclidean_graph import (CollisionScene, build_euclidean_graph, patch_ik_samples,  # noqa: E402
-                                               sample_object_cloud)
+from cleanbot_coverage.collision_scene import CollisionScene  # noqa: E402
+from cleanbot_coverage.euclidean_graph import build_euclidean_graph, patch_ik_samples  # noqa: E402
 from cleanbot_coverage.surface_patches import surface_patches  # noqa: E402
-from cleanbot_sim.scenario import load_scenario  # noqa: E402
-
-SCENARIOS = Path(__file__).resolve().parents[1] / "config" / "scenarios"
+from cleanbot_models.scenario import DEFAULT_PR2_SCENARIO, find_scenario  # noqa: E402
+from cleanbot_sim.object_scanner import sample_object_cloud  # noqa: E402
 
 
 def graph_figures(scenario, arm, viewpoint, name: str, spacing_m: float, noise_m: float, seed: int) -> dict:
@@ -90,7 +89,7 @@ def main() -> None:
     parser.add_argument("--noise", type=float, default=0.0, help="Gaussian noise added to the cloud (m)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    scenario = load_scenario("objects", [SCENARIOS])
+    scenario = find_scenario(DEFAULT_PR2_SCENARIO)
     setup = scenario.pr2
     arm = Pr2RightArm(setup.base_xy_yaw, setup.torso_m)
     viewpoint = arm.head_camera_position(setup.head_pan_tilt)

@@ -1,11 +1,12 @@
 """Benchmark: where each coverage method's joint motion goes (thesis Fig. 4.4) and whether the Curvature-GTSP's
 premise holds here (Sec. 4.2: the sponge's rotation, Eq. 4.5, stands in for the wrist roll's effort).
 
-    PYTHONPATH=src/cleanbot_coverage:src/cleanbot_sim:src/cleanbot_tools \
+    PYTHONPATH=src/cleanbot_coverage:src/cleanbot_models:src/cleanbot_sim:src/cleanbot_tools \
         .venv/bin/python benchmarks/coverage_joint_profile.py [--objects chair toy_car] [--repetitions 3] \
         [--samples 1 3] [--cost effort] [--beta 0.9] [--second-stage-samples 100]
 
-For every object, seed and IK sample count the three planners run on one graph (as in coverage_tables.py), and
+For every object, seed and IK sample count the three planners run on one graph (as in coverage_tables.py: the
+graph of the simulated head camera's cloud of the object, cleanbot_sim.object_scanner), and
 their surface paths are measured leg by leg (cleanbot_coverage.joint_profile). Printed per object and sample
 count, means over the seeds: the surface distance and cost, the effort of every joint (Eq. 4.2 split by joint,
 Fig. 4.4's end points), the sponge's total rotation (sum of Eq. 4.5), the wrist roll's displacement per radian of
@@ -34,12 +35,19 @@ from common import RESULTS, machine, versions, write_result  # noqa: E402
 
 from cleanbot_coverage.arm_collision import ArmCollision  # noqa: E402
 from cleanbot_coverage.arm_motion import ComponentPath  # noqa: E402
-from cleanbot_coverage.coverage_plan import (arm_for_scenario, default_scenario, joints_along_poses,  # noqa: E402
-                                             object_graph, plan_on_graph)
+from cleanbot_coverage.coverage_plan import (  # noqa: E402
+    PlannerOptions,
+    arm_for_scenario,
+    cloud_graph,
+    joints_along_poses,
+    plan_on_graph,
+)
 from cleanbot_coverage.euclidean_graph import patch_ik_samples  # noqa: E402
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, joint_cost  # noqa: E402
 from cleanbot_coverage.joint_profile import joint_profile  # noqa: E402
 from cleanbot_coverage.plots import plot_joint_displacement  # noqa: E402
+from cleanbot_models.scenario import DEFAULT_PR2_SCENARIO, find_scenario  # noqa: E402
+from cleanbot_sim.object_scanner import sample_object_cloud  # noqa: E402
 
 SHORT = {"euclidean_tsp": "TSP", "curvature_gtsp": "Curvature-GTSP", "joint_gtsp": "Joint-GTSP"}
 TABLE_ORDER = ("euclidean_tsp", "curvature_gtsp", "joint_gtsp")
@@ -126,14 +134,16 @@ def main() -> None:
     args = parser.parse_args()
     if args.repetitions < 1 or min(args.samples) < 1 or args.second_stage_samples < 0:
         parser.error("--repetitions and --samples must be at least 1, --second-stage-samples not negative")
-    scenario = default_scenario()
+    scenario = find_scenario(DEFAULT_PR2_SCENARIO)
     arm = arm_for_scenario(scenario)
+    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
     results, figures = {}, []
     total = len(args.objects) * args.repetitions * len(args.samples) * len(TABLE_ORDER)
     with tqdm(total=total, file=sys.stderr) as bar:
         for name in args.objects:
+            cloud = sample_object_cloud(scenario, name, viewpoint)
             for seed in range(args.repetitions):
-                graph, scene = object_graph(scenario, arm, name, seed)
+                graph, scene = cloud_graph(cloud, scenario, arm, seed)
                 components = np.concatenate(graph.components)
                 arm_collision = ArmCollision(arm, scene) if graph.parameters.check_arm_links else None
                 second = (patch_ik_samples(graph, arm, args.second_stage_samples, np.random.default_rng(seed),
@@ -148,9 +158,10 @@ def main() -> None:
                         bar.update()
                         if method == "joint_gtsp" and samples > args.joint_max_samples:
                             continue
-                        plan = plan_on_graph(graph, arm, method=method, cost_function=args.cost,
-                                             ik_samples=samples, seed=seed, patch_samples=patch_samples,
-                                             scene=scene, beta=args.beta)
+                        options = PlannerOptions(method=method, cost_function=args.cost, ik_samples=samples,
+                                                 seed=seed, beta=args.beta)
+                        plan = plan_on_graph(graph, arm, options, scene=scene,
+                                             home_configuration=scenario.pr2.arm_start, patch_samples=patch_samples)
                         profiles[method] = joint_profile(graph, arm, plan.surface_paths)
                         row = {"seed": seed, **measure(profiles[method], plan, args.near_straight)}
                         if second is not None:

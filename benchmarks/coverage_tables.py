@@ -1,17 +1,18 @@
 """Benchmark: the structure of the thesis's Tables 4.1 (chair) and 4.2 (toy car) on the simulator's two objects.
 
-    PYTHONPATH=src/cleanbot_coverage:src/cleanbot_sim:src/cleanbot_tools \
+    PYTHONPATH=src/cleanbot_coverage:src/cleanbot_models:src/cleanbot_sim:src/cleanbot_tools \
         .venv/bin/python benchmarks/coverage_tables.py [--repetitions 10] [--objects chair toy_car] [--quick]
 
-For every object and seeded repetition the surface patches and Euclidean graph are built once (the seed changes
-the set cover's tie-breaking and the IK restarts), then for the thesis's sample counts (chair 1, 3, 100; toy car
-1, 9, 100; sampled once per seed and count, the sampling time counted in every method's calculation time) and both
-cost functions (Eq. 4.2 effort, Eq. 4.3 task time) the Euclidean TSP, the Curvature-GTSP and the Joint-GTSP plan
-every component of the reachable patches, and the motion is built and checked; so does this implementation's
-hierarchical Joint-GTSP (its poses from the Joint-GTSP over 1 sample, its joints from the Fig. 4.5 step over the
-row's samples), a fourth column without thesis figures. The Joint-GTSP runs only up to
---joint-max-samples (default 9): with 100 samples its graph has 100 nodes per edge end (about 100 000 on the
-chair), beyond the all-pairs completion and the solver here, as it was in the thesis.
+Every object's cloud is the simulated PR2 head camera's view of it (cleanbot_sim.object_scanner, 1 cm spacing, no
+noise), taken once. For every object and seeded repetition the surface patches and Euclidean graph are built once
+(the seed changes the set cover's tie-breaking and the IK restarts), then for the thesis's sample counts (chair 1,
+3, 100; toy car 1, 9, 100; sampled once per seed and count, the sampling time counted in every method's calculation
+time) and both cost functions (Eq. 4.2 effort, Eq. 4.3 task time) the Euclidean TSP, the Curvature-GTSP and the
+Joint-GTSP plan every component of the reachable patches, and the motion is built and checked; so does this
+implementation's hierarchical Joint-GTSP (its poses from the Joint-GTSP over 1 sample, its joints from the Fig. 4.5
+step over the row's samples), a fourth column without thesis figures. The Joint-GTSP runs only up to
+--joint-max-samples (default 9): with 100 samples its graph has 100 nodes per edge end (about 100 000 on the chair),
+beyond the all-pairs completion and the solver here, as it was in the thesis.
 
 Printed per object, cost function and sample count, mean +- std over the seeds: the thesis's figures (Euclidean
 distance, task time or effort of the solver's paths over the surface, the same patches for every method;
@@ -33,10 +34,17 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).parent))
 from common import machine, versions, write_result  # noqa: E402
 
-from cleanbot_coverage.coverage_plan import (METHODS, arm_for_scenario, default_scenario, object_graph,  # noqa: E402
-                                             plan_on_graph)
+from cleanbot_coverage.coverage_plan import (  # noqa: E402
+    METHODS,
+    PlannerOptions,
+    arm_for_scenario,
+    cloud_graph,
+    plan_on_graph,
+)
 from cleanbot_coverage.euclidean_graph import patch_ik_samples  # noqa: E402
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA  # noqa: E402
+from cleanbot_models.scenario import DEFAULT_PR2_SCENARIO, find_scenario  # noqa: E402
+from cleanbot_sim.object_scanner import sample_object_cloud  # noqa: E402
 
 # Calculation times [s] of Tables 4.1/4.2: THESIS_CALC_S[object][cost function][method] = (1 sample, max samples,
 # 100 samples); None where the thesis has no result (Joint-GTSP with 100 samples).
@@ -66,8 +74,9 @@ def thesis_calc_s(name: str, cost_function: str, method: str, samples: int) -> t
 def run_object(scenario, arm, name: str, repetitions: int, sample_counts, joint_max: int, beta: float,
                bar) -> list:
     runs = []
+    cloud = sample_object_cloud(scenario, name, arm.head_camera_position(scenario.pr2.head_pan_tilt))
     for seed in range(repetitions):
-        graph, scene = object_graph(scenario, arm, name, seed)
+        graph, scene = cloud_graph(cloud, scenario, arm, seed)
         for samples in sample_counts:
             started = time.perf_counter()
             patch_samples = patch_ik_samples(graph, arm, samples, np.random.default_rng(seed),
@@ -80,9 +89,10 @@ def run_object(scenario, arm, name: str, repetitions: int, sample_counts, joint_
                     if method == "joint_gtsp" and samples > joint_max:
                         bar.update()
                         continue
-                    plan = plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=samples,
-                                         seed=seed, patch_samples=patch_samples, sampling_time_s=sampling_s,
-                                         scene=scene, beta=beta)
+                    options = PlannerOptions(method=method, cost_function=cost_function, ik_samples=samples,
+                                             seed=seed, beta=beta)
+                    plan = plan_on_graph(graph, arm, options, scene=scene, home_configuration=scenario.pr2.arm_start,
+                                         patch_samples=patch_samples, sampling_time_s=sampling_s)
                     runs.append({"object": name, "seed": seed, "samples": samples, "mean_samples_found": found,
                                  "cost_function": cost_function, "method": method, "path_poses": len(plan.patch_order),
                                  **vars(plan.figures)})
@@ -169,7 +179,7 @@ def main() -> None:
     if args.quick:
         args.repetitions, args.samples = 1, [1, 3]
     sample_counts = {name: args.samples or list(THESIS_SAMPLES[name]) for name in args.objects}
-    scenario = default_scenario()
+    scenario = find_scenario(DEFAULT_PR2_SCENARIO)
     arm = arm_for_scenario(scenario)
     total = sum(args.repetitions * len(sample_counts[name]) * len(COST_FUNCTIONS) * len(METHODS)
                 for name in args.objects)

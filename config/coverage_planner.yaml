@@ -11,6 +11,8 @@
     time_limit_s: 0.0
     gtsp_restarts: 1
     curvature_beta: 0.9
+    object_scan_service: /sim/scan_object
+    object_scan_timeout_s: 10.0
     execute: false
     approach_speed_fraction: 0.5
     execution_time_scale: 1.001

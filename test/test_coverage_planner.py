@@ -1,31 +1,39 @@
-"""The coverage_planner node over its action: Curvature-GTSP plans of the chair and the toy car executed on the
-simulator's PR2 touch the reachable patches without the sponge or an arm link running into anything, and bad goals
-get a clear answer."""
+"""The coverage_planner node over its action: Curvature-GTSP plans of the chair and the toy car, asked for by name
+and scanned by the simulator's head camera (/sim/scan_object), executed on the simulator's PR2 touch the reachable
+patches without the sponge or an arm link running into anything, and bad goals get a clear answer."""
 import re
 
 import numpy as np
 import pytest
-from cleanbot_msgs.action import PlanCoverage
 from sensor_msgs.msg import JointState
 
 from cleanbot_coverage.arm_collision import ARM_LINK_PREFIXES
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
+from cleanbot_coverage.collision_scene import CollisionScene
 from cleanbot_coverage.convert import trajectory_arrays
-from cleanbot_coverage.euclidean_graph import (CollisionScene, GraphParameters, SpongeSweep, build_euclidean_graph,
-                                               sample_object_cloud)
+from cleanbot_coverage.euclidean_graph import GraphParameters, build_euclidean_graph
+from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.surface_patches import surface_patches
 from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touched_patches
+from cleanbot_models.scenario import load_scenario
+from cleanbot_msgs.action import PlanCoverage
+from cleanbot_msgs.srv import ScanObject
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.manipulation import ManipulationSimulation
-from cleanbot_sim.scenario import load_scenario
 from cleanbot_tools.actions import RaceFreeActionClient
-from cleanbot_tools.point_clouds import points_to_cloud
+from cleanbot_tools.point_clouds import cloud_to_points, points_to_cloud
 from helpers import CONFIG
 
 
 def _start_planner(ros_graph, **params):
     return ros_graph.start_node("cleanbot_coverage", "coverage_planner", params_file=CONFIG / "coverage_planner.yaml",
                                 params=params)
+
+
+def _start_sim(ros_graph, **params):
+    """The simulator with the PR2 among the objects: the head camera's /sim/scan_object serves the goals by name."""
+    return ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
+                                params={"scenario": "objects", **params})
 
 
 def _plan(ros_graph, client, goal: PlanCoverage.Goal, timeout_s: float, feedback: list | None = None):
@@ -43,9 +51,7 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     # /joint_states as dense as the plan's 1 cm rows (400 Hz): the touches and collisions are judged on the
     # states between which the motion is taken as straight in joint space, and at the default 50 Hz one state
     # spans about seven rows, whose chord cuts into the chair where the sponge turns.
-    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
-                         params={"scenario": "objects", "real_time_factor": 1.0, "rate_hz": 400.0,
-                                 "joint_states_rate_hz": 400.0})
+    _start_sim(ros_graph, real_time_factor=1.0, rate_hz=400.0, joint_states_rate_hz=400.0)
     _start_planner(ros_graph, execute=True, use_sim_time=True)
     node = ros_graph.context.node("coverage_probe")
     states, feedback = [], []
@@ -56,6 +62,7 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     result = _plan(ros_graph, client, PlanCoverage.Goal(object_name=object_name, method="curvature_gtsp",
                                                         cost_function="task_time", ik_samples=3), 600, feedback)
     assert result.success, result.message
+    assert f"'{object_name}' as /sim/scan_object saw it (" in result.message, result.message
     assert {f.feedback.stage for f in feedback} >= {"patches", "graph", "solving", "execution"}
     figures = result.figures
     assert 0 < figures.reachable_patch_count <= figures.patch_count and figures.task_time_s > 0
@@ -81,10 +88,13 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     executed = recorded[arrived[0]:]
     assert np.abs(wrapped_difference(executed[-1], planned_q[-1])).max() < 1e-3, "the arm did not finish the plan"
     faces = sponge_face_poses(arm, densify_joint_path(executed, arm.limits.continuous, 0.01))
-    # The reachable patches, rebuilt as the node built them (same cloud, seed 0 for the set cover and the IK).
+    # The reachable patches, rebuilt as the node built them (the cloud the simulator's head camera gave it, seed 0
+    # for the set cover and the IK).
+    scan = ros_graph.context.call(node, ScanObject, "/sim/scan_object", ScanObject.Request(object_name=object_name))
+    assert scan.success and scan.cloud.header.frame_id == "map", scan.message
     viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
     rng = np.random.default_rng(0)
-    patches = surface_patches(sample_object_cloud(scenario, object_name, viewpoint), viewpoint, rng=rng)
+    patches = surface_patches(cloud_to_points(scan.cloud), viewpoint, rng=rng)
     graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=rng)
     reachable = np.flatnonzero(graph.reachable)
     assert len(reachable) == figures.reachable_patch_count
@@ -109,6 +119,7 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
 
 
 def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph):
+    _start_sim(ros_graph)
     planner = _start_planner(ros_graph)
     node = ros_graph.context.node("coverage_probe")
     client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
@@ -139,3 +150,15 @@ def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph
     assert served.success, served.message
     assert served.message.startswith("hierarchical_joint_gtsp/effort, 20 IK samples")
     assert served.figures.surface_effort_rad > 0 and len(served.joint_trajectory.points) > 10
+
+
+def test_a_goal_by_name_without_a_scan_service_fails_clearly_and_the_node_keeps_serving(ros_graph):
+    planner = _start_planner(ros_graph, object_scan_service="/nowhere/scan_object", object_scan_timeout_s=1.0)
+    node = ros_graph.context.node("coverage_probe")
+    client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
+    for _ in range(2):
+        result = _plan(ros_graph, client, PlanCoverage.Goal(object_name="chair"), 60)
+        assert not result.success
+        assert "no /nowhere/scan_object service answered within 1 s to scan 'chair'" in result.message, result.message
+        assert planner.is_running()
+    assert "cloud is empty and it names no object_name" in _plan(ros_graph, client, PlanCoverage.Goal(), 60).message

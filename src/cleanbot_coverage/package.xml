@@ -9,7 +9,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>cleanbot_msgs</exec_depend>
   <exec_depend>cleanbot_tools</exec_depend>
-  <exec_depend>cleanbot_sim</exec_depend>
+  <exec_depend>cleanbot_models</exec_depend>
+  <test_depend>cleanbot_sim</test_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>

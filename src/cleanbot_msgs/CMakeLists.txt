@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SetSeed.srv"
   "srv/SpreadDirt.srv"
   "srv/GetDirtMap.srv"
+  "srv/ScanObject.srv"
   "action/PlanCoverage.action"
   "action/ExecuteTrajectory.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs sensor_msgs trajectory_msgs

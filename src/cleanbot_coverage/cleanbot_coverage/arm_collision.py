@@ -9,17 +9,13 @@ that are far apart.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 import pinocchio as pin
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm
+from cleanbot_coverage.collision_scene import CollisionScene
 from cleanbot_coverage.serial_chain import link_poses_near_boxes
-from cleanbot_sim.pr2 import pr2_urdf
-
-if TYPE_CHECKING:   # euclidean_graph uses this module for the reachability of a patch
-    from cleanbot_coverage.euclidean_graph import CollisionScene
+from cleanbot_models.pr2 import pr2_mesh_package_dir, pr2_urdf
 
 # The links that move with the arm's joints beyond the shoulder (upper arm to fingertips); the shoulder pan and
 # lift links stay beside the torso, far from anything the arm wipes.
@@ -33,7 +29,8 @@ class ArmCollision:
     def __init__(self, arm: Pr2RightArm, scene: CollisionScene, link_prefixes=ARM_LINK_PREFIXES):
         urdf = pr2_urdf()
         # The meshes are package://example-robot-data/... paths: the package folder is the share folder.
-        geometry = pin.buildGeomFromUrdf(arm.model, str(urdf), pin.COLLISION, package_dirs=[str(urdf.parents[4])])
+        geometry = pin.buildGeomFromUrdf(arm.model, str(urdf), pin.COLLISION,
+                                         package_dirs=[str(pr2_mesh_package_dir())])
         self.arm, self.scene = arm, scene
         self.links = [g for g in geometry.geometryObjects if g.name.startswith(tuple(link_prefixes))]
         if not self.links:

@@ -1,10 +1,10 @@
 """Inverse kinematics of the PR2's right arm for coverage planning (thesis Sec. 4.1.2-4.1.3, 4.2).
 
-The model is the real PR2 of example-robot-data (the same URDF the simulator loads, see cleanbot_sim.pr2) in
+The model is the real PR2 of example-robot-data (the same URDF the simulator loads, cleanbot_models.pr2) in
 pinocchio, reduced to the 7 right-arm joints: the base stands at the scenario's pose, the torso lift is fixed at
 torso_m (as the simulator sets it) and every other joint at its neutral value.
 
-The tool frame is the sponge's contact face (cleanbot_sim.manipulation.Sponge.face_pose): its origin is the centre
+The tool frame is the sponge's contact face (cleanbot_models.pr2.Sponge.face_pose): its origin is the centre
 of the face, z points out of the gripper into the wiped surface, i.e. against the surface normal, and x is the
 direction of travel (Sec. 4.2: "the x-axis is oriented with respect to the direction of travel and the z-axis with
 respect to the surface normal").
@@ -24,8 +24,8 @@ import pinocchio as pin
 from numba import njit
 
 from cleanbot_coverage.serial_chain import SerialChain, descend, self_motion_samples
-from cleanbot_sim.manipulation import Sponge
-from cleanbot_sim.pr2 import HEAD_CAMERA_AHEAD_M, HEAD_CAMERA_LINK, RIGHT_ARM_JOINTS, TOOL_LINK, pr2_urdf
+from cleanbot_models.planar import wrap_angles
+from cleanbot_models.pr2 import RIGHT_ARM_JOINTS, TOOL_LINK, Sponge, head_camera_position, pr2_urdf
 
 SPONGE_FRAME = "sponge_face"
 # The joint that parameterises the self-motion of the arm. The thesis sampled the null space by fixing one joint
@@ -102,7 +102,7 @@ def reference_tangent(normal: np.ndarray) -> np.ndarray:
 
 def wrapped_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """b - a the short way round, in [-pi, pi) (the signed version of Eq. 4.1)."""
-    return (np.asarray(b) - np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+    return wrap_angles(np.asarray(b) - np.asarray(a))
 
 
 def _rotation_error(target_rotation: np.ndarray, rotation: np.ndarray) -> np.ndarray:
@@ -118,7 +118,6 @@ class Pr2RightArm:
         self.sponge = sponge
         self.base_xy_yaw = tuple(float(v) for v in base_xy_yaw)
         full = pin.buildModelFromUrdf(str(pr2_urdf()))
-        self._full_model = full
         torso = full.joints[full.getJointId("torso_lift_joint")]
         torso_lower = full.lowerPositionLimit[torso.idx_q]
         torso_upper = full.upperPositionLimit[torso.idx_q]
@@ -127,7 +126,6 @@ class Pr2RightArm:
         self.torso_m = float(torso_m)
         reference = pin.neutral(full)
         reference[torso.idx_q] = torso_m
-        self._full_reference = reference
         arm_ids = [full.getJointId(name) for name in RIGHT_ARM_JOINTS]
         locked = [j for j in range(1, full.njoints) if j not in arm_ids]
         model = pin.buildReducedModel(full, locked, reference)
@@ -177,7 +175,7 @@ class Pr2RightArm:
     def normalise(self, q: np.ndarray) -> np.ndarray:
         """Continuous joints wrapped to [-pi, pi), the others clamped to their limits."""
         q = np.array(q, float)
-        q[self._continuous] = (q[self._continuous] + np.pi) % (2 * np.pi) - np.pi
+        q[self._continuous] = wrap_angles(q[self._continuous])
         bounded = ~self._continuous
         q[bounded] = np.clip(q[bounded], self.limits.lower[bounded], self.limits.upper[bounded])
         return q
@@ -207,14 +205,7 @@ class Pr2RightArm:
     def head_camera_position(self, head_pan_tilt=(0.0, 0.7)) -> np.ndarray:
         """World position of the simulator's head camera (HEAD_CAMERA_AHEAD_M in front of the wide-stereo optical
         frame) at this head pan and tilt: the viewpoint towards which surface normals are oriented."""
-        full, q = self._full_model, self._full_reference.copy()
-        for name, value in zip(("head_pan_joint", "head_tilt_joint"), head_pan_tilt):
-            q[full.joints[full.getJointId(name)].idx_q] = value
-        data = full.createData()
-        pin.framesForwardKinematics(full, data, q)
-        optical = data.oMf[full.getFrameId(HEAD_CAMERA_LINK)]
-        position = optical.translation + HEAD_CAMERA_AHEAD_M * optical.rotation[:, 2]
-        return (self.world_from_base @ np.append(position, 1.0))[:3]
+        return head_camera_position(self.base_xy_yaw, self.torso_m, head_pan_tilt)
 
     def pose_error(self, q: np.ndarray, target: np.ndarray) -> tuple[float, float]:
         """(position error m, rotation error rad) of the sponge face at q against a world target."""
@@ -277,7 +268,7 @@ class Pr2RightArm:
         rng = np.random.default_rng(0) if rng is None else rng
         free = np.ones(7, bool)
         start = self.middle_configuration() if seed is None else self.normalise(seed)
-        for attempt in range(1 + (self.settings.restarts if restarts is None else restarts)):
+        for _ in range(1 + (self.settings.restarts if restarts is None else restarts)):
             q, converged = self._descend(target_base, start, free)
             if converged:
                 return q
@@ -378,7 +369,7 @@ class Pr2RightArm:
         if check and not self.tool_z_is_wrist_roll_axis:
             raise ValueError("the wrist roll axis is not the tool's z axis for this tool")
         q = np.array(q, float)
-        q[..., self._wrist_roll] = (q[..., self._wrist_roll] + angle_rad + np.pi) % (2 * np.pi) - np.pi
+        q[..., self._wrist_roll] = wrap_angles(q[..., self._wrist_roll] + angle_rad)
         return q
 
 

@@ -35,16 +35,17 @@ the end effector only; executed, the forearm and gripper then passed through the
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose, wrapped_difference
-from cleanbot_coverage.euclidean_graph import EuclideanGraph, SpongeSweep
+from cleanbot_coverage.euclidean_graph import EuclideanGraph
 from cleanbot_coverage.joint_costs import effort, task_time
+from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses
 
 
@@ -85,7 +86,7 @@ class ComponentPath:
     poses: list[tuple[int, np.ndarray]]
     joints: np.ndarray
 
-    def reversed(self) -> "ComponentPath":
+    def reversed(self) -> ComponentPath:
         # Eqs. 4.2, 4.3 and 4.6 are symmetric: the path run backwards costs the same.
         return ComponentPath(self.poses[::-1], self.joints[::-1].copy())
 

@@ -4,7 +4,7 @@ These are the engines behind `cleanbot_coverage.tsp.solve_tsp` / `solve_gtsp`; p
 
 | backend   | engine                                     | licence                                                     |
 |-----------|--------------------------------------------|-------------------------------------------------------------|
-| `lkh`     | LKH-3.0.8 (K. Helsgaun) bundled by elkai 2 | elkai's own licence: LKH is for academic, research and non-commercial use only |
+| `lkh`     | LKH-3.0.8 (K. Helsgaun) bundled by elkai 2 | elkai's own: LKH for academic, research, non-commercial use |
 | `ortools` | OR-Tools routing, guided local search      | Apache-2.0                                                  |
 
 (The licences are those in the installed wheels' metadata: elkai's LICENSE file, ortools' `License: Apache 2.0`.)

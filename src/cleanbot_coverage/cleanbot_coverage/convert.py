@@ -9,11 +9,11 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from cleanbot_msgs.action import PlanCoverage
-from cleanbot_msgs.msg import CoverageFigures
 from geometry_msgs.msg import PoseArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from cleanbot_msgs.action import PlanCoverage
+from cleanbot_msgs.msg import CoverageFigures
 from cleanbot_tools.transforms import matrix_to_pose
 
 # The frame the simulator's PR2 world lives in (its /tf root); coverage clouds and plans are expressed in it.
@@ -52,7 +52,8 @@ def figures_msg(figures) -> CoverageFigures:
     return CoverageFigures(euclidean_distance_m=finite(figures.euclidean_distance_m),
                            task_time_s=finite(figures.task_time_s), effort_rad=finite(figures.effort_rad),
                            calculation_time_s=finite(figures.calculation_time_s),
-                           patch_count=int(figures.patch_count), reachable_patch_count=int(figures.reachable_patch_count),
+                           patch_count=int(figures.patch_count),
+                           reachable_patch_count=int(figures.reachable_patch_count),
                            surface_distance_m=finite(figures.surface_distance_m),
                            surface_task_time_s=finite(figures.surface_task_time_s),
                            surface_effort_rad=finite(figures.surface_effort_rad),

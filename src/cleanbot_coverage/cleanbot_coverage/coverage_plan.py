@@ -1,9 +1,16 @@
 """Coverage plans over a surface (thesis ch. 4): the planners of Sec. 4.1.3, 4.2 and 4.3 behind one call.
 
-    plan_coverage(points, method=..., cost_function=..., ik_samples=...)   cloud -> patches -> graph -> plan
-    plan_on_graph(graph, arm, method=..., ...)                             the planners on a built graph
+    plan_coverage(points, options, scenario)         a cloud (N x 3, world frame) and the scene it was seen in
+                                                     -> patches -> graph -> plan
+    plan_on_graph(graph, arm, options, scene=..., home_configuration=...)   the planners on a built graph
 
-Methods (METHODS):
+PlannerOptions holds every choice of how a plan is made (method, cost function, IK samples, seed, solver budget and
+backend, Eq. 4.6's beta, the MotionParameters of the executed motion) and is validated once, where it is made. The
+scene is the scenario description (cleanbot_models.scenario): its parts are the collision scene, its PR2 setup the
+arm's base pose and home configuration, as a real robot would take them from its map and its own state. The cloud
+comes from a sensor: the simulator's head camera (cleanbot_sim.object_scanner) or a real one.
+
+Methods (METHODS, the table of planners by name):
   euclidean_tsp   Sec. 4.3: a TSP over the patch centres with the graph distance (Euclidean edge lengths, the
                   graph completed by all-pairs shortest paths); the sponge then points along the travel
                   direction and the joints come from the layered shortest path over the IK samples (Fig. 4.5),
@@ -17,7 +24,7 @@ Methods (METHODS):
                   not in the thesis: Sec. 4.2's two steps with the Joint-GTSP as the first one. The Joint-GTSP
                   over first_step_ik_samples samples (default 1: the non-redundant arm of Sec. 4.4, seconds) gives
                   the poses, the layered shortest path over ik_samples samples the joints. Here Eq. 4.6 ordered
-                  the poses poorly (README, coverage); this first step measures the joints instead.
+                  the poses poorly (docs/results.md#sec-4-2-steps); this first step measures the joints instead.
 In all of them the costs between non-adjacent nodes are infinite (Eq. 4.4) and the graph is completed by all-pairs
 shortest paths (Sec. 4.1.3, Floyd-Warshall there, Dijkstra from every node here: same distances, sparse graph); a
 tour leg that takes such a shortcut is expanded back into the path through the intermediate patches, so the sponge
@@ -43,57 +50,97 @@ Choices the thesis leaves open:
 calculation_time_s is the thesis's "time needed for solving for a coverage path given the Euclidean graph" (Sec.
 4.4): IK sampling, cost construction, the tour solver and the layered shortest path, for every component, not the
 patches and graph. motion_time_s is what this implementation adds after it and the thesis does not count: the dense
-IK legs, the transfers between the components and the collision checks of the executed motion (arm_motion).
+IK legs, the transfers between the components and the collision checks of the executed motion (arm_motion). Those
+checks are executed_motion.judge_executed_motion at the plan's own MotionParameters: the same function judges an
+execution of the plan on the arm (the coverage_planner node).
 """
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Callable, Mapping
+from types import MappingProxyType
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 
+from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose
 from cleanbot_coverage.arm_motion import ComponentPath, Motion, MotionBuilder, MotionParameters, motion_timing
-from cleanbot_coverage.arm_collision import ArmCollision
-from cleanbot_coverage.euclidean_graph import (CollisionScene, EuclideanGraph, SpongeSweep, build_euclidean_graph,
-                                               patch_ik_samples, sample_object_cloud)
+from cleanbot_coverage.collision_scene import CollisionScene
+from cleanbot_coverage.euclidean_graph import EuclideanGraph, GraphParameters, build_euclidean_graph, patch_ik_samples
+from cleanbot_coverage.executed_motion import TouchTargets, judge_executed_motion
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, curvature_cost, effort, joint_cost, task_time
+from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.surface_patches import surface_patches
-from cleanbot_coverage.touch import densify_joint_path
-from cleanbot_coverage.tsp import solve_gtsp, solve_tsp
+from cleanbot_coverage.tsp import GTSP_BACKENDS, solve_gtsp, solve_tsp
+from cleanbot_models.scenario import Scenario
 
-METHODS = ("euclidean_tsp", "joint_gtsp", "curvature_gtsp", "hierarchical_joint_gtsp")
 STAGES = ("patches", "graph", "inverse_kinematics", "solving", "trajectory")
-DEFAULT_SCENARIO = "objects"
 # csgraph drops explicit zeros of a sparse matrix as "no edge": costs are floored at this so every edge stays one.
 _SMALLEST_EDGE_COST = 1e-12
-# The solver layer's g-tour improver alone: on the chair's largest component (79 patches) it matched LKH on the
-# same-size transformation in about half the time (Curvature-GTSP 8 s vs 14 s, Joint-GTSP with 3 samples 34 s vs
-# 156 s, measured on the shared 2-core machine).
+# The g-tour improver alone: as good as LKH on the transformed GTSP in half the time: docs/results.md#gtsp-backend
 DEFAULT_GTSP_BACKEND = "lns"
-# Independent runs of that improver per GTSP. On the chair (seeds 0, 1; 1, 3 and 100 IK samples) four runs changed
-# the surface task time by -6 % to +5 % (the Curvature-GTSP's objective is Eq. 4.6, not the time) and the
-# Joint-GTSP's by under 1 %, at 3.5 times the calculation time of one.
+# One run of the GTSP improver: more changed the figures by under 6 % at 3.5x the time: docs/results.md#gtsp-restarts
 DEFAULT_GTSP_RESTARTS = 1
-# ... and its iterations per cluster (the solver layer's own default is 25, tuned on GTSPLIB). On the chair (seeds 1,
-# 2; Curvature-GTSP with 3 and 100 samples, Joint-GTSP with 1; both costs) 10 changed the surface figures by at
-# most 2 % (mostly under 1 %) at half the calculation time.
+# Improver iterations per cluster (the layer's 25 is tuned on GTSPLIB): docs/results.md#gtsp-iterations-per-cluster
 DEFAULT_GTSP_ITERATIONS_PER_CLUSTER = 10
-# IK samples of the hierarchical Joint-GTSP's first step. On the simulator's objects (seeds 0-2, second step over
-# 100 samples; benchmarks/coverage_joint_profile.py) one gave effort 62.3 (chair) and 61.7 (toy car) against the
-# Joint-GTSP's 67.4 and 64.5 with 3 samples, and task time 8.97 s and 8.53 s against 8.85 s and 10.20 s; a first
-# step over 3 samples gave 68.5 / 61.4 and 7.38 s / 8.44 s at the Joint-GTSP(3)'s calculation time.
+# IK samples of the hierarchical Joint-GTSP's first step: docs/results.md#first-step-ik-samples
 DEFAULT_FIRST_STEP_IK_SAMPLES = 1
+
 
 Progress = Callable[[str, float], None]
 
 
 class CoveragePlanningError(ValueError):
     """A cloud or request no coverage plan can be made from; the message says what was wrong."""
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """How a coverage plan is made, validated once on construction (CoveragePlanningError says what is wrong).
+
+    method: a name of METHODS. cost_function: "effort" (Eq. 4.2) or "task_time" (Eq. 4.3). ik_samples: null-space
+    IK samples per patch (the Joint-GTSP's nodes, the layers of Fig. 4.5); for the hierarchical Joint-GTSP those of
+    its second step, first_step_ik_samples those of its first. seed: the set cover's tie-breaking, the IK restarts
+    and sampling, and the solver. time_limit_s: the tour solver's budget over all components, shared by their size
+    (None: the solver's own). gtsp_backend, gtsp_restarts: the solver layer's GTSP backend (tsp.GTSP_BACKENDS) and
+    independent runs of its improver. beta: the Curvature-GTSP's weight of rotation against distance in Eq. 4.6
+    (distances in metres). motion_parameters: how the executed motion is built and checked (arm_motion); a plan
+    keeps them, and its execution is judged at them."""
+    method: str
+    cost_function: str = "task_time"
+    ik_samples: int = 3
+    first_step_ik_samples: int = DEFAULT_FIRST_STEP_IK_SAMPLES
+    seed: int = 0
+    time_limit_s: float | None = None
+    gtsp_backend: str = DEFAULT_GTSP_BACKEND
+    gtsp_restarts: int = DEFAULT_GTSP_RESTARTS
+    beta: float = DEFAULT_BETA
+    motion_parameters: MotionParameters = MotionParameters()
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise CoveragePlanningError(f"unknown method '{self.method}' (known: {', '.join(METHODS)})")
+        if self.cost_function not in COST_FUNCTIONS:
+            raise CoveragePlanningError(f"unknown cost function '{self.cost_function}' "
+                                        f"(known: {', '.join(COST_FUNCTIONS)})")
+        for name, least in (("ik_samples", 1), ("first_step_ik_samples", 1), ("gtsp_restarts", 1), ("seed", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+                raise CoveragePlanningError(f"{name} must be a whole number of at least {least}, got {value!r}")
+        if self.time_limit_s is not None and not self.time_limit_s > 0:
+            raise CoveragePlanningError(f"time_limit_s must be positive (None: the solver's own), "
+                                        f"got {self.time_limit_s!r}")
+        if self.gtsp_backend not in GTSP_BACKENDS:
+            raise CoveragePlanningError(f"unknown GTSP backend '{self.gtsp_backend}' "
+                                        f"(known: {', '.join(GTSP_BACKENDS)})")
+        if not 0.0 < self.beta < 1.0:   # Eq. 4.6 is a metric only for beta in (0, 1) (Sec. 4.2)
+            raise CoveragePlanningError(f"beta must lie in (0, 1) for Eq. 4.6 to be a metric, got {self.beta!r}")
+        if not isinstance(self.motion_parameters, MotionParameters):
+            raise CoveragePlanningError(f"motion_parameters must be MotionParameters, got "
+                                        f"{type(self.motion_parameters).__name__}")
 
 
 @dataclass
@@ -128,12 +175,11 @@ class CoverageFigures:
     unconverged_waypoint_count: int = 0     # surface waypoints whose IK did not converge (joint-interpolated)
 
 
+
 @dataclass
 class CoveragePlan:
-    method: str
-    cost_function: str
-    ik_samples: int
-    patch_order: list[int]                 # patch indices in visiting order (with repeats where the path passes through)
+    options: PlannerOptions                # how it was planned (its motion_parameters judge its execution)
+    patch_order: list[int]                 # patch indices in visiting order (repeats where the path passes through)
     patch_centres: np.ndarray              # (P, 3) all patches, world frame
     tool_poses: np.ndarray                 # (N, 4, 4) sponge poses along the path, world frame
     joint_names: tuple[str, ...]           # the 7 right-arm joints
@@ -144,59 +190,45 @@ class CoveragePlan:
     patch_normals: np.ndarray | None = None   # (P, 3) outward normals of all patches
     reachable: np.ndarray | None = None    # (P,) bool: patches the arm reaches (the coverage target)
     surface_paths: list[ComponentPath] | None = None   # the solver's path of every component (figures.surface_*)
+    graph_parameters: GraphParameters = GraphParameters()   # the graph's, whose sponge sweep checked the motion
+
+    @property
+    def method(self) -> str:
+        return self.options.method
+
+    @property
+    def cost_function(self) -> str:
+        return self.options.cost_function
+
+    @property
+    def ik_samples(self) -> int:
+        return self.options.ik_samples
+
+    def touch_targets(self) -> TouchTargets:
+        """The reachable patches (the coverage target, Sec. 4.1.2), flagged where the plan visits them: what an
+        execution of the plan is judged against (executed_motion)."""
+        reachable = np.flatnonzero(np.asarray(self.reachable, bool))
+        return TouchTargets(np.asarray(self.patch_centres, float)[reachable],
+                            np.asarray(self.patch_normals, float)[reachable],
+                            np.isin(reachable, np.asarray(self.patch_order, int)))
 
 
 # --- entry points ---------------------------------------------------------------------------------------------
-def default_scenario():
-    """The simulator's "objects" scenario (config/scenarios/objects.yaml), from the source tree or the installed
-    cleanbot_sim share folder."""
-    from cleanbot_sim.scenario import load_scenario
-
-    folders = [parent / "config" / "scenarios" for parent in Path(__file__).resolve().parents]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        folders.append(Path(get_package_share_directory("cleanbot_sim")) / "scenarios")
-    except Exception:   # no ROS environment (plain pytest on the sources): the source tree is enough
-        pass
-    return load_scenario(DEFAULT_SCENARIO, [f for f in folders if f.is_dir()])
-
-
-def arm_for_scenario(scenario) -> Pr2RightArm:
+def arm_for_scenario(scenario: Scenario) -> Pr2RightArm:
+    """The PR2 right arm at the scenario's base pose and torso height."""
     setup = scenario.pr2
+    if setup is None:
+        raise CoveragePlanningError(f"scenario '{scenario.name}' has no PR2 to plan for")
     return Pr2RightArm(setup.base_xy_yaw, setup.torso_m)
 
 
-def object_graph(scenario, arm: Pr2RightArm, object_name: str, seed: int, spacing_m: float = 0.01
-                 ) -> tuple[EuclideanGraph, CollisionScene]:
-    """The Euclidean graph of a scenario object as the PR2 head camera sees it (its parts sampled spacing_m apart),
-    and the scene it was checked against; seed drives the set cover's tie-breaking and the IK restarts. The common
+def cloud_graph(points: np.ndarray, scenario: Scenario, arm: Pr2RightArm, seed: int, viewpoint=None,
+                progress: Progress | None = None) -> tuple[EuclideanGraph, CollisionScene]:
+    """The surface patches of a cloud (Sec. 4.1.1; normals towards viewpoint, default the PR2 head camera) and
+    their Euclidean graph (Sec. 4.1.2), checked against the scenario's scene; returns the graph and that scene.
+    seed drives the set cover's tie-breaking and the IK restarts. What plan_coverage plans on, and the common
     input of the benchmarks and the planner tests."""
-    viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
-    rng = np.random.default_rng(seed)
-    cloud = sample_object_cloud(scenario, object_name, viewpoint, spacing_m, 0.0, rng)
-    patches = surface_patches(cloud, viewpoint, rng=rng)
-    scene = CollisionScene.from_scenario(scenario)
-    return build_euclidean_graph(patches, arm, scene, rng=rng), scene
-
-
-def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task_time", ik_samples: int = 3,
-                  scenario=None, viewpoint=None, seed: int = 0, time_limit_s: float | None = None,
-                  gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, beta: float = DEFAULT_BETA,
-                  first_step_ik_samples: int = DEFAULT_FIRST_STEP_IK_SAMPLES,
-                  progress: Progress | None = None) -> CoveragePlan:
-    """A coverage plan of the cloud (N x 3, world frame) for the PR2 right arm of the scenario (default: the
-    simulator's "objects" scenario), seen from viewpoint (default: the PR2 head camera).
-
-    seed drives the set cover's tie-breaking, the IK restarts and sampling, and the solver. time_limit_s bounds the
-    tour solver. progress(stage, fraction) is called with the stages of STAGES. CoveragePlanningError on a cloud
-    or request no plan can be made from. gtsp_restarts: independent runs of the GTSP improver (the GTSP methods).
-    beta: the Curvature-GTSP's weight of rotation against distance in Eq. 4.6 (distances in metres).
-    first_step_ik_samples: the hierarchical Joint-GTSP's samples in its first step."""
-    _check_request(method, cost_function, ik_samples, first_step_ik_samples)
-    points = _check_cloud(points)
     report = _reporter(progress)
-    scenario = default_scenario() if scenario is None else scenario
-    arm = arm_for_scenario(scenario)
     if viewpoint is None:
         viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
     rng = np.random.default_rng(seed)
@@ -210,38 +242,38 @@ def plan_coverage(points: np.ndarray, *, method: str, cost_function: str = "task
     scene = CollisionScene.from_scenario(scenario)
     graph = build_euclidean_graph(patches, arm, scene, rng=rng)
     report("graph", 1.0)
-    return plan_on_graph(graph, arm, method=method, cost_function=cost_function, ik_samples=ik_samples, seed=seed,
-                         time_limit_s=time_limit_s, progress=progress, scene=scene, gtsp_restarts=gtsp_restarts,
-                         beta=beta, first_step_ik_samples=first_step_ik_samples,
-                         home_configuration=np.asarray(scenario.pr2.arm_start, float))
+    return graph, scene
 
 
-def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_function: str = "task_time",
-                  ik_samples: int = 3, seed: int = 0, time_limit_s: float | None = None,
-                  progress: Progress | None = None, beta: float = DEFAULT_BETA,
-                  patch_samples: Mapping[int, np.ndarray] | None = None,
-                  sampling_time_s: float = 0.0, gtsp_backend: str = DEFAULT_GTSP_BACKEND,
-                  gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, scene: CollisionScene | None = None,
-                  motion_parameters: MotionParameters = MotionParameters(),
-                  home_configuration: np.ndarray | None = None,
-                  first_step_ik_samples: int = DEFAULT_FIRST_STEP_IK_SAMPLES) -> CoveragePlan:
-    """The planner `method` on a built Euclidean graph, every component, joined by transfers (module docstring).
-    patch_samples: IK samples per patch computed beforehand (patch_ik_samples, the same for every method on one
-    graph in the benchmark); their sampling_time_s is then counted in the calculation time, and patches missing
-    from it are sampled here. scene: what transfers are checked against (default: the simulator's scenario).
+def plan_coverage(points: np.ndarray, options: PlannerOptions, scenario: Scenario, viewpoint=None,
+                  progress: Progress | None = None) -> CoveragePlan:
+    """A coverage plan of the cloud (N x 3, world frame) for the PR2 right arm of the scenario, which also gives the
+    collision scene and the arm's home configuration; the cloud was seen from viewpoint (default: the PR2 head
+    camera). progress(stage, fraction) is called with the stages of STAGES. CoveragePlanningError on a cloud or
+    scene no plan can be made from."""
+    points = _check_cloud(points)
+    arm = arm_for_scenario(scenario)
+    graph, scene = cloud_graph(points, scenario, arm, options.seed, viewpoint, progress)
+    return plan_on_graph(graph, arm, options, scene=scene,
+                         home_configuration=np.asarray(scenario.pr2.arm_start, float), progress=progress)
+
+
+def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, options: PlannerOptions, *, scene: CollisionScene,
+                  home_configuration: np.ndarray, patch_samples: Mapping[int, np.ndarray] | None = None,
+                  sampling_time_s: float = 0.0, progress: Progress | None = None) -> CoveragePlan:
+    """The planner options.method on a built Euclidean graph, every component, joined by transfers (module
+    docstring). scene: what the transfers and the executed motion are checked against (the graph's scene).
     home_configuration: the arm's joints away from the object, through which a transfer goes where no direct one
-    is free (default: the simulator's arm_start). first_step_ik_samples: the hierarchical Joint-GTSP's samples in
-    its first step (sampled here, counted in the calculation time)."""
-    _check_request(method, cost_function, ik_samples, first_step_ik_samples)
+    is free (the scenario's arm_start). patch_samples: IK samples per patch computed beforehand (patch_ik_samples,
+    the same for every method on one graph in the benchmark); their sampling_time_s is then counted in the
+    calculation time, and patches missing from it are sampled here. The hierarchical Joint-GTSP samples its
+    first step here (options.first_step_ik_samples, counted in the calculation time)."""
     report = _reporter(progress)
     if not graph.reachable.any():
         raise CoveragePlanningError(f"none of the {len(graph.reachable)} surface patches is reachable by the right "
                                     f"arm from the robot's base pose")
+    method = METHODS[options.method]
     # The scene's collision models come with the graph: their set-up is not part of the calculation time.
-    if scene is None or home_configuration is None:
-        scenario = default_scenario()
-        scene = CollisionScene.from_scenario(scenario) if scene is None else scene
-        home_configuration = scenario.pr2.arm_start if home_configuration is None else home_configuration
     arm_collision = ArmCollision(arm, scene) if graph.parameters.check_arm_links else None
     started = time.perf_counter()
     reachable = np.concatenate(graph.components)
@@ -253,77 +285,66 @@ def plan_on_graph(graph: EuclideanGraph, arm: Pr2RightArm, *, method: str, cost_
     missing = [int(p) for p in reachable if int(p) not in patch_samples]
     if missing:
         patch_samples = {**patch_samples,
-                         **patch_ik_samples(graph, arm, ik_samples, np.random.default_rng(seed), missing,
-                                            lambda f: report("inverse_kinematics", f))}
+                         **patch_ik_samples(graph, arm, options.ik_samples, np.random.default_rng(options.seed),
+                                            missing, lambda f: report("inverse_kinematics", f))}
     first_step_samples = None
-    if method == "hierarchical_joint_gtsp":
-        first_step_samples = (patch_samples if first_step_ik_samples == ik_samples else
-                              patch_ik_samples(graph, arm, first_step_ik_samples, np.random.default_rng(seed),
-                                               reachable))
+    if method.samples_first_step:
+        first_step_samples = (patch_samples if options.first_step_ik_samples == options.ik_samples else
+                              patch_ik_samples(graph, arm, options.first_step_ik_samples,
+                                               np.random.default_rng(options.seed), reachable))
     report("inverse_kinematics", 1.0)
     report("solving", 0.0)
-    velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
-
-    def cost(a, b):
-        return joint_cost(cost_function, a, b, velocity, continuous)
-
+    problem = ComponentProblem(graph, arm, options, patch_samples, arm_collision, first_step_samples)
     paths, done = [], 0
     for component in graph.components:
-        share = None if time_limit_s is None else time_limit_s * len(component) / len(reachable)
-        paths.append(component_path(graph, arm, method, component, patch_samples, cost, beta, seed, share,
-                                    gtsp_backend, gtsp_restarts, arm_collision, first_step_samples))
+        share = None if options.time_limit_s is None else options.time_limit_s * len(component) / len(reachable)
+        paths.append(component_path(problem, component, share))
         done += len(component)
         report("solving", done / len(reachable))
     calculation_time_s = time.perf_counter() - started
     report("trajectory", 0.0)
     motion_started = time.perf_counter()
-    centres = graph.patches.centres
-    if method == "euclidean_tsp":   # Sec. 4.3's objective: the shortest way to the next component
-        def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
-            return float(np.linalg.norm(centres[there.poses[0][0]] - centres[here.poses[-1][0]]))
-    else:
-        def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
-            return float(cost(here.joints[-1], there.joints[0]))
     homes = [q for q in (hover_configuration(graph, arm), home_configuration) if q is not None]
-    builder = MotionBuilder(graph, arm, SpongeSweep(arm, scene, graph.parameters), motion_parameters, homes,
+    builder = MotionBuilder(graph, arm, SpongeSweep(arm, scene, graph.parameters), options.motion_parameters, homes,
                             arm_collision)
-    motion, visited = builder.build(paths, entry_cost)
-    plan = _assemble(graph, arm, builder, method, cost_function, ik_samples, motion, paths, len(set(visited)))
+    motion, visited = builder.build(paths, method.entry_cost(problem))
+    plan = _assemble(graph, arm, builder, options, motion, paths, len(set(visited)))
     plan.figures.calculation_time_s = calculation_time_s
     plan.figures.motion_time_s = time.perf_counter() - motion_started
     report("trajectory", 1.0)
     return plan
 
 
-def component_path(graph: EuclideanGraph, arm: Pr2RightArm, method: str, component, patch_samples, cost: Callable,
-                   beta: float, seed: int, time_limit_s: float | None, gtsp_backend: str = DEFAULT_GTSP_BACKEND,
-                   gtsp_restarts: int = DEFAULT_GTSP_RESTARTS, arm_collision: ArmCollision | None = None,
-                   first_step_samples: Mapping[int, np.ndarray] | None = None) -> ComponentPath:
-    """The planner `method` on one connected component: its poses and joints. A single patch is one pose at its
-    reference tangent with its first IK sample (a tap). With arm_collision, configurations that put an arm link
-    into the scene are no nodes of the GTSP or the layered graph, where a pose has others. first_step_samples:
-    the IK samples of the hierarchical Joint-GTSP's first step (default: patch_samples)."""
-    if len(component) == 1:   # the first sample whose arm links are clear, if any is
+@dataclass(frozen=True)
+class ComponentProblem:
+    """What every planner of METHODS plans a component with: the graph and the arm, the options, the IK samples
+    per patch (and the hierarchical Joint-GTSP's first-step samples, None: patch_samples), and the arm's link
+    check (None: the sponge alone, as in the thesis)."""
+    graph: EuclideanGraph
+    arm: Pr2RightArm
+    options: PlannerOptions
+    patch_samples: Mapping[int, np.ndarray]
+    arm_collision: ArmCollision | None = None
+    first_step_samples: Mapping[int, np.ndarray] | None = None
+
+    def cost(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The options' joint cost between configurations (Eq. 4.2 effort or Eq. 4.3 task time)."""
+        return joint_cost(self.options.cost_function, a, b, self.arm.limits.velocity_rad_s, self.arm.limits.continuous)
+
+
+def component_path(problem: ComponentProblem, component, time_limit_s: float | None) -> ComponentPath:
+    """The planner problem.options.method on one connected component: its poses and joints. A single patch is one
+    pose at its reference tangent with its first IK sample whose arm links are clear, if any is (a tap). With an
+    arm_collision, configurations that put an arm link into the scene are no nodes of the GTSP or the layered graph,
+    where a pose has others. time_limit_s: the component's share of the solver budget."""
+    if len(component) == 1:
         patch = int(component[0])
-        samples = patch_samples[patch]
-        clear = np.ones(len(samples), bool) if arm_collision is None else ~arm_collision.colliding_mask(samples)
-        return ComponentPath([(patch, graph.reference_tangents[patch])],
+        samples = problem.patch_samples[patch]
+        clear = (np.ones(len(samples), bool) if problem.arm_collision is None
+                 else ~problem.arm_collision.colliding_mask(samples))
+        return ComponentPath([(patch, problem.graph.reference_tangents[patch])],
                              samples[int(np.argmax(clear))][None].copy())
-    if method == "euclidean_tsp":
-        poses = travel_poses(graph, euclidean_tsp_path(graph, component, seed, time_limit_s))
-    else:
-        nodes = EdgeEndPoses.of(graph, component)
-        if method == "curvature_gtsp":
-            poses = curvature_gtsp_path(graph, nodes, beta, seed, time_limit_s, gtsp_backend, gtsp_restarts)
-        elif method == "hierarchical_joint_gtsp":
-            poses, _ = joint_gtsp_path(graph, arm, nodes, patch_samples if first_step_samples is None
-                                       else first_step_samples, cost, seed, time_limit_s, gtsp_backend,
-                                       gtsp_restarts, arm_collision)
-        else:
-            poses, joints = joint_gtsp_path(graph, arm, nodes, patch_samples, cost, seed, time_limit_s,
-                                            gtsp_backend, gtsp_restarts, arm_collision)
-            return ComponentPath(poses, np.asarray(joints))
-    return ComponentPath(poses, joints_along_poses(graph, arm, poses, patch_samples, cost, arm_collision))
+    return METHODS[problem.options.method].plan_component(problem, component, time_limit_s)
 
 
 def joints_along_poses(graph: EuclideanGraph, arm: Pr2RightArm, poses: list[tuple[int, np.ndarray]],
@@ -405,7 +426,7 @@ class EdgeEndPoses:
     edges: np.ndarray          # the component's Euclidean edges (E x 2 patch indices)
 
     @staticmethod
-    def of(graph: EuclideanGraph, component) -> "EdgeEndPoses":
+    def of(graph: EuclideanGraph, component) -> EdgeEndPoses:
         members = set(int(p) for p in component)
         edges = np.array([e for e in graph.edges if int(e[0]) in members and int(e[1]) in members], int).reshape(-1, 2)
         patch, direction, rotation = [], [], []
@@ -539,6 +560,84 @@ def _layered_choice(first: np.ndarray, steps: list[np.ndarray], allowed: list[np
     return choice[::-1]
 
 
+# --- the planners by name ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CoverageMethod:
+    """One planner of METHODS. plan_component(problem, component, time_limit_s): its path over a connected
+    component of two or more patches. entry_cost(problem): how it measures the way from one component path's end
+    to another's start, by which the motion takes the components in turn (module docstring). samples_first_step:
+    it orders its poses over IK samples of their own count (options.first_step_ik_samples)."""
+    plan_component: Callable[[ComponentProblem, np.ndarray, float | None], ComponentPath]
+    entry_cost: Callable[[ComponentProblem], Callable[[ComponentPath, ComponentPath], float]]
+    samples_first_step: bool = False
+
+
+def _layered_joints(problem: ComponentProblem, poses: list[tuple[int, np.ndarray]]) -> ComponentPath:
+    """The poses with their joints from Sec. 4.2's second step over the patch samples (Fig. 4.5)."""
+    return ComponentPath(poses, joints_along_poses(problem.graph, problem.arm, poses, problem.patch_samples,
+                                                   problem.cost, problem.arm_collision))
+
+
+def _plan_euclidean_tsp(problem: ComponentProblem, component, time_limit_s: float | None) -> ComponentPath:
+    """Sec. 4.3: the TSP order of the patch centres, the sponge along the travel direction, then Fig. 4.5."""
+    order = euclidean_tsp_path(problem.graph, component, problem.options.seed, time_limit_s)
+    return _layered_joints(problem, travel_poses(problem.graph, order))
+
+
+def _plan_curvature_gtsp(problem: ComponentProblem, component, time_limit_s: float | None) -> ComponentPath:
+    """Sec. 4.2: the Eq. 4.6 E-GTSP over the edge-end poses, then Fig. 4.5 along its poses."""
+    options = problem.options
+    poses = curvature_gtsp_path(problem.graph, EdgeEndPoses.of(problem.graph, component), options.beta, options.seed,
+                                time_limit_s, options.gtsp_backend, options.gtsp_restarts)
+    return _layered_joints(problem, poses)
+
+
+def _plan_joint_gtsp(problem: ComponentProblem, component, time_limit_s: float | None) -> ComponentPath:
+    """Sec. 4.1.3: the E-GTSP over the IK samples of the edge-end poses; its nodes are the joints."""
+    options = problem.options
+    poses, joints = joint_gtsp_path(problem.graph, problem.arm, EdgeEndPoses.of(problem.graph, component),
+                                    problem.patch_samples, problem.cost, options.seed, time_limit_s,
+                                    options.gtsp_backend, options.gtsp_restarts, problem.arm_collision)
+    return ComponentPath(poses, np.asarray(joints))
+
+
+def _plan_hierarchical_joint_gtsp(problem: ComponentProblem, component, time_limit_s: float | None) -> ComponentPath:
+    """Sec. 4.2's two steps with the Joint-GTSP over the first-step samples as the first: its poses, then Fig. 4.5
+    over the patch samples."""
+    options = problem.options
+    first_step = problem.patch_samples if problem.first_step_samples is None else problem.first_step_samples
+    poses, _ = joint_gtsp_path(problem.graph, problem.arm, EdgeEndPoses.of(problem.graph, component), first_step,
+                               problem.cost, options.seed, time_limit_s, options.gtsp_backend, options.gtsp_restarts,
+                               problem.arm_collision)
+    return _layered_joints(problem, poses)
+
+
+def _entry_by_centre_distance(problem: ComponentProblem) -> Callable[[ComponentPath, ComponentPath], float]:
+    """Sec. 4.3's objective: the shortest way between the patch centres to the next component."""
+    centres = problem.graph.patches.centres
+
+    def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
+        return float(np.linalg.norm(centres[there.poses[0][0]] - centres[here.poses[-1][0]]))
+    return entry_cost
+
+
+def _entry_by_joint_cost(problem: ComponentProblem) -> Callable[[ComponentPath, ComponentPath], float]:
+    """The GTSPs' objective: the cost function between the last joints of one path and the first of the next."""
+    def entry_cost(here: ComponentPath, there: ComponentPath) -> float:
+        return float(problem.cost(here.joints[-1], there.joints[0]))
+    return entry_cost
+
+
+# The planners by name (module docstring); its keys are the method names every caller and the node accept.
+METHODS: Mapping[str, CoverageMethod] = MappingProxyType({
+    "euclidean_tsp": CoverageMethod(_plan_euclidean_tsp, _entry_by_centre_distance),
+    "joint_gtsp": CoverageMethod(_plan_joint_gtsp, _entry_by_joint_cost),
+    "curvature_gtsp": CoverageMethod(_plan_curvature_gtsp, _entry_by_joint_cost),
+    "hierarchical_joint_gtsp": CoverageMethod(_plan_hierarchical_joint_gtsp, _entry_by_joint_cost,
+                                              samples_first_step=True),
+})
+
+
 # --- shared helpers ------------------------------------------------------------------------------------------
 def _gtsp_iterations(clusters) -> int:
     return max(200, DEFAULT_GTSP_ITERATIONS_PER_CLUSTER * len(clusters))
@@ -566,8 +665,8 @@ def _expand(order, predecessors: np.ndarray) -> list[int]:
     return path
 
 
-def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, method: str, cost_function: str,
-              ik_samples: int, motion: Motion, paths: list[ComponentPath], planned_components: int) -> CoveragePlan:
+def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, options: PlannerOptions,
+              motion: Motion, paths: list[ComponentPath], planned_components: int) -> CoveragePlan:
     """Tool poses, unwrapped joints, Eq. 4.3 timing and the figures of Tables 4.1/4.2 for the motion."""
     continuous, velocity = arm.limits.continuous, arm.limits.velocity_rad_s
     keep, times_s, legs_rad = motion_timing(motion, arm)
@@ -591,12 +690,9 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, m
             order = [p for p, _ in path.poses]
             surface_m += float(np.linalg.norm(np.diff(centres[order], axis=0), axis=1).sum())
     leg_s = np.diff(times_s)
-    faces = builder.swept_faces(joints)
-    distance = float(np.linalg.norm(np.diff(faces[:, :3, 3], axis=0), axis=1).sum())
-    colliding = int(builder.sweep.colliding_mask(faces).sum())
-    arm_rows = densify_joint_path(joints, continuous, builder.parameters.arm_check_step_rad)
-    arm_colliding = -1 if builder.arm_collision is None else int(builder.arm_collision.colliding_mask(arm_rows).sum())
-    figures = CoverageFigures(euclidean_distance_m=distance, task_time_s=float(times_s[-1]),
+    # The motion judged as the node judges its execution: one implementation of the checks (executed_motion).
+    executed = judge_executed_motion(joints, arm, builder.sweep, builder.arm_collision, options.motion_parameters)
+    figures = CoverageFigures(euclidean_distance_m=executed.sponge_distance_m, task_time_s=float(times_s[-1]),
                               effort_rad=float(legs_rad.sum()), calculation_time_s=0.0,
                               patch_count=len(graph.reachable), reachable_patch_count=int(graph.reachable.sum()),
                               planned_patch_count=len(set(patch_order)),
@@ -605,25 +701,17 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, m
                               surface_effort_rad=surface_rad,
                               transfer_task_time_s=float(leg_s[transfer[1:]].sum()),
                               transfer_effort_rad=float(legs_rad[transfer[1:]].sum()),
-                              checked_pose_count=len(faces), colliding_pose_count=colliding,
-                              arm_checked_pose_count=len(arm_rows), arm_colliding_pose_count=arm_colliding,
+                              checked_pose_count=executed.checked_pose_count,
+                              colliding_pose_count=executed.colliding_pose_count,
+                              arm_checked_pose_count=executed.arm_checked_pose_count,
+                              arm_colliding_pose_count=executed.arm_colliding_pose_count,
                               unconverged_waypoint_count=motion.unconverged_waypoints)
-    return CoveragePlan(method=method, cost_function=cost_function, ik_samples=ik_samples, patch_order=patch_order,
-                        patch_centres=centres.copy(), tool_poses=np.array(motion.targets)[keep].reshape(-1, 4, 4),
+    return CoveragePlan(options=options, patch_order=patch_order, patch_centres=centres.copy(),
+                        tool_poses=np.array(motion.targets)[keep].reshape(-1, 4, 4),
                         joint_names=tuple(arm.limits.names), joint_positions=joints, times_s=times_s,
                         figures=figures, row_patch=row_patch, patch_normals=graph.patches.normals.copy(),
-                        reachable=graph.reachable.copy(), surface_paths=list(paths))
-
-
-def _check_request(method: str, cost_function: str, ik_samples: int,
-                   first_step_ik_samples: int = DEFAULT_FIRST_STEP_IK_SAMPLES) -> None:
-    if method not in METHODS:
-        raise CoveragePlanningError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
-    if cost_function not in COST_FUNCTIONS:
-        raise CoveragePlanningError(f"unknown cost function '{cost_function}' (known: {', '.join(COST_FUNCTIONS)})")
-    for name, value in (("ik_samples", ik_samples), ("first_step_ik_samples", first_step_ik_samples)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise CoveragePlanningError(f"{name} must be a whole number of at least 1, got {value!r}")
+                        reachable=graph.reachable.copy(), surface_paths=list(paths),
+                        graph_parameters=graph.parameters)
 
 
 def _check_cloud(points) -> np.ndarray:

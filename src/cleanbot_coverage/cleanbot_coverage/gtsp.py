@@ -38,7 +38,7 @@ class Clusters:
         return self.nodes[self.offsets[k]:self.offsets[k + 1]]
 
     @staticmethod
-    def from_lists(clusters, n: int) -> "Clusters":
+    def from_lists(clusters, n: int) -> Clusters:
         lists = [np.asarray(c, dtype=np.int64).ravel() for c in clusters]
         if not lists:
             raise ValueError("a GTSP needs at least one cluster")
@@ -386,7 +386,8 @@ def _lns_chunk(d, current, best, nodes, offsets, cluster_of, symmetric, steps, t
             for r in range(count):
                 worst, worst_position = -np.inf, 0
                 for position in range(length):
-                    a, v, b = candidate[(position - 1) % length], candidate[position], candidate[(position + 1) % length]
+                    a, v = candidate[(position - 1) % length], candidate[position]
+                    b = candidate[(position + 1) % length]
                     saving = (d[a, v] + d[v, b] - d[a, b]) * (0.5 + np.random.random())
                     if saving > worst:
                         worst, worst_position = saving, position

@@ -33,7 +33,7 @@ class SerialChain:
     tool_translation: np.ndarray     # (3,)
 
     @staticmethod
-    def from_pinocchio(model: pin.Model, frame_id: int) -> "SerialChain":
+    def from_pinocchio(model: pin.Model, frame_id: int) -> SerialChain:
         """The chain from the universe to the frame; every joint of the model must lie on it, each revolute about a
         principal axis, in order."""
         frame = model.frames[frame_id]
@@ -77,6 +77,12 @@ class SerialChain:
                                                                                     atol=1e-9)
                     and np.allclose(ours, jacobian, atol=1e-9)):
                 raise ValueError("the compiled chain does not reproduce pinocchio's kinematics of this model")
+
+
+@njit(cache=True)
+def _wrapped(angle: float) -> float:
+    """cleanbot_models.planar.wrap_angles for one angle inside the compiled kernels (numba cannot call it)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 @njit(cache=True)
@@ -239,7 +245,7 @@ def damped_least_squares_step(jacobian, error, free_index, damping, max_step_rad
         joint = free_index[k]
         value = q[joint] + scale * step[k]
         if continuous[joint]:
-            value = (value + math.pi) % (2 * math.pi) - math.pi
+            value = _wrapped(value)
         else:
             value = min(max(value, lower[joint]), upper[joint])
         q[joint] = value
@@ -343,7 +349,7 @@ def self_motion_samples(target_rotation, target_translation, first, redundant, t
         for other in range(kept):
             same = True
             for j in range(n):
-                difference = (q[j] - samples[other, j] + math.pi) % (2 * math.pi) - math.pi
+                difference = _wrapped(q[j] - samples[other, j])
                 if abs(difference) >= distinct_rad:
                     same = False
                     break

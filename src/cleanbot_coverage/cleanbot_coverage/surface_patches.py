@@ -74,11 +74,23 @@ class _Candidates:
 
 
 def read_point_cloud(path: str | Path) -> np.ndarray:
-    """The points (N x 3, float64) of a point cloud file Open3D reads (PLY, PCD, XYZ...)."""
-    import open3d as o3d
+    """The points (N x 3, float64) of a point cloud file: a NumPy .npy array (as cleanbot_sim's scan_object writes
+    it, exactly as sampled) or a file Open3D reads (PLY, PCD, XYZ...)."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"point cloud file '{path}' does not exist")
+    if path.suffix.lower() == ".npy":
+        try:
+            points = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"point cloud file '{path}' is not a NumPy array file: {exc}") from None
+        if points.ndim != 2 or points.shape[1] != 3 or not np.issubdtype(points.dtype, np.number):
+            raise ValueError(f"point cloud file '{path}' holds a {points.dtype} array of shape {points.shape}, "
+                             "expected N x 3 numbers")
+        if len(points) == 0:
+            raise ValueError(f"point cloud file '{path}' holds no points")
+        return points.astype(float)
+    import open3d as o3d
     cloud = o3d.io.read_point_cloud(str(path))
     points = np.asarray(cloud.points, dtype=float)
     if len(points) == 0:
@@ -99,8 +111,8 @@ def clean_points(points) -> tuple[np.ndarray, int]:
     if len(points) == 0:
         raise ValueError(f"every one of the {dropped} points has NaN or infinite coordinates")
     if len(points) == 1:
-        raise ValueError(f"the point cloud has a single point{f' (after dropping {dropped} NaN points)' if dropped else ''}: "
-                         "a surface needs at least 3")
+        after = f" (after dropping {dropped} NaN points)" if dropped else ""
+        raise ValueError(f"the point cloud has a single point{after}: a surface needs at least 3")
     return points, dropped
 
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm
+from cleanbot_models.planar import wrap_angles
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,7 @@ def densify_joint_path(joint_positions: np.ndarray, continuous: np.ndarray, max_
         return q.copy()
     deltas = np.diff(q, axis=0)
     continuous = np.asarray(continuous, bool)
-    deltas[:, continuous] = (deltas[:, continuous] + np.pi) % (2 * np.pi) - np.pi
+    deltas[:, continuous] = wrap_angles(deltas[:, continuous])
     steps = np.maximum(1, np.ceil(np.abs(deltas).max(axis=1) / max_step_rad).astype(int))
     rows = [q[k] + np.outer(np.arange(steps[k]) / steps[k], deltas[k]) for k in range(len(deltas))]
     rows.append(q[-1:])

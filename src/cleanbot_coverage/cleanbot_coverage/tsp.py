@@ -123,8 +123,8 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
     begins at (its cluster is then visited there). backend `lkh`/`ortools`: that solver on the same-size
     GTSP -> ATSP transformation (Behzad and Modarres [8]), then the g-tour improver; `lns`: the improver alone.
     max_trials: LKH trials (default: the node count); improvement_iterations: of each of `restarts` runs of the
-    improver (default 25 per cluster, at least 500; 0 switches it off); time_limit_s bounds the whole call; initial_tour: a
-    previous g-tour (it seeds the backend and the first run of the improver).
+    improver (default 25 per cluster, at least 500; 0 switches it off); time_limit_s bounds the whole call;
+    initial_tour: a previous g-tour (it seeds the backend and the first run of the improver).
     """
     begin = time.perf_counter()
     costs = _check_costs(costs)

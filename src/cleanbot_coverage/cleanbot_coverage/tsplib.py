@@ -158,7 +158,8 @@ def _read_coordinates(rows, dimension: int, weight_type: str, source: str) -> np
             raise TsplibFormatError(f"{source} line {number}: coordinates are not numbers: {fields[1:]}") from exc
     missing = np.flatnonzero(np.isnan(coordinates).any(axis=1))
     if len(missing):
-        raise TsplibFormatError(f"{source}: NODE_COORD_SECTION lacks nodes {', '.join(str(i + 1) for i in missing[:10])}")
+        listed = ", ".join(str(i + 1) for i in missing[:10])
+        raise TsplibFormatError(f"{source}: NODE_COORD_SECTION lacks nodes {listed}")
     return coordinates
 
 
@@ -218,9 +219,11 @@ def _read_sets(rows, dimension: int, set_count: int, source: str) -> tuple[np.nd
             if node == -1:
                 break
             if not 1 <= node <= dimension:
-                raise TsplibFormatError(f"{source} line {number}: node {node} of set {set_id} is outside 1..{dimension}")
+                raise TsplibFormatError(f"{source} line {number}: node {node} of set {set_id} is outside "
+                                        f"1..{dimension}")
             if owner[node - 1] >= 0:
-                raise TsplibFormatError(f"{source} line {number}: node {node} is in set {owner[node - 1]} and set {set_id}")
+                raise TsplibFormatError(f"{source} line {number}: node {node} is in set {owner[node - 1]} and "
+                                        f"set {set_id}")
             owner[node - 1] = set_id
             members.append(node - 1)
         if not members:

@@ -7,12 +7,12 @@ import pytest
 
 from cleanbot_coverage.arm_collision import ARM_LINK_PREFIXES, ArmCollision
 from cleanbot_coverage.arm_kinematics import Pr2RightArm
-from cleanbot_coverage.euclidean_graph import CollisionScene
+from cleanbot_coverage.collision_scene import CollisionScene
 from cleanbot_coverage.serial_chain import link_poses_near_boxes
+from cleanbot_models.pr2 import pr2_urdf
+from cleanbot_models.scenario import load_scenario
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.manipulation import ManipulationSimulation
-from cleanbot_sim.pr2 import pr2_urdf
-from cleanbot_sim.scenario import load_scenario
 
 CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 

@@ -4,12 +4,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cleanbot_coverage.arm_kinematics import (REDUNDANCY_JOINT, RIGHT_ARM_JOINTS, IkSettings, Pr2RightArm,
-                                              reference_tangent, surface_tool_pose, wrapped_difference)
+from cleanbot_coverage.arm_kinematics import (
+    REDUNDANCY_JOINT,
+    RIGHT_ARM_JOINTS,
+    IkSettings,
+    Pr2RightArm,
+    reference_tangent,
+    surface_tool_pose,
+    wrapped_difference,
+)
+from cleanbot_models.pr2 import Sponge
+from cleanbot_models.scenario import load_scenario
 from cleanbot_sim.bullet import pybullet as p
-from cleanbot_sim.manipulation import Sponge
 from cleanbot_sim.pr2 import Pr2
-from cleanbot_sim.scenario import load_scenario
 
 CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 

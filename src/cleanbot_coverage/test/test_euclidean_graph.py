@@ -1,17 +1,18 @@
 """The Euclidean graph (Sec. 4.1.2): reachability by IK, k nearest neighbours within r, swept-sponge collision
-checks against object and scene, connected components; and the scenario objects' clouds."""
+checks against object and scene, connected components."""
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
-from cleanbot_coverage.arm_kinematics import IkSettings, Pr2RightArm
 from cleanbot_coverage.arm_collision import ArmCollision
-from cleanbot_coverage.euclidean_graph import (CollisionScene, GraphParameters, SpongeSweep, build_euclidean_graph,
-                                               candidate_edges, object_parts, patch_ik_samples, sample_object_cloud)
+from cleanbot_coverage.arm_kinematics import IkSettings, Pr2RightArm
+from cleanbot_coverage.collision_scene import CollisionScene
+from cleanbot_coverage.euclidean_graph import GraphParameters, build_euclidean_graph, candidate_edges, patch_ik_samples
+from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.surface_patches import SurfacePatches, surface_patches
-from cleanbot_sim.scenario import ObjectPart, load_scenario
+from cleanbot_models.scenario import ObjectPart, load_scenario
+from cleanbot_sim.object_scanner import sample_object_cloud
 
 CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 
@@ -167,41 +168,8 @@ def test_an_object_out_of_reach_gives_no_nodes(arm):
     assert not graph.reachable.any() and graph.components == () and len(graph.edges) == 0
 
 
-def _distance_to_surface(part, points):
-    """Distance of each point to the part's surface, inf for points outside the solid."""
-    local = (points - np.asarray(part.center)) @ Rotation.from_euler("xyz", part.rpy).as_matrix()
-    if part.kind == "box":
-        outside = np.abs(local) - np.asarray(part.size) / 2
-        return np.where(np.all(outside <= 1e-6, axis=1), np.abs(outside.max(axis=1)), np.inf)
-    radius, length = part.size
-    radial, axial = np.hypot(local[:, 0], local[:, 1]) - radius, np.abs(local[:, 2]) - length / 2
-    return np.where((radial <= 1e-6) & (axial <= 1e-6), np.abs(np.maximum(radial, axial)), np.inf)
-
-
-def test_object_clouds_lie_on_the_visible_surfaces_of_their_parts(scenario, viewpoint):
-    for name, expected in (("chair", 6), ("toy_car", 6)):
-        parts = object_parts(scenario, name)
-        assert len(parts) == expected
-        cloud = sample_object_cloud(scenario, name, viewpoint, spacing_m=0.02)
-        assert len(cloud) > 100
-        # Every point lies on the surface of one of the object's parts.
-        distance = np.min([_distance_to_surface(part, cloud) for part in parts], axis=0)
-        assert np.all(distance < 1e-6)
-        # and none lies inside another solid (the wheels reach into the car body): the line of sight stops there.
-        for part in scenario.objects:
-            assert not np.any(np.isfinite(_distance_to_surface(part, cloud)) & (_distance_to_surface(part, cloud) > 1e-4))
-    chair = sample_object_cloud(scenario, "chair", viewpoint, spacing_m=0.02)
-    seat_top = np.abs(chair[:, 2] - 0.55) < 1e-6
-    seat_bottom = (np.abs(chair[:, 2] - 0.51) < 1e-6) & (np.abs(chair[:, :2] - [0.62, -0.45]).max(axis=1) < 0.15)
-    assert seat_top.sum() > 100 and seat_bottom.sum() == 0   # the underside is not seen from the head
-
-
-def test_bad_object_names_and_parameters_are_rejected(scenario, viewpoint):
-    with pytest.raises(ValueError, match="has no object 'sofa'.*chair.*toy_car"):
-        sample_object_cloud(scenario, "sofa", viewpoint)
-    with pytest.raises(ValueError, match="spacing_m must be positive"):
-        sample_object_cloud(scenario, "chair", viewpoint, spacing_m=0)
-    with pytest.raises(ValueError, match="no point of 'chair_seat' is visible"):
-        sample_object_cloud(scenario, "chair_seat", [3.0, -0.45, 0.6])   # from behind the wall at x = 2.4
+def test_bad_graph_parameters_are_rejected():
     with pytest.raises(ValueError, match="k must be at least 1"):
         GraphParameters(k=0)
+    with pytest.raises(ValueError, match="must not be negative"):
+        GraphParameters(tool_clearance_m=-0.001)

@@ -5,8 +5,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from cleanbot_coverage.joint_costs import (curvature_cost, effort, joint_cost, joint_displacement, rotation_distance,
-                                           task_time)
+from cleanbot_coverage.joint_costs import (
+    curvature_cost,
+    effort,
+    joint_cost,
+    joint_displacement,
+    rotation_distance,
+    task_time,
+)
 
 
 def test_displacement_takes_the_short_way_round_across_plus_minus_pi():

@@ -6,25 +6,29 @@ import numpy as np
 import pytest
 
 from cleanbot_coverage.arm_motion import ComponentPath
-from cleanbot_coverage.coverage_plan import arm_for_scenario, default_scenario, object_graph, plan_on_graph
+from cleanbot_coverage.coverage_plan import PlannerOptions, arm_for_scenario, cloud_graph, plan_on_graph
 from cleanbot_coverage.joint_profile import joint_profile
 from cleanbot_coverage.plots import plot_joint_displacement
+from cleanbot_models.scenario import DEFAULT_PR2_SCENARIO, find_scenario
+from cleanbot_sim.object_scanner import sample_object_cloud
 
 
 @pytest.fixture(scope="module")
 def chair_piece():
-    scenario = default_scenario()
+    scenario = find_scenario(DEFAULT_PR2_SCENARIO)
     arm = arm_for_scenario(scenario)
-    graph, scene = object_graph(scenario, arm, "chair", 0)
+    cloud = sample_object_cloud(scenario, "chair", arm.head_camera_position(scenario.pr2.head_pan_tilt))
+    graph, scene = cloud_graph(cloud, scenario, arm, 0)
     # The largest component alone keeps the test short; its figures are those of one path.
     graph = dataclasses.replace(graph, components=graph.components[:1])
-    return arm, graph, scene
+    return arm, graph, scene, scenario.pr2.arm_start
 
 
 @pytest.mark.parametrize("method", ["euclidean_tsp", "curvature_gtsp"])
 def test_the_joints_split_the_plans_effort_and_task_time(chair_piece, method):
-    arm, graph, scene = chair_piece
-    plan = plan_on_graph(graph, arm, method=method, cost_function="effort", ik_samples=1, scene=scene)
+    arm, graph, scene, home = chair_piece
+    plan = plan_on_graph(graph, arm, PlannerOptions(method=method, cost_function="effort", ik_samples=1), scene=scene,
+                         home_configuration=home)
     profile = joint_profile(graph, arm, plan.surface_paths)
     assert len(profile.leg_time_s) == len(plan.surface_paths[0].poses) - 1
     assert profile.effort_by_joint().sum() == pytest.approx(plan.figures.surface_effort_rad)
@@ -41,7 +45,7 @@ def test_the_joints_split_the_plans_effort_and_task_time(chair_piece, method):
 
 
 def test_turning_the_sponge_on_a_patch_moves_the_wrist_roll_by_the_same_angle(chair_piece):
-    arm, graph, _ = chair_piece
+    arm, graph, _, _ = chair_piece
     patch = int(graph.components[0][0])
     tangent, normal = graph.reference_tangents[patch], graph.patches.normals[patch]
     directions = [tangent, np.cross(normal, tangent)]   # a quarter turn about the normal
@@ -57,7 +61,7 @@ def test_turning_the_sponge_on_a_patch_moves_the_wrist_roll_by_the_same_angle(ch
 
 
 def test_a_single_patch_path_has_no_legs_and_the_plot_needs_a_profile(chair_piece, tmp_path):
-    arm, graph, _ = chair_piece
+    arm, graph, _, _ = chair_piece
     patch = int(graph.components[0][0])
     empty = joint_profile(graph, arm, [ComponentPath([(patch, graph.reference_tangents[patch])],
                                                      graph.joint_solutions[patch][None])])
@@ -68,8 +72,9 @@ def test_a_single_patch_path_has_no_legs_and_the_plot_needs_a_profile(chair_piec
 
 
 def test_the_joint_displacement_plot_is_a_png(chair_piece, tmp_path):
-    arm, graph, scene = chair_piece
-    plan = plan_on_graph(graph, arm, method="euclidean_tsp", ik_samples=1, scene=scene)
+    arm, graph, scene, home = chair_piece
+    plan = plan_on_graph(graph, arm, PlannerOptions(method="euclidean_tsp", ik_samples=1), scene=scene,
+                         home_configuration=home)
     path = plot_joint_displacement(tmp_path / "profile.png", {"TSP": joint_profile(graph, arm, plan.surface_paths)},
                                    "chair")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000

@@ -6,24 +6,47 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import floyd_warshall
 
-from cleanbot_coverage.coverage_plan import (METHODS, CoveragePlanningError, EdgeEndPoses, arm_for_scenario,
-                                             default_scenario, joints_along_poses, layered_shortest_path,
-                                             object_graph, plan_coverage, plan_on_graph)
-from cleanbot_coverage.euclidean_graph import (CollisionScene, build_euclidean_graph, patch_ik_samples,
-                                               sample_object_cloud)
+from cleanbot_coverage.arm_collision import ArmCollision
+from cleanbot_coverage.arm_motion import MotionParameters
+from cleanbot_coverage.collision_scene import CollisionScene
+from cleanbot_coverage.coverage_plan import (
+    METHODS,
+    CoveragePlanningError,
+    EdgeEndPoses,
+    PlannerOptions,
+    arm_for_scenario,
+    cloud_graph,
+    joints_along_poses,
+    layered_shortest_path,
+    plan_coverage,
+    plan_on_graph,
+)
+from cleanbot_coverage.euclidean_graph import build_euclidean_graph, patch_ik_samples
+from cleanbot_coverage.executed_motion import judge_executed_motion
 from cleanbot_coverage.joint_costs import effort, task_time
+from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.surface_patches import surface_patches
+from cleanbot_coverage.touch import densify_joint_path
+from cleanbot_models.scenario import DEFAULT_PR2_SCENARIO, find_scenario
+from cleanbot_sim.object_scanner import sample_object_cloud
 
 
 @pytest.fixture(scope="module")
 def chair():
-    scenario = default_scenario()
+    scenario = find_scenario(DEFAULT_PR2_SCENARIO)
     arm = arm_for_scenario(scenario)
     viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
     cloud = sample_object_cloud(scenario, "chair", viewpoint, 0.01, 0.0, np.random.default_rng(0))
     patches = surface_patches(cloud, viewpoint, rng=np.random.default_rng(0))
     graph = build_euclidean_graph(patches, arm, CollisionScene.from_scenario(scenario), rng=np.random.default_rng(0))
     return scenario, arm, graph, cloud
+
+
+def plan_on(scenario, graph, arm, method: str, patch_samples=None, **options):
+    """plan_on_graph in the scenario's scene, from its PR2's home configuration."""
+    return plan_on_graph(graph, arm, PlannerOptions(method=method, **options),
+                         scene=CollisionScene.from_scenario(scenario), home_configuration=scenario.pr2.arm_start,
+                         patch_samples=patch_samples)
 
 
 def small_component(graph, size):
@@ -54,11 +77,10 @@ def test_layered_shortest_path_starts_at_the_current_joints_when_given():
 
 
 def test_joint_gtsp_on_a_small_graph_matches_brute_force(chair):
-    _, arm, graph, _ = chair
+    scenario, arm, graph, _ = chair
     small = small_component(graph, 4)
     samples = patch_ik_samples(small, arm, 2, np.random.default_rng(1), small.components[0])
-    plan = plan_on_graph(small, arm, method="joint_gtsp", cost_function="task_time", ik_samples=2,
-                         patch_samples=samples)
+    plan = plan_on(scenario, small, arm, "joint_gtsp", samples, cost_function="task_time", ik_samples=2)
     # Brute force: the same nodes (edge-end poses x IK samples), Eq. 4.4 costs completed by Floyd-Warshall, every
     # order of the patches and every choice of one node per patch.
     nodes = EdgeEndPoses.of(small, small.components[0])
@@ -85,12 +107,12 @@ def test_joint_gtsp_on_a_small_graph_matches_brute_force(chair):
 def test_second_step_on_the_joint_gtsp_poses_costs_no_more_and_more_samples_never_cost_more(chair):
     # Fig. 4.5 on a fixed pose sequence is exact: on the Joint-GTSP's own poses and samples it can only match or
     # undercut the joints the GTSP chose, and adding samples to every layer can only lower it further.
-    _, arm, graph, _ = chair
+    scenario, arm, graph, _ = chair
     small = small_component(graph, 12)
     few = patch_ik_samples(small, arm, 2, np.random.default_rng(1), small.components[0])
     more = patch_ik_samples(small, arm, 12, np.random.default_rng(1), small.components[0])
     both = {p: np.vstack([few[p], more[p]]) for p in few}
-    plan = plan_on_graph(small, arm, method="joint_gtsp", cost_function="effort", ik_samples=2, patch_samples=few)
+    plan = plan_on(scenario, small, arm, "joint_gtsp", few, cost_function="effort", ik_samples=2)
     (path,) = plan.surface_paths
     def total(joints):
         return effort(joints[:-1], joints[1:], arm.limits.continuous).sum()
@@ -106,16 +128,15 @@ def test_second_step_on_the_joint_gtsp_poses_costs_no_more_and_more_samples_neve
 
 
 def test_hierarchical_joint_gtsp_keeps_the_first_steps_poses_and_its_second_step_lowers_the_cost(chair):
-    _, arm, graph, _ = chair
+    scenario, arm, graph, _ = chair
     small = small_component(graph, 12)
     patches = small.components[0]
     first = patch_ik_samples(small, arm, 1, np.random.default_rng(4), patches)   # as the planner samples them
     more = patch_ik_samples(small, arm, 9, np.random.default_rng(4), patches)
     union = {p: np.vstack([first[p], more[p]]) for p in first}
-    joint = plan_on_graph(small, arm, method="joint_gtsp", cost_function="effort", ik_samples=1, seed=4,
-                          patch_samples=first)
-    hierarchical = plan_on_graph(small, arm, method="hierarchical_joint_gtsp", cost_function="effort",
-                                 ik_samples=10, seed=4, patch_samples=union, first_step_ik_samples=1)
+    joint = plan_on(scenario, small, arm, "joint_gtsp", first, cost_function="effort", ik_samples=1, seed=4)
+    hierarchical = plan_on(scenario, small, arm, "hierarchical_joint_gtsp", union, cost_function="effort",
+                           ik_samples=10, seed=4, first_step_ik_samples=1)
     (joint_path,), (path,) = joint.surface_paths, hierarchical.surface_paths
     assert [p for p, _ in path.poses] == [p for p, _ in joint_path.poses]
     assert np.allclose([d for _, d in path.poses], [d for _, d in joint_path.poses])
@@ -124,14 +145,14 @@ def test_hierarchical_joint_gtsp_keeps_the_first_steps_poses_and_its_second_step
     for (patch, direction), q in zip(path.poses, path.joints):
         assert np.abs(arm.forward(q) - small.tool_pose(patch, direction)).max() < 2e-3
     with pytest.raises(CoveragePlanningError, match="first_step_ik_samples"):
-        plan_on_graph(small, arm, method="hierarchical_joint_gtsp", first_step_ik_samples=0)
+        PlannerOptions(method="hierarchical_joint_gtsp", first_step_ik_samples=0)
 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_plans_cover_the_component_with_joints_that_reach_the_poses_within_velocity_limits(chair, method):
-    _, arm, graph, _ = chair
+    scenario, arm, graph, _ = chair
     small = small_component(graph, 12)
-    plan = plan_on_graph(small, arm, method=method, cost_function="effort", ik_samples=2, seed=2)
+    plan = plan_on(scenario, small, arm, method, cost_function="effort", ik_samples=2, seed=2)
     assert set(plan.patch_order) == set(int(p) for p in small.components[0])
     assert plan.joint_positions.shape == (len(plan.tool_poses), 7) == (len(plan.row_patch), 7)
     for q, pose in zip(plan.joint_positions, plan.tool_poses):
@@ -150,9 +171,9 @@ def test_plans_cover_the_component_with_joints_that_reach_the_poses_within_veloc
 
 
 def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chair):
-    _, arm, graph, _ = chair
+    scenario, arm, graph, _ = chair
     samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(0), graph.components[0])
-    figures = {method: plan_on_graph(graph, arm, method=method, ik_samples=1, patch_samples=samples).figures
+    figures = {method: plan_on(scenario, graph, arm, method, samples, ik_samples=1).figures
                for method in METHODS}
     # Distance as in the thesis's tables: the path over the patch centres; times over the whole executed motion.
     assert figures["euclidean_tsp"].surface_distance_m < figures["curvature_gtsp"].surface_distance_m
@@ -162,10 +183,10 @@ def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chai
 
 
 def test_surface_figures_of_every_method_are_measured_over_every_component(chair):
-    _, arm, graph, _ = chair
+    scenario, arm, graph, _ = chair
     samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(0), np.concatenate(graph.components))
     for method in METHODS:
-        plan = plan_on_graph(graph, arm, method=method, ik_samples=1, patch_samples=samples)
+        plan = plan_on(scenario, graph, arm, method, samples, ik_samples=1)
         planned = [{p for p, _ in path.poses} for path in plan.surface_paths]
         assert planned == [set(int(p) for p in component) for component in graph.components], method
         velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
@@ -182,10 +203,11 @@ def test_no_executed_pose_collides_where_no_fallback_frees_a_leg(chair, method):
     # the motion stops before it and reaches the rest of the path by a transfer (it ran 93 poses into the chair).
     # Without the transfers through a home (hovering above the chair) the motion then stuck after a tap on a leg
     # under the seat and executed 93 of the 158 reachable patches.
-    scenario, arm, _, _ = chair
-    graph, scene = object_graph(scenario, arm, "chair", 2)
+    scenario, arm, _, cloud = chair
+    graph, scene = cloud_graph(cloud, scenario, arm, 2)
     samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(2), np.concatenate(graph.components))
-    plan = plan_on_graph(graph, arm, method=method, ik_samples=1, seed=2, patch_samples=samples, scene=scene)
+    plan = plan_on_graph(graph, arm, PlannerOptions(method=method, ik_samples=1, seed=2), scene=scene,
+                         home_configuration=scenario.pr2.arm_start, patch_samples=samples)
     assert plan.figures.colliding_pose_count == 0 and plan.figures.checked_pose_count > len(plan.joint_positions)
     assert plan.figures.planned_patch_count >= 0.8 * plan.figures.reachable_patch_count
 
@@ -193,7 +215,7 @@ def test_no_executed_pose_collides_where_no_fallback_frees_a_leg(chair, method):
 def test_plan_coverage_runs_from_a_cloud_and_reports_every_stage(chair):
     scenario, _, _, cloud = chair
     stages = []
-    plan = plan_coverage(cloud, method="euclidean_tsp", ik_samples=1, scenario=scenario,
+    plan = plan_coverage(cloud, PlannerOptions(method="euclidean_tsp", ik_samples=1), scenario,
                          progress=lambda stage, fraction: stages.append(stage))
     assert plan.figures.planned_patch_count > 1 and plan.joint_names[0].startswith("r_")
     assert [s for i, s in enumerate(stages) if s not in stages[:i]] == \
@@ -205,15 +227,63 @@ def test_plan_coverage_runs_from_a_cloud_and_reports_every_stage(chair):
     (np.full((20, 3), np.nan), "NaN"), (np.random.default_rng(0).uniform(-1, 1, (30, 3)), "no valid patch")])
 def test_bad_clouds_raise_a_clear_error(chair, cloud, message):
     with pytest.raises(CoveragePlanningError, match=message):
-        plan_coverage(cloud, method="euclidean_tsp", scenario=chair[0])
+        plan_coverage(cloud, PlannerOptions(method="euclidean_tsp"), chair[0])
 
 
 def test_unreachable_object_and_unknown_requests_raise_a_clear_error(chair):
     scenario, _, _, cloud = chair
     far = cloud + np.array([5.0, 5.0, 0.0])
     with pytest.raises(CoveragePlanningError, match="reachable"):
-        plan_coverage(far, method="euclidean_tsp", scenario=scenario)
-    with pytest.raises(CoveragePlanningError, match="unknown method"):
-        plan_coverage(cloud, method="dijkstra", scenario=scenario)
-    with pytest.raises(CoveragePlanningError, match="unknown cost function"):
-        plan_coverage(cloud, method="joint_gtsp", cost_function="energy", scenario=scenario)
+        plan_coverage(far, PlannerOptions(method="euclidean_tsp"), scenario)
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"method": "dijkstra"}, "unknown method 'dijkstra' (known: euclidean_tsp, joint_gtsp, curvature_gtsp, "),
+    ({"method": "joint_gtsp", "cost_function": "energy"}, "unknown cost function 'energy'"),
+    ({"method": "joint_gtsp", "ik_samples": 0}, "ik_samples must be a whole number of at least 1"),
+    ({"method": "joint_gtsp", "ik_samples": 2.5}, "ik_samples must be a whole number"),
+    ({"method": "joint_gtsp", "seed": -1}, "seed must be a whole number of at least 0"),
+    ({"method": "joint_gtsp", "gtsp_restarts": 0}, "gtsp_restarts must be a whole number of at least 1"),
+    ({"method": "joint_gtsp", "time_limit_s": 0.0}, "time_limit_s must be positive"),
+    ({"method": "joint_gtsp", "gtsp_backend": "concorde"}, "unknown GTSP backend 'concorde'"),
+    ({"method": "curvature_gtsp", "beta": 1.0}, "beta must lie in (0, 1)"),
+    ({"method": "joint_gtsp", "motion_parameters": {"check_step_rad": 0.01}}, "motion_parameters must be"),
+])
+def test_planner_options_say_what_is_wrong_when_made(options, message):
+    with pytest.raises(CoveragePlanningError) as raised:
+        PlannerOptions(**options)
+    assert message in str(raised.value)
+
+
+def test_every_method_of_the_table_is_a_valid_option_and_the_defaults_are_the_thesis_choices():
+    assert list(METHODS) == ["euclidean_tsp", "joint_gtsp", "curvature_gtsp", "hierarchical_joint_gtsp"]
+    for method in METHODS:
+        options = PlannerOptions(method=method)
+        assert (options.cost_function, options.ik_samples, options.beta) == ("task_time", 3, 0.9)
+        assert options.motion_parameters == MotionParameters()
+
+
+def test_a_plan_keeps_the_options_it_was_made_with_and_counts_its_checks_at_their_motion_steps(chair):
+    # A coarser arm check than the default: the plan's own figures count the configurations at its steps.
+    scenario, arm, graph, _ = chair
+    small = small_component(graph, 6)
+    coarse = MotionParameters(arm_check_step_rad=0.09)
+    plan = plan_on(scenario, small, arm, "euclidean_tsp", ik_samples=1, motion_parameters=coarse)
+    assert plan.options.motion_parameters == coarse and plan.method == "euclidean_tsp" and plan.ik_samples == 1
+    continuous = arm.limits.continuous
+    assert plan.figures.arm_checked_pose_count == len(densify_joint_path(plan.joint_positions, continuous, 0.09))
+    assert plan.figures.checked_pose_count == len(densify_joint_path(plan.joint_positions, continuous,
+                                                                     coarse.check_step_rad))
+    targets = plan.touch_targets()
+    assert len(targets.centres) == plan.figures.reachable_patch_count
+    assert targets.planned.sum() == plan.figures.planned_patch_count == 6
+    # The figures are the judge's verdict on the plan's own joints, as an execution of it is judged.
+    scene = CollisionScene.from_scenario(scenario)
+    judged = judge_executed_motion(plan.joint_positions, arm, SpongeSweep(arm, scene, plan.graph_parameters),
+                                   ArmCollision(arm, scene), plan.options.motion_parameters, targets)
+    figures = plan.figures
+    assert (judged.checked_pose_count, judged.colliding_pose_count, judged.arm_checked_pose_count,
+            judged.arm_colliding_pose_count, judged.sponge_distance_m) == (
+        figures.checked_pose_count, figures.colliding_pose_count, figures.arm_checked_pose_count,
+        figures.arm_colliding_pose_count, figures.euclidean_distance_m)
+    assert judged.planned_touched_count == 6

@@ -8,8 +8,8 @@ from scipy.spatial.transform import Rotation
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm
 from cleanbot_coverage.serial_chain import SerialChain, rotation_log
-from cleanbot_sim.pr2 import pr2_urdf
-from cleanbot_sim.scenario import load_scenario
+from cleanbot_models.pr2 import pr2_urdf
+from cleanbot_models.scenario import load_scenario
 
 CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 

@@ -6,10 +6,15 @@ import numpy as np
 import pytest
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm
-from cleanbot_coverage.euclidean_graph import sample_object_cloud
-from cleanbot_coverage.surface_patches import (PatchParameters, fit_plane_ransac, greedy_set_cover, read_point_cloud,
-                                               surface_patches)
-from cleanbot_sim.scenario import load_scenario
+from cleanbot_coverage.surface_patches import (
+    PatchParameters,
+    fit_plane_ransac,
+    greedy_set_cover,
+    read_point_cloud,
+    surface_patches,
+)
+from cleanbot_models.scenario import load_scenario
+from cleanbot_sim.object_scanner import sample_object_cloud
 
 CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 
@@ -157,3 +162,18 @@ def test_a_ply_file_is_read_through_open3d(tmp_path, chair):
                                         "property float y\nproperty float z\nend_header\n")
     with pytest.raises(ValueError, match="holds no points"):
         read_point_cloud(tmp_path / "empty.ply")
+
+
+def test_a_npy_file_is_read_exactly_and_a_malformed_one_is_refused(tmp_path, chair):
+    cloud, _ = chair
+    np.save(tmp_path / "chair.npy", cloud)
+    assert np.array_equal(read_point_cloud(tmp_path / "chair.npy"), cloud)
+    np.save(tmp_path / "flat.npy", cloud[:, :2])
+    with pytest.raises(ValueError, match=r"shape \(\d+, 2\), expected N x 3"):
+        read_point_cloud(tmp_path / "flat.npy")
+    np.save(tmp_path / "none.npy", np.empty((0, 3)))
+    with pytest.raises(ValueError, match="holds no points"):
+        read_point_cloud(tmp_path / "none.npy")
+    (tmp_path / "text.npy").write_text("0 0 0\n")
+    with pytest.raises(ValueError, match="is not a NumPy array file"):
+        read_point_cloud(tmp_path / "text.npy")

@@ -7,7 +7,7 @@ import pytest
 
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose
 from cleanbot_coverage.touch import TouchCriterion, densify_joint_path, touched_by_motion, touched_patches
-from cleanbot_sim.scenario import load_scenario
+from cleanbot_models.scenario import load_scenario
 
 CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 

@@ -5,6 +5,8 @@ planner plans is what the simulated robot executes. A real PR2's description nam
 """
 from __future__ import annotations
 
+import functools
+import math
 import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +35,37 @@ def pr2_urdf() -> Path:
 def pr2_mesh_package_dir() -> Path:
     """The folder that package://example-robot-data/... mesh paths of pr2_urdf() resolve against."""
     return pr2_urdf().parents[4]
+
+
+@functools.lru_cache(maxsize=1)
+def _head_camera_chain():
+    """The whole PR2 in pinocchio and the head camera's frame in it (built once: about 0.1 s)."""
+    import pinocchio as pin  # here, not at the top: the other models need no kinematics library
+
+    model = pin.buildModelFromUrdf(str(pr2_urdf()))
+    return model, model.getFrameId(HEAD_CAMERA_LINK)
+
+
+def head_camera_position(base_xy_yaw, torso_m: float, head_pan_tilt) -> np.ndarray:
+    """World position of the PR2's head camera (HEAD_CAMERA_AHEAD_M along the optical frame's z, its view axis) for
+    a base pose (x, y, yaw), torso lift and head pan / tilt, by the URDF's chain in double precision: the viewpoint
+    of the simulator's object scans and of the arm planner's surface normals, the same number for both."""
+    import pinocchio as pin
+
+    model, frame = _head_camera_chain()
+    q = pin.neutral(model)
+    for name, value in (("torso_lift_joint", torso_m), ("head_pan_joint", head_pan_tilt[0]),
+                        ("head_tilt_joint", head_pan_tilt[1])):
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    optical = data.oMf[frame]
+    position = optical.translation + HEAD_CAMERA_AHEAD_M * optical.rotation[:, 2]
+    x, y, yaw = (float(v) for v in base_xy_yaw)
+    world_from_base = np.eye(4)
+    world_from_base[:2, :2] = [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]
+    world_from_base[:2, 3] = x, y
+    return (world_from_base @ np.append(position, 1.0))[:3]
 
 
 @dataclass(frozen=True)

@@ -201,12 +201,9 @@ def scenario_search_dirs(extra_dirs=()) -> list[Path]:
     this package (share/cleanbot_models/scenarios), and config/scenarios of a source checkout above this file."""
     dirs = [Path(d) for d in extra_dirs if str(d)]
     try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-        try:
-            dirs.append(Path(get_package_share_directory("cleanbot_models")) / "scenarios")
-        except PackageNotFoundError:
-            pass
-    except ImportError:   # no ament index (plain Python on the sources): the source tree below is enough
+        from ament_index_python.packages import get_package_share_directory
+        dirs.append(Path(get_package_share_directory("cleanbot_models")) / "scenarios")
+    except Exception:   # no ament index, or AMENT_PREFIX_PATH unset (plain Python): the source tree below serves
         pass
     dirs += [parent / "config" / "scenarios" for parent in Path(__file__).resolve().parents]
     unique = []

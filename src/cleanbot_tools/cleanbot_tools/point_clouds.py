@@ -57,19 +57,23 @@ def cloud_to_points(msg: PointCloud2) -> np.ndarray:
 
 
 def points_to_cloud(points: np.ndarray, frame_id: str = "map", stamp=None,
-                    colours: np.ndarray | None = None) -> PointCloud2:
+                    colours: np.ndarray | None = None, double_precision: bool = False) -> PointCloud2:
     """An unorganised little-endian cloud of (N, 3) points: FLOAT32 x, y, z (12-byte points), and with colours
-    ((N, 3) in [0, 1]) the packed 0x00RRGGBB "rgb" field rviz and PCL read (16-byte points)."""
-    points = np.asarray(points, dtype="<f4").reshape(-1, 3)
+    ((N, 3) in [0, 1]) the packed 0x00RRGGBB "rgb" field rviz and PCL read (16-byte points). double_precision:
+    FLOAT64 x, y, z (24-byte points, no colours), so a planner on the other side gets the very numbers sent."""
+    if double_precision and colours is not None:
+        raise ValueError("a double-precision cloud carries no colours")
+    dtype, size = ("<f8", 8) if double_precision else ("<f4", 4)
+    points = np.asarray(points, dtype=dtype).reshape(-1, 3)
     msg = PointCloud2()
     msg.header.frame_id = frame_id
     if stamp is not None:
         msg.header.stamp = stamp
     msg.height, msg.width = 1, len(points)
-    msg.fields = [PointField(name=axis, offset=4 * k, datatype=PointField.FLOAT32, count=1)
-                  for k, axis in enumerate("xyz")]
+    datatype = PointField.FLOAT64 if double_precision else PointField.FLOAT32
+    msg.fields = [PointField(name=axis, offset=size * k, datatype=datatype, count=1) for k, axis in enumerate("xyz")]
     if colours is None:
-        msg.point_step, data = 12, points.tobytes()
+        msg.point_step, data = 3 * size, points.tobytes()
     else:
         colours = np.asarray(colours, float).reshape(-1, 3)
         if len(colours) != len(points):

@@ -75,3 +75,12 @@ def test_coloured_clouds_pack_rgb_as_rviz_reads_it():
     assert [hex(v) for v in rgb] == ["0xff0000", "0x80ff", "0x336699", "0x0"]
     with pytest.raises(ValueError, match="3 colours for 4 points"):
         points_to_cloud(POINTS, colours=colours[:3])
+
+
+def test_a_double_precision_cloud_carries_every_bit_of_the_points():
+    points = np.random.default_rng(3).normal(size=(50, 3)) / 3.0
+    single, double = points_to_cloud(points), points_to_cloud(points, double_precision=True)
+    assert double.point_step == 24 and not np.array_equal(cloud_to_points(single), points)
+    assert np.array_equal(cloud_to_points(double), points)
+    with pytest.raises(ValueError, match="no colours"):
+        points_to_cloud(points, colours=np.zeros((50, 3)), double_precision=True)

@@ -1,44 +1,57 @@
 """coverage_planner node: plans a sponge path over an object surface for the PR2's right arm (thesis ch. 4).
 
 Action plan_coverage (cleanbot_msgs/PlanCoverage). The goal's cloud (world frame, i.e. the simulator's `map`)
-is planned when it holds points; an empty cloud with an object_name plans that scenario object as the head camera
-sees it. An empty method, cost_function or ik_samples = 0 take the node's defaults. Feedback: the planner's stage
-and progress (then "execution"). Result: the sponge poses (end_effector_path), the timed joint trajectory over
-the connected components of the reachable patches that checked transfers reach (the surface legs and the checked transfers between the
-components, cleanbot_coverage.arm_motion) and the figures of Tables 4.1/4.2 of that whole motion; a goal the
-planner cannot serve (empty, single-point or all-NaN cloud, no valid patch, nothing reachable, unknown object,
-method or cost function) ends with success = false and the reason in message.
+is planned when it holds points; an empty cloud with an object_name asks the object_scan_service
+(cleanbot_msgs/ScanObject; the simulator's /sim/scan_object, or a real robot's head camera pipeline) for that
+object's cloud, waiting object_scan_timeout_s for an answer. The scenario gives what a robot knows of its room and
+itself: the collision scene and the PR2's base pose and home configuration. An empty method, cost_function or
+ik_samples = 0 take the node's defaults (one cleanbot_coverage.coverage_plan.PlannerOptions, validated when the
+node starts and again for every goal). Feedback: the planner's stage and progress (then "execution"). Result: the
+sponge poses (end_effector_path), the timed joint trajectory over the connected components of the reachable
+patches that checked transfers reach (the surface legs and the checked transfers between the components,
+cleanbot_coverage.arm_motion) and the figures of Tables 4.1/4.2 of that whole motion; a goal the planner cannot
+serve (empty, single-point or all-NaN cloud, no valid patch, nothing reachable, no scan service or an object it
+does not know, unknown method or cost function) ends with success = false and the reason in message.
 
 With execute = true the trajectory then runs on arm_controller/execute_trajectory (the simulator's PR2), preceded
-by a joint-space approach from the arm's current /joint_states. The joint states received after the approach
-decide which patches the sponge face touched (cleanbot_coverage.touch), counted against the planned patches and
-against all reachable patches (the coverage target, the reachable surface of Sec. 4.1.2), and whether any sponge pose along that motion
-intersects the object or the scene (the graph's SpongeSweep); the message reports both.
+by a joint-space approach from the arm's current /joint_states. The joint states received after the approach are
+judged as the planner judged its own motion (cleanbot_coverage.executed_motion, at the plan's MotionParameters):
+which patches the sponge face touched, counted against the planned patches and against all reachable patches (the
+coverage target, the reachable surface of Sec. 4.1.2), and whether a sponge pose or an arm link along that motion
+entered the object or the scene; the message reports both.
 """
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 
 import numpy as np
-from cleanbot_msgs.action import ExecuteTrajectory, PlanCoverage
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from cleanbot_coverage.arm_kinematics import Pr2RightArm, wrapped_difference
-from cleanbot_coverage.arm_motion import MotionParameters
-from cleanbot_coverage.convert import joint_trajectory, plan_to_result
 from cleanbot_coverage.arm_collision import ArmCollision
-from cleanbot_coverage.coverage_plan import (COST_FUNCTIONS, DEFAULT_FIRST_STEP_IK_SAMPLES, DEFAULT_GTSP_RESTARTS,
-                                             METHODS, CoveragePlanningError, plan_coverage)
+from cleanbot_coverage.arm_kinematics import wrapped_difference
+from cleanbot_coverage.collision_scene import CollisionScene
+from cleanbot_coverage.convert import joint_trajectory, plan_to_result
+from cleanbot_coverage.coverage_plan import (
+    COST_FUNCTIONS,
+    DEFAULT_FIRST_STEP_IK_SAMPLES,
+    DEFAULT_GTSP_RESTARTS,
+    METHODS,
+    CoveragePlanningError,
+    PlannerOptions,
+    arm_for_scenario,
+    plan_coverage,
+)
+from cleanbot_coverage.executed_motion import after_approach, judge_executed_motion
 from cleanbot_coverage.joint_costs import DEFAULT_BETA
-from cleanbot_coverage.euclidean_graph import (SCENARIO_OBJECTS, CollisionScene, GraphParameters, SpongeSweep,
-                                               object_parts, sample_object_cloud)
-from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses, touched_patches
-from cleanbot_sim.nodes.sim import scenario_search_dirs
-from cleanbot_sim.scenario import load_scenario
+from cleanbot_coverage.sponge_sweep import SpongeSweep
+from cleanbot_models.scenario import find_scenario, scenario_object_names
+from cleanbot_msgs.action import ExecuteTrajectory, PlanCoverage
+from cleanbot_msgs.srv import ScanObject
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.node_main import run_node
@@ -54,24 +67,27 @@ class CoveragePlannerNode(Node):
     def __init__(self, **node_options):
         super().__init__("coverage_planner", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        scenario_name = p("scenario", "objects", "scenario whose PR2 pose, scene and objects are planned for "
+        scenario_name = p("scenario", "objects", "scenario whose PR2 pose and scene are planned for "
                                                  "(config/scenarios/<name>.yaml or a path)")
         scenario_dir = p("scenario_dir", "", "extra folder searched for scenarios before the installed ones")
-        self._method = p("method", "curvature_gtsp", f"planner when a goal names none: one of {', '.join(METHODS)}")
-        self._cost_function = p("cost_function", "task_time",
-                                f"cost when a goal names none: one of {', '.join(COST_FUNCTIONS)}")
-        self._ik_samples = p("ik_samples", 3, "IK samples per patch when a goal asks for 0", (1, 1000))
-        self._first_step_ik_samples = p("first_step_ik_samples", DEFAULT_FIRST_STEP_IK_SAMPLES,
-                                        "hierarchical_joint_gtsp: IK samples of its Joint-GTSP first step (the "
-                                        "goal's ik_samples go to its layered second step)", (1, 1000))
-        self._seed = p("seed", 0, "seed of the planner's random choices (set cover ties, IK restarts)", (0, 2**31 - 1))
-        self._time_limit_s = p("time_limit_s", 0.0, "solver budget per plan in seconds (0: the planner's own)",
-                               (0.0, 3600.0))
-        self._gtsp_restarts = p("gtsp_restarts", DEFAULT_GTSP_RESTARTS, "independent runs of the GTSP improver "
-                                "per component (Curvature- and Joint-GTSP); more cost proportionally more time",
-                                (1, 64))
-        self._beta = p("curvature_beta", DEFAULT_BETA, "Curvature-GTSP: weight of the rotation against the "
-                       "distance (in metres) in Eq. 4.6; the thesis's 0.9", (0.001, 0.999))
+        method = p("method", "curvature_gtsp", f"planner when a goal names none: one of {', '.join(METHODS)}")
+        cost_function = p("cost_function", "task_time",
+                          f"cost when a goal names none: one of {', '.join(COST_FUNCTIONS)}")
+        ik_samples = p("ik_samples", 3, "IK samples per patch when a goal asks for 0", (1, 1000))
+        first_step_ik_samples = p("first_step_ik_samples", DEFAULT_FIRST_STEP_IK_SAMPLES,
+                                  "hierarchical_joint_gtsp: IK samples of its Joint-GTSP first step (the goal's "
+                                  "ik_samples go to its layered second step)", (1, 1000))
+        seed = p("seed", 0, "seed of the planner's random choices (set cover ties, IK restarts)", (0, 2**31 - 1))
+        time_limit_s = p("time_limit_s", 0.0, "solver budget per plan in seconds (0: the planner's own)",
+                         (0.0, 3600.0))
+        gtsp_restarts = p("gtsp_restarts", DEFAULT_GTSP_RESTARTS, "independent runs of the GTSP improver per "
+                          "component (Curvature- and Joint-GTSP); more cost proportionally more time", (1, 64))
+        beta = p("curvature_beta", DEFAULT_BETA, "Curvature-GTSP: weight of the rotation against the distance (in "
+                 "metres) in Eq. 4.6; the thesis's 0.9", (0.001, 0.999))
+        self._scan_service = p("object_scan_service", "/sim/scan_object", "cleanbot_msgs/ScanObject service asked "
+                               "for the cloud of a goal that names an object_name and holds no cloud")
+        self._scan_timeout_s = p("object_scan_timeout_s", 10.0, "seconds to wait for the object scan service to "
+                                 "appear and answer", (0.1, 600.0))
         self._execute = p("execute", False, "run the planned trajectory on arm_controller/execute_trajectory and "
                                             "report the patches the sponge touched")
         self._approach_speed_fraction = p("approach_speed_fraction", 0.5, "joint speed of the approach to the "
@@ -82,23 +98,20 @@ class CoveragePlannerNode(Node):
                              "the nanosecond rounding of time_from_start from pushing one over", (1.0, 100.0))
         self._execution_timeout_s = p("execution_timeout_s", 1800.0, "wall seconds to wait for the arm to finish "
                                       "beyond the trajectory's own duration", (1.0, 86400.0))
-        for name, value, allowed in (("method", self._method, METHODS),
-                                     ("cost_function", self._cost_function, COST_FUNCTIONS)):
-            if value not in allowed:
-                raise UserError(f"parameter '{name}' = '{value}' is not one of {', '.join(allowed)}")
         try:
-            self._scenario = load_scenario(scenario_name, scenario_search_dirs(scenario_dir))
-        except (OSError, ValueError) as exc:
+            self._options = PlannerOptions(method=method, cost_function=cost_function, ik_samples=ik_samples,
+                                           first_step_ik_samples=first_step_ik_samples, seed=seed,
+                                           time_limit_s=time_limit_s or None, gtsp_restarts=gtsp_restarts, beta=beta)
+        except CoveragePlanningError as exc:
+            raise UserError(f"parameters: {exc}") from None
+        try:
+            self._scenario = find_scenario(scenario_name, [scenario_dir])
+            self._arm = arm_for_scenario(self._scenario)
+        except (OSError, ValueError, UserError) as exc:
             raise UserError(f"parameter 'scenario': {exc}") from None
-        if self._scenario.pr2 is None:
-            raise UserError(f"scenario '{self._scenario.name}' has no PR2 to plan for")
-        setup = self._scenario.pr2
-        self._arm = Pr2RightArm(setup.base_xy_yaw, setup.torso_m)
-        self._viewpoint = self._arm.head_camera_position(setup.head_pan_tilt)
-        scene = CollisionScene.from_scenario(self._scenario)
-        self._sweep = SpongeSweep(self._arm, scene, GraphParameters())
-        self._arm_collision = ArmCollision(self._arm, scene)
-        self._objects = [name for name in SCENARIO_OBJECTS if self._has_object(name)]
+        self._scene = CollisionScene.from_scenario(self._scenario)
+        self._arm_collision = ArmCollision(self._arm, self._scene)
+        self._objects = scenario_object_names(self._scenario)
 
         # One goal at a time: planning takes seconds to minutes and execution owns the arm.
         self._busy = threading.Lock()
@@ -109,21 +122,19 @@ class CoveragePlannerNode(Node):
         self.create_subscription(JointState, "/joint_states", self._on_joint_states, 1000)
         # Goals go out from the execute callback's thread: rclpy's own client can lose the answer there.
         self._arm_client = RaceFreeActionClient(self, ExecuteTrajectory, "arm_controller/execute_trajectory")
-        # The execute callback blocks its thread; the second thread serves joint states and the arm's answers.
+        # The scan is asked for from the execute callback's thread too; its answer comes in on the other one.
+        self._scan_client = self.create_client(ScanObject, self._scan_service,
+                                               callback_group=MutuallyExclusiveCallbackGroup())
+        # The execute callback blocks its thread; the second thread serves joint states and the answers.
         self.executor_threads = 2
         self._server = ActionServer(self, PlanCoverage, "plan_coverage", execute_callback=self._on_goal,
-                                    goal_callback=self._on_goal_request, cancel_callback=lambda _h: CancelResponse.ACCEPT,
+                                    goal_callback=self._on_goal_request,
+                                    cancel_callback=lambda _h: CancelResponse.ACCEPT,
                                     callback_group=ReentrantCallbackGroup())
         self.get_logger().info(f"planning coverage in scenario '{self._scenario.name}' (objects: "
-                               f"{', '.join(self._objects) or 'none'}); default {self._method}/{self._cost_function}, "
-                               f"{self._ik_samples} IK samples; execute {'on' if self._execute else 'off'}")
-
-    def _has_object(self, name: str) -> bool:
-        try:
-            object_parts(self._scenario, name)
-        except ValueError:
-            return False
-        return True
+                               f"{', '.join(self._objects) or 'none'}, scanned by {self._scan_service}); default "
+                               f"{method}/{cost_function}, {ik_samples} IK samples; "
+                               f"execute {'on' if self._execute else 'off'}")
 
     # --- joint states ---------------------------------------------------------------------------
     def _on_joint_states(self, msg: JointState) -> None:
@@ -154,19 +165,12 @@ class CoveragePlannerNode(Node):
 
     def _serve(self, goal_handle) -> PlanCoverage.Result:
         goal = goal_handle.request
-        method = goal.method or self._method
-        cost_function = goal.cost_function or self._cost_function
-        ik_samples = int(goal.ik_samples) or self._ik_samples
         try:
-            if method not in METHODS:
-                raise ValueError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
-            if cost_function not in COST_FUNCTIONS:
-                raise ValueError(f"unknown cost function '{cost_function}' (known: {', '.join(COST_FUNCTIONS)})")
+            options = dataclasses.replace(self._options, method=goal.method or self._options.method,
+                                          cost_function=goal.cost_function or self._options.cost_function,
+                                          ik_samples=int(goal.ik_samples) or self._options.ik_samples)
             points, what = self._goal_points(goal)
-            plan = plan_coverage(points, method=method, cost_function=cost_function, ik_samples=ik_samples,
-                                 scenario=self._scenario, viewpoint=self._viewpoint, seed=self._seed,
-                                 time_limit_s=self._time_limit_s or None, gtsp_restarts=self._gtsp_restarts,
-                                 beta=self._beta, first_step_ik_samples=self._first_step_ik_samples,
+            plan = plan_coverage(points, options, self._scenario,
                                  progress=lambda stage, fraction: self._feedback(goal_handle, stage, fraction))
         except _Cancelled:
             raise
@@ -174,12 +178,13 @@ class CoveragePlannerNode(Node):
             return self._fail(goal_handle, f"cannot plan coverage: {exc}")
         figures = plan.figures
         result = plan_to_result(plan, stamp=self.get_clock().now().to_msg())
-        result.message = (f"{method}/{cost_function}, {ik_samples} IK samples, {what}: {figures.patch_count} patches, "
-                          f"{figures.reachable_patch_count} reachable, {figures.planned_patch_count} planned; "
-                          f"on the surface: task time {figures.surface_task_time_s:.2f} s, effort "
-                          f"{figures.surface_effort_rad:.2f} rad, path {figures.surface_distance_m:.3f} m; executed: "
-                          f"{figures.task_time_s:.2f} s, {figures.effort_rad:.2f} rad, {figures.euclidean_distance_m:.3f} m; "
-                          f"calculated in {figures.calculation_time_s:.2f} s, motion built in {figures.motion_time_s:.2f} s")
+        result.message = (f"{options.method}/{options.cost_function}, {options.ik_samples} IK samples, {what}: "
+                          f"{figures.patch_count} patches, {figures.reachable_patch_count} reachable, "
+                          f"{figures.planned_patch_count} planned; on the surface: task time "
+                          f"{figures.surface_task_time_s:.2f} s, effort {figures.surface_effort_rad:.2f} rad, path "
+                          f"{figures.surface_distance_m:.3f} m; executed: {figures.task_time_s:.2f} s, "
+                          f"{figures.effort_rad:.2f} rad, {figures.euclidean_distance_m:.3f} m; calculated in "
+                          f"{figures.calculation_time_s:.2f} s, motion built in {figures.motion_time_s:.2f} s")
         self.get_logger().info(result.message)
         if self._execute:
             executed, text = self._execute_plan(goal_handle, plan)
@@ -203,8 +208,26 @@ class CoveragePlannerNode(Node):
         if not goal.object_name:
             raise ValueError("the goal's cloud is empty and it names no object_name "
                              f"(known in scenario '{self._scenario.name}': {', '.join(self._objects) or 'none'})")
-        points = sample_object_cloud(self._scenario, goal.object_name, self._viewpoint)
-        return points, f"'{goal.object_name}' as the head camera sees it ({len(points)} points)"
+        points = self._scan(goal.object_name)
+        return points, f"'{goal.object_name}' as {self._scan_service} saw it ({len(points)} points)"
+
+    def _scan(self, object_name: str) -> np.ndarray:
+        """The object's cloud from the object scan service; ValueError when none answers or it cannot scan."""
+        service, timeout_s = self._scan_service, self._scan_timeout_s
+        deadline = time.monotonic() + timeout_s
+        if not self._scan_client.wait_for_service(timeout_sec=timeout_s):
+            raise ValueError(f"no {service} service answered within {timeout_s:g} s to scan '{object_name}' (is the "
+                             f"simulator running? parameter object_scan_service)")
+        future = self._scan_client.call_async(ScanObject.Request(object_name=object_name))
+        answered = threading.Event()
+        future.add_done_callback(lambda _f: answered.set())
+        if not answered.wait(max(0.0, deadline - time.monotonic())):
+            self._scan_client.remove_pending_request(future)
+            raise ValueError(f"{service} did not answer within {timeout_s:g} s to scan '{object_name}'")
+        response = future.result()
+        if not response.success:
+            raise ValueError(f"{service} could not scan '{object_name}': {response.message}")
+        return cloud_to_points(response.cloud)
 
     def _feedback(self, goal_handle, stage: str, fraction: float) -> None:
         if goal_handle.is_cancel_requested:
@@ -273,36 +296,13 @@ class CoveragePlannerNode(Node):
         return None
 
     def _execution_report(self, plan, recorded: np.ndarray) -> str:
-        """Touched planned patches and sponge collisions, judged on the motion after the approach."""
-        q0 = np.asarray(plan.joint_positions, float)[0]
-        # The approach ends where the arm first reaches the plan's first configuration (to about one sample's move).
-        near_start = np.flatnonzero(np.abs(wrapped_difference(recorded, q0)).max(axis=1) < 0.05)
-        executed = recorded[near_start[0]:] if len(near_start) else recorded
-        # Judged at the steps the planner checked its motion at (arm_motion.MotionParameters).
-        steps = MotionParameters()
-        dense = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=steps.check_step_rad)
-        faces = sponge_face_poses(self._arm, dense)
-        # The target is every reachable patch, not only those of the planned components.
-        reachable = np.flatnonzero(np.asarray(plan.reachable, bool))
-        report = touched_patches(faces, np.asarray(plan.patch_centres, float)[reachable],
-                                 np.asarray(plan.patch_normals, float)[reachable])
-        planned = np.unique(np.asarray(plan.patch_order, int))
-        planned_touched = int(np.isin(reachable[report.touched], planned).sum())
-        hits = [self._sweep.pose_collides(face) for face in faces]
-        colliding = [k for k, names in enumerate(hits) if names]
-        parts = sorted({name for names in hits for name in names})
-        collisions = (f"the sponge collided at {len(colliding)} of {len(faces)} executed poses ({', '.join(parts)})"
-                      if colliding else f"no collision of the sponge in {len(faces)} executed poses")
-        arm_rows = densify_joint_path(executed, self._arm.limits.continuous, max_step_rad=steps.arm_check_step_rad)
-        arm_hits = [self._arm_collision.colliding_parts(q) for q in arm_rows]
-        arm_parts = sorted({name for names in arm_hits for name in names})
-        arm_colliding = sum(1 for names in arm_hits if names)
-        collisions += (f"; an arm link collided at {arm_colliding} of {len(arm_rows)} executed configurations "
-                       f"({', '.join(arm_parts)})" if arm_colliding
-                       else f"; no collision of the arm's links in {len(arm_rows)} executed configurations")
-        return (f"executed {len(recorded)} joint states: sponge touched {planned_touched} of {len(planned)} "
-                f"planned patches ({100 * planned_touched / max(1, len(planned)):.1f}%), {report.touched_count} of "
-                f"{len(reachable)} reachable ({100 * report.touched_fraction:.1f}%); {collisions}")
+        """The motion after the approach, judged as the planner judged its own (executed_motion)."""
+        executed = after_approach(recorded, np.asarray(plan.joint_positions, float)[0])
+        sweep = SpongeSweep(self._arm, self._scene, plan.graph_parameters)
+        report = judge_executed_motion(executed, self._arm, sweep, self._arm_collision,
+                                       plan.options.motion_parameters, plan.touch_targets())
+        return f"executed {len(recorded)} joint states: {report.describe()}"
+
 
 def main(args=None):
     return run_node(CoveragePlannerNode, args)

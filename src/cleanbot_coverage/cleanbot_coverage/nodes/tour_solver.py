@@ -1,15 +1,17 @@
 """tour_solver node: solves travelling-salesman problems on request (service ~/solve, cleanbot_msgs/SolveTour).
 
-The same solver layer (cleanbot_coverage.tsp) serves the coverage planner (ch. 4) and the cleaning policies
-(ch. 6, 7). A request's time_limit_s > 0 bounds the solver; 0 leaves the budget to the `runs` parameter.
+It offers the solver layer's TSP (cleanbot_coverage.tsp.solve_tsp, thesis Sec. 2.4) to any client on the ROS
+graph: a full cost matrix in (symmetric or asymmetric), an open or closed tour, optionally from a fixed start node,
+and the tour and its cost out. No cleanbot node calls it yet; the coverage planner calls the solver layer in its own
+process. A request's time_limit_s > 0 bounds the solver; 0 leaves the budget to the `runs` parameter.
 """
 from __future__ import annotations
 
 import numpy as np
-from cleanbot_msgs.srv import SolveTour
 from rclpy.node import Node
 
 from cleanbot_coverage.tsp import BACKENDS, DEFAULT_BACKEND, solve_tsp
+from cleanbot_msgs.srv import SolveTour
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 
@@ -31,7 +33,8 @@ class TourSolverNode(Node):
         costs = np.asarray(request.costs, dtype=float)
         if n < 1 or n > self._max_size or costs.size != n * n:
             response.success = False
-            response.message = f"costs has {costs.size} values, size {n} needs {n * n} (size must be 1..{self._max_size})"
+            response.message = (f"costs has {costs.size} values, size {n} needs {n * n} "
+                                f"(size must be 1..{self._max_size})")
             return response
         start = None if request.start_node < 0 else int(request.start_node)
         time_limit_s = float(request.time_limit_s) if request.time_limit_s > 0 else None

@@ -1,26 +1,33 @@
-"""The sim node's topics and action for the PR2: /joint_states, the head RGB-D camera, and the right arm's
-trajectory action (arm_controller/execute_trajectory) and topic (arm_controller/command)."""
+"""The sim node's topics, services and action for the PR2: /joint_states, the head RGB-D camera, the head
+camera's object scan (~/scan_object, cleanbot_msgs/ScanObject: the cloud of a scenario object as the head sees it,
+cleanbot_sim.object_scanner; the coverage planner's input), and the right arm's trajectory action
+(arm_controller/execute_trajectory) and topic (arm_controller/command)."""
 from __future__ import annotations
 
 import time
 
 import numpy as np
-from cleanbot_msgs.action import ExecuteTrajectory
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory
 
+from cleanbot_models.pr2 import head_camera_position
+from cleanbot_msgs.action import ExecuteTrajectory
+from cleanbot_msgs.srv import ScanObject
 from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.nodes.sim_common import CameraPublisher, Periodic
+from cleanbot_sim.object_scanner import sample_object_cloud
 from cleanbot_sim.pr2 import TrajectoryRejected
 from cleanbot_sim.robot_frames import matrix_transform
 from cleanbot_sim.table_surface import PAINT
+from cleanbot_tools.point_clouds import points_to_cloud
 from cleanbot_tools.stamps import s_to_stamp
 
-
 HEAD_CAMERA_FRAME = "head_camera_optical_frame"
+# The head camera's double-precision position and pybullet's single-precision pose of it agree to this (object_scanner).
+HEAD_CAMERA_AGREEMENT_M = 1e-5
 
 
 def _trajectory_arrays(msg: JointTrajectory):
@@ -44,14 +51,49 @@ class Pr2Interface:
                                     execute_callback=self._execute, goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=lambda _handle: CancelResponse.ACCEPT,
                                     callback_group=ReentrantCallbackGroup())
+        viewpoint = self._scan_viewpoint()
+        # The scan looks from the URDF's chain in double precision; it must be the camera pybullet renders from.
+        rendered = sim.pr2.head_camera_pose()[:3, 3]
+        if np.abs(viewpoint - rendered).max() > HEAD_CAMERA_AGREEMENT_M:
+            node.get_logger().warning(f"the object scan's head camera {viewpoint.round(4).tolist()} is not the "
+                                      f"rendered one {rendered.round(4).tolist()}")
+        node.create_service(ScanObject, "~/scan_object", self._on_scan_object)
 
     def describe(self) -> str:
         scenario, table = self.sim.scenario, self.sim.table
         what = (f"table {table.cols}x{table.rows} cells, {int((table.classes == PAINT).sum())} with paint" if table
                 else f"{len(scenario.objects)} object parts")
         k = self.sim.config.camera
-        camera = f"head camera {k.width}x{k.height} at {1 / self._periodic.periods['camera']:g} Hz" if self._camera else "head camera off"
+        camera = (f"head camera {k.width}x{k.height} at {1 / self._periodic.periods['camera']:g} Hz" if self._camera
+                  else "head camera off")
         return f"scenario '{scenario.name}' (PR2, base fixed): {what}; {camera}"
+
+    # --- the head camera's object scan ----------------------------------------------------------
+    def _scan_viewpoint(self) -> np.ndarray:
+        """Where the head camera is now: the scenario's base pose, the simulated torso lift and head pan / tilt."""
+        with self.node.lock:
+            names, positions = self.sim.pr2.joint_states()
+        joint = dict(zip(names, positions))
+        return head_camera_position(self.sim.scenario.pr2.base_xy_yaw, joint["torso_lift_joint"],
+                                    (joint["head_pan_joint"], joint["head_tilt_joint"]))
+
+    def _on_scan_object(self, request: ScanObject.Request, response: ScanObject.Response) -> ScanObject.Response:
+        viewpoint = self._scan_viewpoint()
+        try:
+            # Between two steps of the world: the scan's ray tests run in a pybullet world of their own.
+            with self.node.lock:
+                points = sample_object_cloud(self.sim.scenario, request.object_name, viewpoint)
+                stamp = s_to_stamp(self.sim.time_s)
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+            self.node.get_logger().error(f"scan_object: {exc}")
+            return response
+        response.success = True
+        response.cloud = points_to_cloud(points, "map", stamp, double_precision=True)
+        response.message = (f"'{request.object_name}': {len(points)} points seen from the head camera at "
+                            f"{viewpoint.round(4).tolist()}")
+        self.node.get_logger().info(f"scan_object: {response.message}")
+        return response
 
     # --- trajectories --------------------------------------------------------------------------
     def _start(self, msg: JointTrajectory):
@@ -123,7 +165,8 @@ class Pr2Interface:
             base = sim.pr2.link_pose("base_link")
             send(self._tf_pub, TFMessage(transforms=[
                 matrix_transform(base, stamp, "map", "base_link"),
-                matrix_transform(np.linalg.inv(base) @ sim.pr2.head_camera_pose(), stamp, "base_link", HEAD_CAMERA_FRAME)]))
+                matrix_transform(np.linalg.inv(base) @ sim.pr2.head_camera_pose(), stamp, "base_link",
+                                 HEAD_CAMERA_FRAME)]))
             self._camera.publish(*self._camera.timed_render(sim.render), stamp)
 
     def summary(self) -> str:
