@@ -14,3 +14,5 @@
     frame_id: map
     map_file: ""
     publish_period_s: 1.0
+    max_speed_m_s: 1.0
+    max_count_rate_per_s: 100000.0

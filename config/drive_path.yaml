@@ -9,3 +9,4 @@
     tolerance_m: 0.05
     timeout_s: 300.0
     control_rate_hz: 20.0
+    lock_step: false

@@ -43,3 +43,9 @@
     map_resolution_m: 0.05
     joint_states_rate_hz: 50.0
     sponge_contact_tolerance_m: 0.01
+    publish_map_to_odom: false
+    world_state_file: ""
+    resume_after_s: 7200.0
+    lock_step_period_s: 0.0
+    lock_step_timeout_s: 10.0
+    wait_for_subscribers: ""

@@ -11,9 +11,12 @@ export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42}
 export ROS_LOG_DIR=${ROS_LOG_DIR:-$ROOT/results/main/ros_log}
 # 1. the simulator: the vacuum robot drives through the apartment while dirt_map learns from its dirt sensor
 "$ROOT/cleanbot" launch "$ROOT/config/graphs/main.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"
-# 2. SLAM on the sample bag, scored against its ground truth; map_builder writes its maps while stopping
-"$ROOT/cleanbot" launch "$ROOT/config/graphs/main_slam.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}" --stop-timeout 120
-# 3. coverage of the chair by the PR2 arm: Euclidean TSP against Curvature-GTSP (thesis Tables 4.1/4.2)
-"$ROOT/cleanbot" run cleanbot_coverage compare_coverage_methods --object chair \
+# 2. SLAM on the sample bag, scored against its ground truth; map_builder writes its maps while stopping (the
+#    graph file gives it stop_timeout_s: 300)
+"$ROOT/cleanbot" launch "$ROOT/config/graphs/main_slam.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"
+# 3. coverage of the chair by the PR2 arm: Euclidean TSP against Curvature-GTSP (thesis Tables 4.1/4.2), on the
+#    cloud the simulated head camera sees of it
+"$ROOT/cleanbot" run cleanbot_sim scan_object --scenario objects --object chair --output results/main/chair_cloud.npy
+"$ROOT/cleanbot" run cleanbot_coverage compare_coverage_methods --object chair --cloud results/main/chair_cloud.npy \
   --methods euclidean_tsp curvature_gtsp --output results/main/coverage_chair.json
 echo "main job done; results in $ROOT/results/main/"

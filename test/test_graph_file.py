@@ -42,6 +42,21 @@ def test_the_shipped_main_graph_loads():
     assert [n.name for n in load_graph(CONFIG / "graphs" / "main.yaml").nodes] == ["sim", "dirt_map", "drive_path"]
 
 
+def test_a_node_entry_sets_its_own_stop_timeout(tmp_path):
+    graph = tmp_path / "g.yaml"
+    graph.write_text("nodes:\n  - {name: a, package: cleanbot_sim, executable: sim, stop_timeout_s: 90}\n"
+                     "  - {name: b, package: cleanbot_sim, executable: sim}\n")
+    a, b = load_graph(graph).nodes
+    assert a.stop_timeout_s == 90.0 and b.stop_timeout_s is None
+
+
+def test_the_shipped_slam_graph_gives_the_nodes_that_write_at_exit_time_to_finish():
+    nodes = {n.name: n for n in load_graph(CONFIG / "graphs" / "main_slam.yaml").nodes}
+    # map_builder writes the point cloud, OctoMap, TSDF mesh and grid when it stops (about 7 s killed it before).
+    assert nodes["map_builder"].stop_timeout_s >= 60
+    assert nodes["graph_backend"].stop_timeout_s >= 30
+
+
 @pytest.mark.parametrize(
     "text,message",
     [
@@ -54,6 +69,8 @@ def test_the_shipped_main_graph_loads():
         ),
         ("nodes:\n  - {package: cleanbot_sim, executable: sim, parameters: [missing.yaml]}\n", "does not exist"),
         ("nodes: [\n", "line"),
+        ("nodes:\n  - {package: cleanbot_sim, executable: sim, stop_timeout_s: -1}\n", "'stop_timeout_s' must be"),
+        ("nodes:\n  - {package: cleanbot_sim, executable: sim, stop_timeout_s: soon}\n", "positive number"),
     ],
 )
 def test_bad_graph_files_say_what_is_wrong(tmp_path, text, message):

@@ -14,11 +14,13 @@ nodes:
         kernel_parameter: 1.0
         save_trajectory_on_exit: results/main/sim_apartment_trajectory.txt
         ground_truth: bags/sim_apartment/groundtruth.txt
+    stop_timeout_s: 60    # writes and scores the trajectory when it stops
   - name: map_builder
     package: cleanbot_slam
     executable: map_builder
     parameters: [../map_builder.yaml, {export_on_exit_dir: results/main/sim_apartment_maps, cloud_period_s: 0.0,
                                        octomap_resolution_m: 0.04, mesh_voxel_m: 0.03, max_range_m: 3.5}]
+    stop_timeout_s: 300   # writes the point cloud, OctoMap, TSDF mesh and occupancy grid when it stops (72 s here)
   - name: rgbd_frontend
     package: cleanbot_slam
     executable: rgbd_frontend

@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 PACKAGE = "cleanbot_sim"
@@ -11,8 +9,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        # The scenarios of config/scenarios, installed so the node finds them from any working directory.
-        (f"share/{PACKAGE}/scenarios", sorted(glob("../../config/scenarios/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -24,6 +20,7 @@ setup(
             "sim = cleanbot_sim.nodes.sim:main",
             "drive_path = cleanbot_sim.nodes.drive_path:main",
             "record_tum_bag = cleanbot_sim.record:main",
+            "scan_object = cleanbot_sim.object_scanner:main",
         ],
     },
 )

@@ -76,3 +76,42 @@ def test_an_unreadable_map_file_is_a_clear_error(tmp_path):
     (tmp_path / "broken.npz").write_bytes(b"not a map")
     with pytest.raises(ValueError, match="cannot be read"):
         PoissonDirtMap.load(tmp_path / "broken.npz")
+
+
+def test_a_loaded_map_goes_on_learning_from_the_clocks_of_the_previous_run(tmp_path):
+    """Eq. 6.6 across runs: run 2's first cleaning of a cell is a sample whose interval reaches back to run 1's."""
+    grid = GridGeometry(1.0, 2, 1)
+    first_run = PoissonDirtMap(grid)
+    first_run.observe([0, 0], [0, 1], [1.0, 1.0], 40.0, 100.0)     # dirt of unknown history: clocks start
+    assert first_run.end_traversal() == 0
+    first_run.save(tmp_path / "map.npz")
+
+    second_run = PoissonDirtMap.load(tmp_path / "map.npz")
+    assert second_run.last_cleaned_s.tolist() == [[100.0, 100.0]] and second_run.time_s == 100.0
+    second_run.observe([0], [0], [1.0], 12.0, 400.0)                # 300 s later, in the next run
+    assert second_run.end_traversal() == 1
+    assert second_run.rate_per_s()[0, 0] == pytest.approx(12.0 / 300.0)
+    second_run.save(tmp_path / "map.npz")
+
+    third_run = PoissonDirtMap.load(tmp_path / "map.npz")
+    third_run.observe([0], [0], [1.0], 3.0, 500.0)
+    third_run.end_traversal()
+    assert third_run.sample_count.tolist() == [[2, 0]]
+    assert third_run.rate_per_s()[0, 0] == pytest.approx((12.0 + 3.0) / (300.0 + 100.0))   # both runs' samples
+
+
+def test_restarting_the_clocks_keeps_the_rates():
+    dirt_map = PoissonDirtMap(GridGeometry(1.0, 1, 1))
+    for count, stamp in ((5.0, 10.0), (4.0, 12.0)):
+        dirt_map.observe([0], [0], [1.0], count, stamp)
+        dirt_map.end_traversal()
+    dirt_map.restart_clocks()
+    assert np.isnan(dirt_map.last_cleaned_s[0, 0]) and dirt_map.rate_per_s()[0, 0] == pytest.approx(2.0)
+
+
+def test_a_map_file_with_impossible_values_is_a_clear_error(tmp_path):
+    dirt_map = PoissonDirtMap(GridGeometry(1.0, 2, 1))
+    dirt_map.exposure_s[0, 1] = -5.0
+    dirt_map.save(tmp_path / "bad.npz")
+    with pytest.raises(ValueError, match="exposure_s holds negative"):
+        PoissonDirtMap.load(tmp_path / "bad.npz")

@@ -132,9 +132,16 @@ class VacuumSimulation:
             raise ValueError(f"advance_time_s must be a non-negative number, got {advance_time_s}")
         if not len(xs) == len(ys) == len(amounts):
             raise ValueError(f"x_m, y_m and amount must have the same length, got {len(xs)}, {len(ys)}, {len(amounts)}")
+        # A Poisson draw of more than about 1e18 fails; a mean of 1e15 specks in a cell is no floor anyway.
+        most = float(self.dirt.rate_per_s.max(initial=0.0)) * advance_time_s
+        if most > 1e15:
+            raise ValueError(f"advance_time_s {advance_time_s:g} would put about {most:.3g} specks in a cell; "
+                             "ask for less time")
         grid = self.dirt.grid
-        rows, cols = grid.cell_of(xs, ys)
-        outside = ~grid.contains(rows, cols) | ~np.isfinite(xs + ys)
+        finite = np.isfinite(xs) & np.isfinite(ys)
+        rows, cols = grid.cell_of(np.where(finite, xs, grid.origin_x_m - 1.0),
+                                  np.where(finite, ys, grid.origin_y_m - 1.0))
+        outside = ~grid.contains(rows, cols) | ~finite
         if outside.any():
             i = int(np.flatnonzero(outside)[0])
             raise ValueError(f"point ({xs[i]}, {ys[i]}) is outside the dirt map "

@@ -1,7 +1,7 @@
 """The `cleanbot` command: run one node, bring up a node graph, and inspect topics without ros2cli.
 
     cleanbot run <package> <executable> [args...] [--ros-args ...]
-    cleanbot launch <graph.yaml | graph name in config/graphs> [--timeout S]
+    cleanbot launch <graph.yaml | graph name in config/graphs> [--timeout S] [--stop-timeout S]
     cleanbot topics [-t]
     cleanbot echo <topic> [--type pkg/msg/Name] [--count N]
     cleanbot hz <topic> [--window N] [--duration S]
@@ -59,6 +59,16 @@ def _hz(args: argparse.Namespace) -> int:
     return measure_rate(args.topic, args.type, args.window, args.duration, args.timeout)
 
 
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got '{text}'") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got '{text}'")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cleanbot", description="Run and inspect cleanbot nodes.")
     verbs = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
@@ -76,7 +86,10 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument(
         "--timeout", type=float, default=None, help="stop every node after this many seconds (status 1)"
     )
-    launch.add_argument("--stop-timeout", type=float, default=5.0, help="seconds each node gets to stop on SIGINT")
+    launch.add_argument(
+        "--stop-timeout", type=_positive_seconds, default=5.0,
+        help="seconds a node gets to stop after SIGINT unless its graph entry sets stop_timeout_s; a node still "
+             "running then is killed, and the exit status is 1")
     launch.set_defaults(func=_launch)
 
     topics = verbs.add_parser("topics", help="list the topics on this ROS_DOMAIN_ID")

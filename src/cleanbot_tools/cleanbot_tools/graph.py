@@ -15,6 +15,9 @@ A graph file is YAML:
         environment: {}                            # optional, added to the graph's
         arguments: []                              # optional, before --ros-args
         required: true                             # default true: when it exits, the graph stops
+        stop_timeout_s: 120                        # optional: seconds it may take to stop after SIGINT (a node
+                                                   # that writes its results at exit); default: the launcher's
+                                                   # --stop-timeout
 """
 from __future__ import annotations
 
@@ -29,7 +32,7 @@ from cleanbot_tools.params_file import validate_params_file
 from cleanbot_tools.yaml_file import read_yaml
 
 _NODE_KEYS = {"name", "package", "executable", "parameters", "remappings", "namespace", "environment",
-              "arguments", "required"}
+              "arguments", "required", "stop_timeout_s"}
 _GRAPH_KEYS = {"description", "namespace", "environment", "nodes"}
 
 
@@ -45,6 +48,7 @@ class NodeSpec:
     environment: dict = field(default_factory=dict)
     arguments: tuple[str, ...] = ()
     required: bool = True
+    stop_timeout_s: float | None = None   # None: the launcher's default
 
     def command(self) -> list[str]:
         """The command line that starts this node, as `ros2 run` plus launch would build it."""
@@ -134,7 +138,16 @@ def _load_node(entry, index: int, path: Path, graph_ns: str, graph_env: dict) ->
         environment={**graph_env, **_string_map(entry.get("environment") or {}, path, f"node '{name}' environment")},
         arguments=tuple(str(a) for a in entry.get("arguments") or ()),
         required=bool(entry.get("required", True)),
+        stop_timeout_s=_stop_timeout(entry.get("stop_timeout_s"), where),
     )
+
+
+def _stop_timeout(value, where: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < float("inf"):
+        raise UserError(f"{where}: 'stop_timeout_s' must be a positive number of seconds, got {value!r}")
+    return float(value)
 
 
 def _string_map(value, path: Path, what: str) -> dict:

@@ -1,22 +1,38 @@
 """dirt_map node: learns the Poisson dirt map from dirt-sensor readings and the robot's pose (thesis Sec. 6.1.3).
 
-Subscribes: dirt_sensor (cleanbot_msgs/DirtSensorReading), pose (geometry_msgs/PoseStamped, remap it to
-the localisation or ground-truth pose). Publishes: dirt_map (cleanbot_msgs/DirtMap, latched).
+Subscribes: dirt_sensor (cleanbot_msgs/DirtSensorReading), pose (geometry_msgs/PoseStamped in frame_id, remap it
+to the localisation or ground-truth pose). Publishes: dirt_map (cleanbot_msgs/DirtMap, latched).
 Services: ~/export (cleanbot_msgs/ExportMap, kind "dirt_map"), ~/end_traversal (std_srvs/Trigger: the
 robot has covered the environment once; the counts collected since the last one become samples of Eq. 6.6;
-also done at exit). The map is loaded from and saved to
-`map_file` (if set) so the estimate carries over between runs.
+also done at exit). The map is loaded from and saved to `map_file` (if set) so the estimate carries over between
+runs: each cell keeps its clock, so the next run's first cleaning of it is a sample of Eq. 6.6 when that run's
+clock continues this one's (sensor_paths and poisson_dirt_map say more).
+
+Every reading is paired with the poses that cover its interval (sensor_paths.ReadingPaths): readings wait for
+their poses, both queues are deep and are emptied at exit, so no reading is lost to the machine's load and the map
+depends on the messages alone. A reading's count is shared among the cells by the floor the unit newly passed
+over during its interval (as the simulator removes dirt, Eq. 7.4): standing still cleans nothing. A reading that
+teaches nothing (a pose jump, a bad interval, no poses) is dropped, and the log says so once per kind of problem,
+with counts (and the totals at exit). When map_file cannot be written at exit,
+the map goes to a fallback file (dirt_map-<time>.npz under $ROS_LOG_DIR, else the ROS log folder, else the
+temporary folder) and the log says where.
 """
 from __future__ import annotations
 
+import os
+import tempfile
+import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from cleanbot_dirt.convert import dirt_map_to_msg
 from cleanbot_dirt.poisson_dirt_map import PoissonDirtMap
+from cleanbot_dirt.sensor_paths import BAD_POSE, POSE_ORDER, READING_GAP, Dropped, ReadingPaths
 from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
 from cleanbot_models.grid import GridGeometry
 from cleanbot_models.planar import pose_to_xy_yaw
@@ -28,6 +44,12 @@ from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import stamp_to_s
+
+# Deep enough for minutes of poses at a 50 Hz simulation running several times faster than real time while this
+# node is busy: every pose and reading counts (the publishers are as deep: cleanbot_sim's vacuum_io).
+QUEUE_DEPTH = 5000
+WRONG_FRAME = "pose in another frame"
+POSE_KINDS = (BAD_POSE, POSE_ORDER, WRONG_FRAME)
 
 
 class DirtMapNode(GuardedNode):
@@ -46,7 +68,11 @@ class DirtMapNode(GuardedNode):
                                "a cell counts as cleaned in a traversal when at least this fraction was passed over",
                                (0.0, 1.0))
         epsilon = p("epsilon_rate_per_s", 1e-6, "rate of cells that never showed dirt (Sec. 6.1.3)", (0.0, 1.0))
-        self._frame_id = p("frame_id", "map", "frame of the dirt map")
+        max_speed = p("max_speed_m_s", 1.0, "the robot's top speed: a pose that moved faster between two stamps "
+                      "jumped (relocalised), and the reading over it is a gap, no cells cleaned", (0.01, 100.0))
+        max_rate = p("max_count_rate_per_s", 1e5, "a reading counting more particles per second than this is "
+                     "rejected as a sensor fault", (1.0, 1e12))
+        self._frame_id = p("frame_id", "map", "frame of the dirt map; poses must be in it")
         self._map_file = p("map_file", "", "load the map from here at start and save it at exit ('' = none)")
         period = p("publish_period_s", 1.0, "seconds between published dirt maps", (0.01, 3600.0))
 
@@ -57,55 +83,94 @@ class DirtMapNode(GuardedNode):
             if loaded.grid != grid:
                 raise UserError(f"map_file '{self._map_file}' has grid {loaded.grid}, the parameters say {grid}")
             self._map = loaded
-            self.get_logger().info(f"loaded dirt map from {self._map_file} ({loaded.observed_cells()} cells learned)")
+            self.get_logger().info(
+                f"loaded dirt map from {self._map_file}: {loaded.observed_cells()} cells learned from "
+                f"{int(loaded.sample_count.sum())} samples, {int(np.isfinite(loaded.last_cleaned_s).sum())} cells "
+                f"with a clock, map time {loaded.time_s:.1f} s")
+        if self._map_file and not _writable(self._map_file):
+            self.get_logger().warning(f"map_file '{self._map_file}' is not writable; at exit the map goes to a "
+                                      f"fallback file (the log will say where)")
 
-        self._poses: list[tuple[float, tuple[float, float, float]]] = []  # (stamp, pose) since the last reading
+        self._paths = ReadingPaths(max_speed, max_rate)
         self._start_s: float | None = None
         self._readings = 0
         self._traversals = 0
         self._total_count = 0
+        self._problems: Counter[str] = Counter()
         self._publisher = self.create_publisher(DirtMap, "dirt_map", LATCHED)
-        self.create_subscription(PoseStamped, "pose", self._on_pose, 50)
-        self.create_subscription(DirtSensorReading, "dirt_sensor", self._on_reading, 50)
+        deep = QoSProfile(depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self._inputs = [(self.create_subscription(PoseStamped, "pose", self._on_pose, deep), self._on_pose),
+                        (self.create_subscription(DirtSensorReading, "dirt_sensor", self._on_reading, deep),
+                         self._on_reading)]
         self.create_service(ExportMap, "~/export", self._on_export)
         self.create_service(Trigger, "~/end_traversal", self._on_end_traversal)
         self.create_timer(period, self._publish)
 
+    # --- inputs --------------------------------------------------------------------------------
     def _on_pose(self, msg: PoseStamped) -> None:
+        if msg.header.frame_id != self._frame_id:
+            self._problem(Dropped(stamp_to_s(msg.header.stamp), WRONG_FRAME,
+                                  f"pose in frame '{msg.header.frame_id}', the dirt map is in '{self._frame_id}'"),
+                          "ignored")
+            return
         stamp = stamp_to_s(msg.header.stamp)
         pose = pose_to_xy_yaw(msg.pose)
-        if not np.isfinite(pose).all():
-            self.get_logger().error("ignored a pose with NaN or infinite values")
-            return
-        if self._start_s is None:
-            self._start_s = stamp
-            latest = np.nanmax(self._map.last_cleaned_s, initial=-np.inf)
-            if latest > stamp:
-                # The clock restarted since the map was saved (a new simulation, say): the learned rates
-                # still hold, the times of the last cleanings do not.
-                self.get_logger().warning(f"time {stamp:.1f} s is before the map's last cleaning at {latest:.1f} s; "
-                                          "keeping the learned rates and restarting every cell's clock")
-                self._map.last_cleaned_s[:] = np.nan
-        self._poses.append((stamp, pose))
-        if len(self._poses) > 10000:  # no readings arrive: keep memory bounded
-            self._poses = self._poses[-2:]
+        if self._start_s is None and np.isfinite(stamp) and np.isfinite(pose).all():
+            self._first_pose(stamp)
+        self._take(self._paths.add_pose(stamp, pose))
+
+    def _first_pose(self, stamp: float) -> None:
+        self._start_s = stamp
+        latest = np.nanmax(self._map.last_cleaned_s, initial=-np.inf)
+        if latest > stamp:
+            # This run's clock does not continue the map's (a simulation started afresh, say): the times of the
+            # last cleanings mean nothing now, the learned rates still hold.
+            self.get_logger().warning(
+                f"time {stamp:.1f} s is before the map's last cleaning at {latest:.1f} s: this run's clock does not "
+                "continue the map's, so every cell's clock restarts (no sample from this run's first cleanings); "
+                "keeping the learned rates. To learn across runs, continue the clock (the simulator: "
+                "world_state_file)")
+            self._map.restart_clocks()
 
     def _on_reading(self, msg: DirtSensorReading) -> None:
-        stamp = stamp_to_s(msg.header.stamp)
-        begin = stamp - msg.interval_s
-        path = [pose for t, pose in self._poses if begin - 1e-6 <= t <= stamp + 1e-6]
-        self._poses = [(t, pose) for t, pose in self._poses if t >= stamp - 1e-6] or self._poses[-1:]
-        if len(path) < 2:
-            return  # no motion known for this interval
-        rows, cols, fractions = covered_fraction(self._map.grid, self._unit, path)
-        try:
-            self._map.observe(rows, cols, fractions, float(msg.count), stamp)
-        except ValueError as exc:
-            self.get_logger().error(f"ignored dirt reading: {exc}")
-            return
-        self._readings += 1
-        self._total_count += msg.count
+        self._take(self._paths.add_reading(stamp_to_s(msg.header.stamp), float(msg.interval_s), int(msg.count)))
 
+    def _take(self, outcomes) -> None:
+        for outcome in outcomes:
+            if isinstance(outcome, Dropped):
+                self._problem(outcome, "dropped")
+                continue
+            # Only the area the unit newly passed over in this interval gave up the dirt counted (the actuator
+            # model, Eq. 7.4): a robot standing still cleans nothing more, however many readings it sends.
+            rows, cols, fractions = covered_fraction(self._map.grid, self._unit, outcome.poses, newly_covered=True)
+            if rows.size == 0 and outcome.count > 0:
+                self._problem(Dropped(outcome.stamp_s, "count without motion",
+                                      f"{outcome.count} particles counted while the unit swept no new floor"),
+                              "dropped")
+                continue
+            try:
+                self._map.observe(rows, cols, fractions, float(outcome.count), outcome.stamp_s)
+            except ValueError as exc:
+                self._problem(Dropped(outcome.stamp_s, "rejected reading", str(exc)), "dropped")
+                continue
+            self._readings += 1
+            self._total_count += outcome.count
+
+    def _problem(self, dropped: Dropped, action: str) -> None:
+        """Once per kind of problem a warning with the detail; then a line at 10, 100, ... and the totals at exit."""
+        self._problems[dropped.kind] += 1
+        count = self._problems[dropped.kind]
+        what = "pose" if dropped.kind in POSE_KINDS else "reading"
+        if dropped.kind == READING_GAP:
+            action, what = "before", "reading"
+        if count == 1:
+            gap = " (a gap: no cells cleaned)" if dropped.kind == "pose jump" else ""
+            self.get_logger().warning(f"{dropped.kind}: {action} the {what} at {dropped.stamp_s:.3f} s{gap}: "
+                                      f"{dropped.detail}; further ones are counted, not logged each")
+        elif count in (10, 100, 1000, 10000, 100000):
+            self.get_logger().warning(f"{dropped.kind}: {count} {what}s {action} so far (latest: {dropped.detail})")
+
+    # --- traversals, publishing, files -----------------------------------------------------------
     def _end_traversal(self) -> str:
         touched = self._map.traversal_cells()
         sampled = self._map.end_traversal(self._min_coverage)
@@ -132,30 +197,104 @@ class DirtMapNode(GuardedNode):
         if not path:
             response.success, response.message = False, "no path given and no map_file parameter set"
             return response
-        self._map.save(path)
+        try:
+            self._map.save(path)
+        except (OSError, ValueError) as exc:
+            response.success, response.message = False, f"cannot write '{path}': {_reason(exc)}"
+            self.get_logger().error(f"export failed, the map is kept in memory: {response.message}")
+            return response
         response.success, response.message = (
             True,
-            f"saved dirt map with {self._map.observed_cells()} learned cells to {path}",
+            f"saved dirt map with {self._map.observed_cells()} learned cells to {path} ({self._progress()})",
         )
         return response
+
+    def _progress(self) -> str:
+        """'N dirt readings used, ..., dropped: <kind> <count>, ...' (readings lost upstream count as one per gap)."""
+        dropped = ", ".join(f"{kind} {count}" for kind, count in sorted(self._problems.items())) or "none"
+        return f"{self._readings} dirt readings used, {self._paths.pending} waiting for poses, dropped: {dropped}"
 
     def summary(self) -> str:
         rate = self._map.rate_per_s()
         learned = self._map.exposure_s > 0
         peak = float(rate[learned].max()) if learned.any() else 0.0
         cleaned = int(np.isfinite(self._map.last_cleaned_s).sum())
-        return (f"{self._readings} dirt readings, {self._total_count} particles counted, {self._traversals} "
-                f"traversals, {cleaned} cells cleaned, {int(learned.sum())} cells with a rate estimate, "
-                f"highest rate {peak * 3600:.2f} particles/h")
+        return (f"{self._progress()}, {self._total_count} particles counted, "
+                f"{self._traversals} traversals, {cleaned} cells cleaned, {int(learned.sum())} cells with a rate "
+                f"estimate from {int(self._map.sample_count.sum())} samples, highest rate {peak * 3600:.2f} "
+                "particles/h")
+
+    def save_at_exit(self) -> Path | None:
+        """Save to map_file, or to a fallback file when it cannot be written; returns where it went."""
+        if not self._map_file:
+            return None
+        try:
+            self._map.save(self._map_file)
+            self.get_logger().info(f"saved dirt map to {self._map_file}")
+            return Path(self._map_file)
+        except (OSError, ValueError) as exc:
+            first_error = _reason(exc)
+        for folder in _fallback_folders():
+            fallback = folder / f"dirt_map-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.npz"
+            try:
+                self._map.save(fallback)
+            except (OSError, ValueError):
+                continue
+            self.get_logger().error(f"cannot write map_file '{self._map_file}' ({first_error}); saved the dirt map "
+                                    f"to {fallback} instead: copy it to map_file to go on from it")
+            return fallback
+        self.get_logger().error(f"cannot write map_file '{self._map_file}' ({first_error}) nor any fallback "
+                                "folder: the dirt map learned in this run is lost")
+        return None
+
+    def _drain_inputs(self) -> int:
+        """Take the poses and readings delivered but not yet handled when the node stops (the executor stops
+        spinning at the signal): a stop loses none of them. Returns how many."""
+        taken = 0
+        for subscription, callback in self._inputs:
+            for _ in range(QUEUE_DEPTH):
+                with subscription.handle:
+                    message = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+                if message is None:
+                    break
+                self.guarded(callback, f"a message on '{subscription.topic_name}' at exit")(message[0])
+                taken += 1
+        return taken
 
     def destroy_node(self):
+        self._drain_inputs()
+        self._take(self._paths.flush())
         if self._map.traversal_cells():
             self._end_traversal()
         self.get_logger().info(f"dirt map: {self.summary()}")
-        if self._map_file:
-            self._map.save(self._map_file)
-            self.get_logger().info(f"saved dirt map to {self._map_file}")
+        self.save_at_exit()
         super().destroy_node()
+
+
+def _reason(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}".splitlines()[0]
+
+
+def _writable(path: str) -> bool:
+    """Whether a file can be created at path (its folder exists or can be made, and is writable)."""
+    target = Path(path)
+    if target.is_dir():
+        return False
+    folder = target.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    return not target.exists() or os.access(target, os.W_OK)
+
+
+def _fallback_folders() -> list[Path]:
+    folders = []
+    if os.environ.get("ROS_LOG_DIR"):
+        folders.append(Path(os.environ["ROS_LOG_DIR"]))
+    folders.append(Path(os.environ.get("ROS_HOME", Path.home() / ".ros")) / "log")
+    folders.append(Path(tempfile.gettempdir()))
+    return folders
 
 
 def main(args=None):

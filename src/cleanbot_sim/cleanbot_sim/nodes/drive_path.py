@@ -2,6 +2,11 @@
 
 Subscribes: pose (geometry_msgs/PoseStamped; remap to /ground_truth/pose or a localisation estimate).
 Publishes: cmd_vel. Exits with status 0 when the last waypoint is reached, 1 on time-out (simulated time).
+
+With lock_step (for the simulator's lock_step_period_s = 1 / control_rate_hz) the node answers poses instead of
+a timer: one command for the first pose at or after each multiple of the control period, computed from that pose
+and timed by the poses' stamps, and the same command again for the same pose re-sent. The simulator waits for
+that answer before it goes on, so the drive is the same however fast either process runs.
 """
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ from cleanbot_tools.errors import UserError
 from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
+from cleanbot_tools.stamps import stamp_to_s
 
 
 class DrivePathNode(GuardedNode):
@@ -35,9 +41,15 @@ class DrivePathNode(GuardedNode):
         )
         self._timeout_s = p("timeout_s", 300.0, "give up after this much (simulated) time", (1.0, 1e6))
         rate = p("control_rate_hz", 20.0, "control loop rate", (1.0, 500.0))
+        self._lock_step = p("lock_step", False, "answer the pose at each control period with a command, for a "
+                            "simulator in lock-step (its lock_step_period_s = 1 / control_rate_hz), instead of a timer")
+        self._period_s = 1.0 / rate
         self._cmd = self.create_publisher(Twist, "cmd_vel", 10)
         self.create_subscription(PoseStamped, "pose", self._on_pose, 10)
-        self.create_timer(1.0 / rate, self._control)
+        if not self._lock_step:
+            self.create_timer(self._period_s, self._control)
+        self._answered_s: float | None = None     # lock-step: the stamp of the pose answered last
+        self._answer = Twist()
         self.finished = Future()
         self.exit_code = 0
         self._pose = None
@@ -48,16 +60,35 @@ class DrivePathNode(GuardedNode):
 
     def _on_pose(self, msg: PoseStamped) -> None:
         pose = pose_to_xy_yaw(msg.pose)
+        if not all(math.isfinite(v) for v in pose):
+            self.get_logger().error(f"ignored a pose with NaN or infinite values: {pose}")
+            return
         if self._pose is not None:
             self._distance_m += math.hypot(pose[0] - self._pose[0], pose[1] - self._pose[1])
         else:
             self._start_pose = pose
         self._pose = pose
+        if self._lock_step:
+            self._answer_pose(stamp_to_s(msg.header.stamp))
 
-    def _control(self) -> None:
+    def _answer_pose(self, stamp_s: float) -> None:
+        if self._answered_s is not None and abs(stamp_s - self._answered_s) < 1e-6:
+            self._cmd.publish(self._answer)     # the simulator sent the same pose again: the same answer
+            return
+        if self._answered_s is not None:
+            # The first pose at or after the next multiple of the period: the pose the simulator waits at.
+            if math.floor((stamp_s + 1e-6) / self._period_s) <= math.floor((self._answered_s + 1e-6) / self._period_s):
+                return
+        self._answered_s = stamp_s
+        self._control(now_s=stamp_s)
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _control(self, now_s: float | None = None) -> None:
         if self._pose is None or self.finished.done():
             return
-        now_s = self.get_clock().now().nanoseconds * 1e-9
+        now_s = self._now_s() if now_s is None else now_s
         if self._start_s is None:
             self._start_s = now_s
             self.get_logger().info(f"driving through {len(self._waypoints)} waypoints from "
@@ -76,11 +107,14 @@ class DrivePathNode(GuardedNode):
             v, w, _ = follow_command(self._pose, self._waypoints[self._next], self._gains)
         twist = Twist()
         twist.linear.x, twist.angular.z = v, w
+        self._answer = twist
         self._cmd.publish(twist)
 
     def _finish(self, code: int, why: str) -> None:
-        self._cmd.publish(Twist())
-        elapsed = self.get_clock().now().nanoseconds * 1e-9 - (self._start_s or 0.0)
+        self._answer = Twist()
+        self._cmd.publish(self._answer)
+        now_s = self._answered_s if self._lock_step else self._now_s()
+        elapsed = now_s - (self._start_s or 0.0)
         goal = self._waypoints[min(self._next, len(self._waypoints) - 1)]
         error = math.hypot(self._pose[0] - goal[0], self._pose[1] - goal[1])
         self.get_logger().info(
