@@ -35,3 +35,4 @@
     odometry_wait_s: 1.0
     max_stamp_difference_s: 0.02
     map_frame: map
+    camera_info_timeout_s: 5.0

@@ -1,7 +1,9 @@
 """Bad input to the SLAM nodes over topics (issue 4): the real rgbd_frontend executable gets frames before any
 camera_info, empty depth (all zero, all NaN), colour and depth of different sizes and wrong encodings; each gives a
 clear logged error or an identity edge, the node stays up, and the next good frame of the real TUM data is still
-processed. bag_player gets a TUM folder with a malformed line and stops with an error naming file and line."""
+processed. bag_player gets a TUM folder with a malformed line and stops with an error naming file and line.
+Issue 13 item 5: frames waiting for the first camera_info at start-up is normal (one info line), an error only
+when it lasts camera_info_timeout_s. test_rgbd_frontend_hostile.py has the rest of issue 13's bad input."""
 from __future__ import annotations
 
 import numpy as np
@@ -18,6 +20,7 @@ from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder
 from helpers import CONFIG
 
 FRAME_ID = "openni_rgb_optical_frame"
+CAMERA_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info")
 FR1 = (517.306408, 516.469215, 318.643040, 255.313989)   # fx fy cx cy of the Freiburg 1 Kinect
 NODE_TIMEOUT_S = 30
 
@@ -25,9 +28,10 @@ NODE_TIMEOUT_S = 30
 class FrontendUnderTest:
     """The rgbd_frontend process, with publishers of its three inputs and a record of its updates."""
 
-    def __init__(self, ros_graph, frames):
+    def __init__(self, ros_graph, frames, params: dict | None = None):
         self.graph, self.frames = ros_graph, frames
-        self.process = ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml")
+        self.process = ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml",
+                                            params=params)
         node = ros_graph.context.node("bad_input_probe")
         reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
         self.rgb = node.create_publisher(Image, "camera/rgb/image_color", reliable)
@@ -37,6 +41,11 @@ class FrontendUnderTest:
         node.create_subscription(PoseGraphUpdate, "pose_graph/updates", self.updates.append, POSE_GRAPH_QOS)
         ros_graph.wait_for(lambda: all(p.get_subscription_count() for p in (self.rgb, self.depth, self.info)),
                            NODE_TIMEOUT_S, "rgbd_frontend to subscribe to colour, depth and camera_info")
+        # Best-effort subscriptions drop what comes before they have matched our publishers themselves.
+        for topic in CAMERA_TOPICS:
+            line = f"connected to a publisher on {topic}"
+            ros_graph.wait_for(lambda line=line: line in self.process.output(), NODE_TIMEOUT_S,
+                               f"rgbd_frontend to connect to our publisher on {topic}")
 
     def send_camera_info(self, intrinsics=FR1) -> None:
         fx, fy, cx, cy = intrinsics
@@ -95,17 +104,41 @@ def _edge_kinds(update: PoseGraphUpdate) -> list[int]:
     return [edge.kind for edge in update.edges]
 
 
-def test_frames_before_camera_info_wait_with_a_clear_error_and_go_through_once_it_comes(frontend):
+def test_a_normal_start_where_the_first_frames_wait_for_camera_info_logs_no_error(frontend):
+    # As the simulator and a bag start: the first images come just before their camera_info.
     frontend.send(0)
+    frontend.send(1)
     line = frontend.wait_for_log("no camera_info received yet")
-    assert "camera/rgb/camera_info" in line and "ERROR" in line
-    # A camera_info without intrinsics is refused too, and frames keep waiting.
+    assert "camera/rgb/camera_info" in line and "[INFO]" in line and "normal at start-up" in line, line
+    frontend.send_camera_info()
+    assert "2 frames waited for it" in frontend.wait_for_log("frontend ready")
+    frontend.wait_for_updates(2)
+    frontend.send(2)
+    frontend.wait_for_updates(3)
+    assert [u.nodes[0].id for u in frontend.updates] == [0, 1, 2]
+    assert PoseGraphEdge.KIND_VISUAL in _edge_kinds(frontend.updates[2])
+    assert frontend.process.output().count("no camera_info received yet") == 1   # one line, not one per frame
+    assert "[ERROR]" not in frontend.process.output(), frontend.process.output()
+    frontend.assert_alive_without_traceback()
+
+
+def test_frames_waiting_longer_than_the_timeout_for_a_valid_camera_info_are_an_error_until_one_comes(
+    ros_graph, tum_frames
+):
+    frontend = FrontendUnderTest(ros_graph, tum_frames, params={"camera_info_timeout_s": 1.0})
+    frontend.send(0)
+    frontend.wait_for_log("no camera_info received yet")
+    # A camera_info without intrinsics is refused with its reason, and frames keep waiting.
     frontend.send_camera_info((0.0, 0.0, 0.0, 0.0))
-    assert "fx or fy is zero" in frontend.wait_for_log("camera_info has no valid intrinsics")
+    line = frontend.wait_for_log("rejected a camera_info")
+    assert "focal length fx is zero" in line and "frames wait for a valid one" in line, line
+    line = frontend.wait_for_log("no valid camera_info on")
+    assert "[ERROR]" in line and "camera/rgb/camera_info" in line and "rejected" in line, line
     frontend.send(1)
     frontend.assert_alive_without_traceback()
     assert frontend.updates == []
     frontend.send_camera_info()
+    frontend.wait_for_log("camera_info on /camera/rgb/camera_info is valid again")
     frontend.wait_for_log("frontend ready")
     # The frames that waited (up to 30 of each) are processed in order once the intrinsics arrive.
     frontend.wait_for_updates(2)
@@ -113,7 +146,8 @@ def test_frames_before_camera_info_wait_with_a_clear_error_and_go_through_once_i
     frontend.wait_for_updates(3)
     assert [u.nodes[0].id for u in frontend.updates] == [0, 1, 2]
     assert PoseGraphEdge.KIND_VISUAL in _edge_kinds(frontend.updates[2])
-    assert frontend.process.output().count("no camera_info received yet") == 1   # one line, not one per frame
+    output = frontend.process.output()
+    assert output.count("no valid camera_info on") == 1 and output.count("rejected a camera_info") == 1, output
     frontend.assert_alive_without_traceback()
 
 

@@ -28,6 +28,32 @@ class PinholeIntrinsics:
     cx: float
     cy: float
 
+    def __post_init__(self):
+        # A NaN focal length made every later frame take seconds and fail (issue 13): refused where it is made.
+        for name in ("fx", "fy"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"focal length {name} must be finite and positive, got {value}")
+        for name in ("cx", "cy"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"principal point {name} must be finite, got {getattr(self, name)}")
+
+
+# The random streams of one run, each derived from (seed, what it is for, frame indices) by numpy's SeedSequence:
+# a frame's candidates, a pair's RANSAC samples and a frame's matcher index depend on the seed and the frames
+# alone, never on how many workers ran or in which order they finished (issue 13 item 9).
+STREAM_CANDIDATES, STREAM_RANSAC, STREAM_INDEX = 0, 1, 2
+
+
+def random_stream(seed: int, *key: int) -> np.random.Generator:
+    """The generator of one random choice of a run: `key` names it, e.g. (STREAM_RANSAC, new frame, old frame)."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+
+
+def index_seed(seed: int, frame_index: int) -> int:
+    """Seed (31 bits, as OpenCV takes it) of the matcher index of one frame."""
+    return int(np.random.SeedSequence(seed, spawn_key=(STREAM_INDEX, frame_index)).generate_state(1)[0] >> 1)
+
 
 @dataclass(frozen=True)
 class FrontendConfig:
@@ -43,7 +69,7 @@ class FrontendConfig:
     candidates: CandidatePolicy = CandidatePolicy()
     # With neither a match nor odometry the new frame is tied to its predecessor by an identity edge this weak.
     identity_information: float = 1e-6
-    workers: int = 2
+    workers: int = 2                 # matching threads; the result is the same for any number (issue 13 item 9)
     seed: int = 0
     use_visual: bool = True          # False: odometry edges only (the "odometry only" row of Table 3.5)
     odometry: OdometryMotionModel = OdometryMotionModel()
@@ -95,7 +121,6 @@ class RgbdFrontend:
         self._detector = make_detector(config.feature_type, config.max_features, config.orb_pyramid_levels)
         self._binary = config.feature_type in ("orb", "akaze")
         self._matcher = Matcher(self._binary, config.ratio)
-        self._rng = np.random.default_rng(config.seed)
         self._pool = ThreadPoolExecutor(max_workers=max(1, config.workers))
         self.frames: list[FrameData] = []
         self.poses: list[np.ndarray] = []
@@ -107,6 +132,11 @@ class RgbdFrontend:
 
     def close(self) -> None:
         self._pool.shutdown()
+
+    def set_intrinsics(self, intrinsics: PinholeIntrinsics) -> None:
+        """New camera intrinsics for the frames from now on (a corrected camera_info); the earlier frames keep the
+        3D points they were back-projected with."""
+        self.k = intrinsics
 
     def points_from_depth(self, features: Features, depth: np.ndarray) -> tuple[Features, np.ndarray]:
         """Keep keypoints whose pixel has a valid depth in range; back-project them (Sec. 3.1.1.1)."""
@@ -125,7 +155,8 @@ class RgbdFrontend:
 
     def add_frame(self, stamp_s: float, rgb: np.ndarray, depth: np.ndarray,
                   odometry: OdometrySample | None = None) -> FrameResult:
-        """One RGB-D frame (and the odometry at its time, if the robot has any) -> its vertex and edges."""
+        """One RGB-D frame (and the odometry at its time, if the robot has any) -> its vertex and edges.
+        ValueError (and nothing changed) for images of different sizes."""
         if rgb.shape[:2] != depth.shape[:2]:
             raise ValueError(f"colour {rgb.shape[1]}x{rgb.shape[0]} and depth {depth.shape[1]}x{depth.shape[0]} "
                              "images differ in size")
@@ -182,10 +213,10 @@ class RgbdFrontend:
 
     def _visual_edges(self, frame: FrameData) -> list[Edge]:
         keyframes = self.keyframes if self._keyframes_enabled else None
-        candidates = select_candidates(frame.index, self.neighbours, self.config.candidates, self._rng, keyframes)
-        seeds = self._rng.integers(0, 2**31, len(candidates))
-        return [e for e in self._pool.map(lambda cs: self._match(frame, self.frames[cs[0]], cs[1]),
-                                          zip(candidates, seeds)) if e is not None]
+        seed = self.config.seed
+        candidates = select_candidates(frame.index, self.neighbours, self.config.candidates,
+                                       random_stream(seed, STREAM_CANDIDATES, frame.index), keyframes)
+        return [e for e in self._pool.map(lambda c: self._match(frame, self.frames[c]), candidates) if e is not None]
 
     def _initial_pose(self, index: int, edges: list[Edge], odometry: OdometrySample | None) -> np.ndarray:
         """Through the visual edge to the most recent matched frame, else through odometry, else the previous
@@ -216,13 +247,16 @@ class RgbdFrontend:
             and np.linalg.norm(relative[:3, 3]) >= self.config.keyframe_translation_m
         ) or (self.config.keyframe_rotation_rad > 0 and angle >= self.config.keyframe_rotation_rad)
 
-    def _match(self, new: FrameData, old: FrameData, seed: int) -> Edge | None:
-        pairs = self._matcher.match(new.features, old.features)
+    def _match(self, new: FrameData, old: FrameData) -> Edge | None:
+        """One candidate pair, on a worker thread: everything random in it comes from the pair's own streams."""
+        seed = self.config.seed
+        pairs = self._matcher.match(new.features, old.features, index_seed(seed, old.index))
         if len(pairs) < self.config.min_inliers:
             return None
         estimate = estimate_rigid_transform(new.points[pairs[:, 0]], old.points[pairs[:, 1]],
                                             new.covariances[pairs[:, 0]], old.covariances[pairs[:, 1]],
-                                            np.random.default_rng(seed), self.config.ransac_iterations,
+                                            random_stream(seed, STREAM_RANSAC, new.index, old.index),
+                                            self.config.ransac_iterations,
                                             self.config.min_inliers)
         if estimate is None:
             return None

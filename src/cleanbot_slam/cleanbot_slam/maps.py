@@ -3,6 +3,7 @@ OctoMap with free and occupied space by ray casting (the real OctoMap library, .
 PLY; Open3D 0.20's ScalableTSDFVolume integrates nothing, so the pinned 0.19 is used). Files are written atomically."""
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -26,12 +27,26 @@ def _transform(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return points @ pose[:3, :3].T + pose[:3, 3]
 
 
-def point_cloud(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.01, stride: int = 2):
-    """Open3D point cloud in the map frame of all frames (rgb, depth_m), voxel-downsampled."""
+Intrinsics = PinholeIntrinsics | Sequence[PinholeIntrinsics]
+
+
+def _per_frame(k: Intrinsics, count: int) -> list[PinholeIntrinsics]:
+    """The intrinsics of each frame: one camera for all, or one per frame (a camera_info that changed)."""
+    if isinstance(k, PinholeIntrinsics):
+        return [k] * count
+    k = list(k)
+    if len(k) != count:
+        raise ValueError(f"{len(k)} intrinsics for {count} frames")
+    return k
+
+
+def point_cloud(frames, poses, k: Intrinsics, voxel_m: float = 0.01, stride: int = 2):
+    """Open3D point cloud in the map frame of all frames (rgb, depth_m), voxel-downsampled. k: the camera's
+    intrinsics, or one per frame (so for octomap and tsdf_mesh)."""
     import open3d as o3d
     all_points, all_colours = [], []
-    for (rgb, depth), pose in zip(frames, poses):
-        points, colours = frame_points(depth, rgb, k, stride=stride)
+    for (rgb, depth), pose, frame_k in zip(frames, poses, _per_frame(k, len(frames))):
+        points, colours = frame_points(depth, rgb, frame_k, stride=stride)
         all_points.append(_transform(points, pose))
         all_colours.append(colours)
     cloud = o3d.geometry.PointCloud()
@@ -47,12 +62,12 @@ def write_point_cloud(cloud, path: str | Path) -> None:
             raise OSError(f"cannot write point cloud to {path}")
 
 
-def octomap(frames, poses, k: PinholeIntrinsics, resolution_m: float = 0.02, max_range_m: float = 4.0, stride: int = 4):
+def octomap(frames, poses, k: Intrinsics, resolution_m: float = 0.02, max_range_m: float = 4.0, stride: int = 4):
     """OcTree with every frame's points inserted by ray casting from the camera (free space along each ray)."""
     import octomap as om
     tree = om.OcTree(resolution_m)
-    for (rgb, depth), pose in zip(frames, poses):
-        points, _ = frame_points(depth, rgb, k, max_range_m, stride)
+    for (rgb, depth), pose, frame_k in zip(frames, poses, _per_frame(k, len(frames))):
+        points, _ = frame_points(depth, rgb, frame_k, max_range_m, stride)
         if len(points):
             tree.insertPointCloud(_transform(points, pose).astype(np.float64), pose[:3, 3].astype(np.float64),
                                   maxrange=max_range_m)
@@ -78,15 +93,15 @@ def write_octomap(tree, path: str | Path) -> None:
             raise OSError(f"cannot write OctoMap to {path}")
 
 
-def tsdf_mesh(frames, poses, k: PinholeIntrinsics, voxel_m: float = 0.02, truncation_m: float = 0.08,
+def tsdf_mesh(frames, poses, k: Intrinsics, voxel_m: float = 0.02, truncation_m: float = 0.08,
               max_depth_m: float = 3.0):
     """Triangle mesh from a scalable TSDF volume (Open3D 0.19)."""
     import open3d as o3d
     volume = o3d.pipelines.integration.ScalableTSDFVolume(
         voxel_length=voxel_m, sdf_trunc=truncation_m, color_type=o3d.pipelines.integration.TSDFVolumeColorType.RGB8)
-    for (rgb, depth), pose in zip(frames, poses):
+    for (rgb, depth), pose, frame_k in zip(frames, poses, _per_frame(k, len(frames))):
         height, width = depth.shape
-        intrinsic = o3d.camera.PinholeCameraIntrinsic(width, height, k.fx, k.fy, k.cx, k.cy)
+        intrinsic = o3d.camera.PinholeCameraIntrinsic(width, height, frame_k.fx, frame_k.fy, frame_k.cx, frame_k.cy)
         image = o3d.geometry.RGBDImage.create_from_color_and_depth(
             o3d.geometry.Image(np.ascontiguousarray(rgb)),
             o3d.geometry.Image(np.nan_to_num(depth, nan=0.0).astype(np.float32)),

@@ -49,3 +49,33 @@ def test_offline_slam_on_the_first_30_real_frames_tracks_the_camera(folder):
     result = run_tum_folder(folder, FR1, FrontendConfig(), "huber", 1.0, max_frames=30)
     ate = absolute_trajectory_error(*read_tum_trajectory(folder / "groundtruth.txt"), result.stamps, result.poses)
     assert ate.pairs >= 28 and ate.rmse_m < 0.03
+
+
+def _edges_of_the_first_frames(folder, count: int, config: FrontendConfig):
+    frames = read_tum_folder(folder)[:count]
+    frontend = RgbdFrontend(FR1, config)
+    try:
+        results = [frontend.add_frame(f.depth_stamp_s, load_rgb(f.rgb_path), load_depth(f.depth_path)) for f in frames]
+    finally:
+        frontend.close()
+    return [[(e.from_id, e.to_id, e.kind, e.inlier_count, e.relative, e.information) for e in r.edges]
+            for r in results], [r.initial_pose for r in results]
+
+
+def _assert_bit_identical(a, b):
+    (edges_a, poses_a), (edges_b, poses_b) = a, b
+    assert [[e[:4] for e in frame] for frame in edges_a] == [[e[:4] for e in frame] for frame in edges_b]
+    for frame_a, frame_b in zip(edges_a, edges_b):
+        for edge_a, edge_b in zip(frame_a, frame_b):
+            assert np.array_equal(edge_a[4], edge_b[4]) and np.array_equal(edge_a[5], edge_b[5]), edge_a[:2]
+    assert all(np.array_equal(p, q) for p, q in zip(poses_a, poses_b))
+
+
+@pytest.mark.parametrize("feature_type", ["orb", "sift"])
+def test_the_same_seed_gives_bit_identical_edges_with_one_or_three_matching_workers(folder, feature_type):
+    # Issue 13 item 9: the matcher's FLANN indices (LSH hash tables, randomised KD-trees) drew from OpenCV's
+    # per-thread random generator, so which worker built a frame's index changed the matches.
+    count = 8 if feature_type == "orb" else 5
+    one = _edges_of_the_first_frames(folder, count, FrontendConfig(feature_type=feature_type, workers=1, seed=3))
+    three = _edges_of_the_first_frames(folder, count, FrontendConfig(feature_type=feature_type, workers=3, seed=3))
+    _assert_bit_identical(one, three)

@@ -99,3 +99,16 @@ def test_the_floor_is_not_an_obstacle_when_its_voxels_end_at_the_band():
     tree.updateInnerOccupancy()
     grid, _ = occupancy_grid(tree, 0.05, 0.05, 0.5)
     assert not (grid == OCCUPIED).any()
+
+
+def test_each_frame_is_back_projected_with_its_own_intrinsics():
+    # map_builder keeps the camera each frame came with: a camera_info that changes applies to the frames after it.
+    depth = np.full((12, 16), 2.0, np.float32)
+    rgb = np.zeros((12, 16, 3), np.uint8)
+    narrow, wide = PinholeIntrinsics(20.0, 20.0, 7.5, 5.5), PinholeIntrinsics(10.0, 10.0, 7.5, 5.5)
+    both = np.asarray(point_cloud([(rgb, depth)] * 2, [np.eye(4)] * 2, [narrow, wide], voxel_m=0.001, stride=1).points)
+    alone = np.asarray(point_cloud([(rgb, depth)], [np.eye(4)], wide, voxel_m=0.001, stride=1).points)
+    assert np.abs(both[:, 0]).max() == pytest.approx(np.abs(alone[:, 0]).max())   # the wide camera's extent
+    assert len(both) == 2 * len(alone)
+    with pytest.raises(ValueError, match="1 intrinsics for 2 frames"):
+        point_cloud([(rgb, depth)] * 2, [np.eye(4)] * 2, [narrow])

@@ -3,9 +3,17 @@
 LATCHED: the last message of a topic for every subscriber that comes later (maps, trajectories, /tf_static);
 reliable and transient-local, as map_server and robot_state_publisher use it.
 TF_STATIC_SUBSCRIPTION: /tf_static as tf2 listens to it, deep enough for every static frame of a robot.
+SENSOR_DATA_SUBSCRIPTION: images, camera_info and scans. Best effort, as rclpy's qos_profile_sensor_data: a
+best-effort subscription matches both a best-effort publisher (the simulator, camera drivers) and a reliable
+one (bag_player), where a reliable subscription gets nothing from a best-effort publisher (issue 13). Deeper
+than qos_profile_sensor_data's 5 so that a consumer busy for a moment loses no frame of a lock-step replay
+(bag_player sends the next frame once the frontend has answered, but the map builder is not in that loop).
 """
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 TF_STATIC_SUBSCRIPTION = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                     reliability=ReliabilityPolicy.RELIABLE)
+SENSOR_DATA_SUBSCRIPTION = QoSProfile(depth=30, history=HistoryPolicy.KEEP_LAST,
+                                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                                      durability=DurabilityPolicy.VOLATILE)

@@ -10,6 +10,12 @@ trajectory changes, and map/grid (nav_msgs/OccupancyGrid, latched) after each oc
 ~/export_map (cleanbot_msgs/ExportMap), kind: point_cloud (PLY), octomap (.bt), mesh (TSDF, PLY) or
 occupancy_grid (<name>.yaml + <name>.pgm, the map_server format; the OctoMap projected between grid_min_z_m and
 grid_max_z_m of the map's z axis, which is up when the SLAM runs with odometry on a robot).
+
+Images and camera_info are subscribed best effort (sensor data: a best-effort camera and a reliable player alike).
+Bad input is refused with its reason, once per episode, and changes nothing: a camera_info without valid
+intrinsics or size (the last valid one stays; a valid one replaces it for the frames from then on), images of
+another size than camera_info's, empty images, depth that cannot be metres or holds no valid pixel, zero,
+repeated or earlier stamps, trajectories with invalid poses.
 """
 from __future__ import annotations
 
@@ -20,14 +26,12 @@ from pathlib import Path as FilePath
 import numpy as np
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
 from cleanbot_msgs.srv import ExportMap
 from cleanbot_slam import maps
-from cleanbot_slam.convert import pose_to_matrix, rgbd_from_msgs, stamp_to_s
-from cleanbot_slam.frontend import PinholeIntrinsics
-from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
+from cleanbot_slam.convert import CameraModel, describe_depth_values, pose_to_matrix, rgbd_from_msgs, stamp_to_s
+from cleanbot_slam.nodes.rgbd_pairing import RgbdInput, RgbdPairing, subscribe_sensor
 from cleanbot_tools.grid_messages import occupancy_grid_msg
 from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
@@ -61,23 +65,21 @@ class MapBuilderNode(GuardedNode):
         self._frame_id = p("map_frame", "map", "frame of the trajectory and the maps")
         self._export_dir = p("export_on_exit_dir", "", "write every map kind into this folder at exit ('' = no)")
         self._pairing = RgbdPairing(p("max_stamp_difference_s", 0.02, "colour and depth pair within this", (0.0, 1.0)))
-        self._intrinsics: PinholeIntrinsics | None = None
-        self._frames: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        # stamp -> (rgb, depth as float16, the camera when it came, None if before the first camera_info)
+        self._frames: dict[float, tuple[np.ndarray, np.ndarray, CameraModel | None]] = {}
         self._paired = 0
         self._received = [0, 0]
         self._trajectory: list[tuple[float, np.ndarray]] = []
         self._trajectory_changed = False
-        reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
         # Building a map takes seconds: it runs in its own thread so the frames that arrive meanwhile are taken
         # (with one thread, images queued behind a 2 s cloud build were lost).
         self.executor_threads = 2
         self._lock = threading.Lock()
         receiving, building = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
-        self.create_subscription(Image, "camera/rgb/image_color", self._on_rgb, reliable, callback_group=receiving)
-        self.create_subscription(Image, "camera/depth/image", self._on_depth, reliable, callback_group=receiving)
-        self.create_subscription(
-            CameraInfo, "camera/rgb/camera_info", self._on_info, reliable, callback_group=receiving
-        )
+        subscribe_sensor(self, Image, "camera/rgb/image_color", self._on_rgb, callback_group=receiving)
+        subscribe_sensor(self, Image, "camera/depth/image", self._on_depth, callback_group=receiving)
+        info = subscribe_sensor(self, CameraInfo, "camera/rgb/camera_info", self._on_info, callback_group=receiving)
+        self._input = RgbdInput(self.get_logger(), info.topic_name)
         self.create_subscription(Path, "trajectory", self._on_trajectory, LATCHED, callback_group=receiving)
         self._cloud_pub = self.create_publisher(PointCloud2, "map/cloud", LATCHED)
         self._grid_pub = self.create_publisher(OccupancyGrid, "map/grid", LATCHED)
@@ -86,32 +88,48 @@ class MapBuilderNode(GuardedNode):
             self.create_timer(self._cloud_period, self._publish_cloud_if_changed, callback_group=building)
 
     def _on_info(self, msg: CameraInfo) -> None:
-        if self._intrinsics is None and msg.k[0] > 0 and msg.k[4] > 0:
-            self._intrinsics = PinholeIntrinsics(msg.k[0], msg.k[4], msg.k[2], msg.k[5])
+        self._input.take_info(msg)
 
     def _on_rgb(self, msg: Image) -> None:
         self._received[0] += 1
-        self._pairing.add_rgb(msg)
+        if self._input.take_image(msg, "colour"):
+            self._pairing.add_rgb(msg)
         self._store()
 
     def _on_depth(self, msg: Image) -> None:
         self._received[1] += 1
-        self._pairing.add_depth(msg)
+        if self._input.take_image(msg, "depth"):
+            self._pairing.add_depth(msg)
         self._store()
+
+    def _skip(self, stamp_s: float, reason: str, level: str = "error") -> None:
+        self._input.problems.report(f"not mapping the frame at {stamp_s:.3f} s: {reason}", level,
+                                    kind="frame " + self._input.problems.kind_of(reason))
 
     def _store(self) -> None:
         for rgb_msg, depth_msg, stamp_s in self._pairing.pairs():
+            problem = self._input.problem_with(rgb_msg, depth_msg, stamp_s)
+            if problem:
+                self._skip(stamp_s, problem)
+                continue
             self._paired += 1
             if (self._paired - 1) % self._keep_every:
                 continue
             try:
                 rgb, depth = rgbd_from_msgs(rgb_msg, depth_msg)
             except ValueError as exc:
-                self.get_logger().error(f"not mapping the frame at {stamp_s:.3f} s: {exc}", throttle_duration_sec=5.0)
+                self._paired -= 1
+                self._skip(stamp_s, str(exc))
                 continue
+            self._input.last_stamp_s = stamp_s
+            if not np.isfinite(depth).any():
+                self._skip(stamp_s, f"its depth image has no valid depth ({describe_depth_values(depth_msg)})",
+                           "warning")
+                continue
+            self._input.problems.clear("frame", f"mapping frames again from the frame at {stamp_s:.3f} s")
             # Depth as float16 halves the memory; its 1 mm steps at 2 m are below the sensor's noise.
             with self._lock:
-                self._frames[stamp_s] = (rgb, depth.astype(np.float16))
+                self._frames[stamp_s] = (rgb, depth.astype(np.float16), self._input.camera)
                 while len(self._frames) > self._max_frames:
                     del self._frames[min(self._frames)]
 
@@ -120,34 +138,41 @@ class MapBuilderNode(GuardedNode):
             trajectory = sorted(((stamp_to_s(p.header.stamp), pose_to_matrix(p.pose)) for p in msg.poses),
                                 key=lambda entry: entry[0])
         except ValueError as exc:
-            self.get_logger().error(f"ignored a trajectory: {exc}")
+            self.get_logger().error(f"ignored a trajectory of {len(msg.poses)} poses: {exc}; keeping the previous one "
+                                    f"({len(self._trajectory)} poses)")
             return
         with self._lock:
             self._trajectory = trajectory
             self._trajectory_changed = True
 
     def _posed_frames(self):
-        """[(rgb, depth)], [pose]: the kept frames that have a vertex pose."""
+        """[(rgb, depth)], [pose], [intrinsics]: the kept frames that have a vertex pose and a camera (their own,
+        or for the frames that came before the first camera_info, the current one if its size fits)."""
         with self._lock:
             trajectory, kept = self._trajectory, sorted(self._frames.items(), key=lambda entry: entry[0])
+        current = self._input.camera
         if not trajectory:
-            return [], []
+            return [], [], []
         stamps = np.array([s for s, _ in trajectory])
-        frames, poses = [], []
-        for stamp, (rgb, depth) in kept:
+        frames, poses, intrinsics = [], [], []
+        for stamp, (rgb, depth, camera) in kept:
+            camera = camera or current
+            if camera is None or depth.shape != (camera.height, camera.width):
+                continue
             k = int(np.argmin(np.abs(stamps - stamp)))
             if abs(stamps[k] - stamp) <= self._tolerance:
                 frames.append((rgb, depth.astype(np.float32)))
                 poses.append(trajectory[k][1])
-        return frames, poses
+                intrinsics.append(camera.intrinsics)
+        return frames, poses, intrinsics
 
     def _publish_cloud_if_changed(self) -> None:
-        if not self._trajectory_changed or self._intrinsics is None:
+        if not self._trajectory_changed or self._input.camera is None:
             return
         self._trajectory_changed = False
-        frames, poses = self._posed_frames()
+        frames, poses, intrinsics = self._posed_frames()
         if frames:
-            cloud = maps.point_cloud(frames, poses, self._intrinsics, self._voxel, self._cloud_stride)
+            cloud = maps.point_cloud(frames, poses, intrinsics, self._voxel, self._cloud_stride)
             self._cloud_pub.publish(points_to_cloud(np.asarray(cloud.points), self._frame_id,
                                                     self.get_clock().now().to_msg(), np.asarray(cloud.colors)))
 
@@ -155,6 +180,12 @@ class MapBuilderNode(GuardedNode):
         return occupancy_grid_msg(grid, self._grid_resolution, origin, self._frame_id, self.get_clock().now().to_msg())
 
     def _on_export(self, request: ExportMap.Request, response: ExportMap.Response):
+        self._answer_export(request, response)
+        if not response.success:
+            self.get_logger().error(f"refused to export '{request.kind}' to '{request.path}': {response.message}")
+        return response
+
+    def _answer_export(self, request: ExportMap.Request, response: ExportMap.Response):
         response.success = False
         if request.kind not in KINDS:
             response.message = f"kind must be one of {', '.join(KINDS)}, got '{request.kind}'"
@@ -162,17 +193,17 @@ class MapBuilderNode(GuardedNode):
         if not request.path:
             response.message = "no path given"
             return response
-        if self._intrinsics is None:
-            response.message = "no camera_info received yet on camera/rgb/camera_info"
+        if self._input.camera is None:
+            response.message = f"no valid camera_info received yet on {self._input.info_topic}"
             return response
-        frames, poses = self._posed_frames()
+        frames, poses, intrinsics = self._posed_frames()
         if not frames:
             response.message = (f"no frame has a pose yet ({len(self._frames)} frames kept, "
                                 f"{len(self._trajectory)} poses on trajectory)")
             return response
         begin = time.perf_counter()
         try:
-            what = self._export(request.kind, request.path, frames, poses)
+            what = self._export(request.kind, request.path, frames, poses, intrinsics)
         except (OSError, ValueError) as exc:
             response.message = f"cannot write the {request.kind} to '{request.path}': {exc}"
             return response
@@ -182,8 +213,7 @@ class MapBuilderNode(GuardedNode):
         self.get_logger().info(response.message)
         return response
 
-    def _export(self, kind: str, path: str, frames, poses) -> str:
-        k = self._intrinsics
+    def _export(self, kind: str, path: str, frames, poses, k) -> str:
         if kind == "point_cloud":
             cloud = maps.point_cloud(frames, poses, k, self._voxel, self._cloud_stride)
             maps.write_point_cloud(cloud, path)
@@ -211,14 +241,14 @@ class MapBuilderNode(GuardedNode):
         super().destroy_node()
 
     def _export_all(self, folder: FilePath) -> None:
-        frames, poses = self._posed_frames()
-        if not frames or self._intrinsics is None:
+        frames, poses, intrinsics = self._posed_frames()
+        if not frames:
             self.get_logger().error(f"no maps written to {folder}: no frame has a pose yet")
             return
         for kind, name in (("point_cloud", "cloud.ply"), ("octomap", "octomap.bt"), ("mesh", "mesh.ply"),
                            ("occupancy_grid", "grid.yaml")):
             try:
-                what = self._export(kind, str(folder / name), frames, poses)
+                what = self._export(kind, str(folder / name), frames, poses, intrinsics)
                 self.get_logger().info(f"wrote {what} to {folder / name}")
             except (OSError, ValueError) as exc:
                 self.get_logger().error(f"cannot write the {kind} to {folder / name}: {exc}")

@@ -5,24 +5,41 @@ robot, odom (nav_msgs/Odometry) with the camera extrinsics from /tf_static or /t
 frame_id). Pairs colour and depth by stamp (within max_stamp_difference_s) and publishes one
 cleanbot_msgs/PoseGraphUpdate per pair on pose_graph/updates: the new vertex (stamped with the depth image's time,
 with its odometry pose) and its visual, odometry or identity edges (Sec. 3.1.1, 3.2.4).
+
+Images and camera_info are subscribed best effort (sensor data): that takes a best-effort camera (the simulator,
+drivers) and a reliable player alike. Bad input is refused with its reason, once per episode, and changes
+nothing: a camera_info without valid intrinsics or size (the last valid one stays; a valid one replaces it),
+images of another size than camera_info's, empty images, depth that cannot be metres, zero, repeated or earlier
+stamps. Frames that arrive before the first camera_info wait for it (normal at start-up: one info line; an error
+when none came for camera_info_timeout_s).
 """
 from __future__ import annotations
 
 import time
 
+import numpy as np
 from nav_msgs.msg import Odometry
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import CameraInfo, Image
 from tf2_msgs.msg import TFMessage
 
 from cleanbot_models.odometry_motion_model import OdometryMotionModel
 from cleanbot_msgs.msg import PoseGraphUpdate
 from cleanbot_slam.candidates import CandidatePolicy
-from cleanbot_slam.convert import pose_to_matrix, rgbd_from_msgs, stamp_to_s, transform_to_matrix, update_msg
+from cleanbot_slam.convert import (
+    describe_depth_values,
+    pose_to_matrix,
+    rgbd_from_msgs,
+    stamp_to_s,
+    transform_to_matrix,
+    update_msg,
+)
 from cleanbot_slam.features import FEATURE_TYPES
-from cleanbot_slam.frontend import FrontendConfig, OdometrySample, PinholeIntrinsics, RgbdFrontend
+from cleanbot_slam.frontend import FrontendConfig, OdometrySample, RgbdFrontend
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
-from cleanbot_slam.nodes.rgbd_pairing import RgbdPairing
+from cleanbot_slam.nodes.rgbd_pairing import RgbdInput, RgbdPairing, subscribe_sensor
 from cleanbot_slam.odometry_buffer import OdometryBuffer
 from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_ODOMETRY, KIND_VISUAL
 from cleanbot_slam.transform_tree import TransformTree
@@ -66,7 +83,8 @@ class RgbdFrontendNode(GuardedNode):
             identity_information=p(
                 "identity_information", 1e-6, "information of the fallback identity edge", (1e-12, 1.0)
             ),
-            workers=p("workers", 2, "threads matching against candidates", (1, 64)),
+            workers=p("workers", 2, "threads matching against candidates (the result is the same for any number)",
+                      (1, 64)),
             seed=p("seed", 0, "seed of the random candidates and RANSAC", (0, 2**31 - 1)),
             use_visual=p("use_visual", True, "match features (false: odometry edges only)"),
             odometry=OdometryMotionModel(
@@ -106,14 +124,19 @@ class RgbdFrontendNode(GuardedNode):
                                 "extrinsics while an odom publisher exists", (0.0, 60.0))
         self._max_difference = p("max_stamp_difference_s", 0.02, "colour and depth pair within this", (0.0, 1.0))
         self._frame_id = p("map_frame", "map", "frame of the vertex poses")
-        reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
+        self._info_timeout_s = p("camera_info_timeout_s", 5.0, "frames waiting this long (wall time) for a valid "
+                                 "camera_info is an error; less is a normal start-up", (0.1, 3600.0))
         self._pairing = RgbdPairing(self._max_difference)
         self._frontend: RgbdFrontend | None = None
-        self._missing_info_reported = False
         self._publisher = self.create_publisher(PoseGraphUpdate, "pose_graph/updates", POSE_GRAPH_QOS)
-        self.create_subscription(Image, "camera/rgb/image_color", self._on_rgb, reliable)
-        self.create_subscription(Image, "camera/depth/image", self._on_depth, reliable)
-        self.create_subscription(CameraInfo, "camera/rgb/camera_info", self._on_info, reliable)
+        rgb = subscribe_sensor(self, Image, "camera/rgb/image_color", self._on_rgb)
+        subscribe_sensor(self, Image, "camera/depth/image", self._on_depth)
+        info = subscribe_sensor(self, CameraInfo, "camera/rgb/camera_info", self._on_info)
+        self._input = RgbdInput(self.get_logger(), info.topic_name)
+        self._rgb_topic = rgb.topic_name
+        self._waiting_since: float | None = None      # wall time the first frame began to wait for camera_info
+        self._wait_error_reported = False
+        self.create_timer(0.25, self._check_camera_info_wait, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self._odometry = OdometryBuffer()
         self._extrinsics = TransformTree()
         self._odom_frame = ""
@@ -168,29 +191,48 @@ class RgbdFrontendNode(GuardedNode):
         return OdometrySample(base_pose, base_from_camera)
 
     def _on_info(self, msg: CameraInfo) -> None:
-        if self._frontend is None:
-            k = msg.k
-            if k[0] <= 0 or k[4] <= 0:
-                self.get_logger().error("camera_info has no valid intrinsics (fx or fy is zero)")
-                return
-            self._frontend = RgbdFrontend(PinholeIntrinsics(k[0], k[4], k[2], k[5]), self._config)
-            self.get_logger().info(f"camera fx={k[0]:.1f} fy={k[4]:.1f} cx={k[2]:.1f} cy={k[5]:.1f}; "
-                                   f"{self._config.feature_type.upper()} frontend ready")
-            self._pair()
+        if not self._input.take_info(msg):
+            return
+        camera = self._input.camera
+        if self._frontend is not None:
+            self._frontend.set_intrinsics(camera.intrinsics)
+            return
+        self._frontend = RgbdFrontend(camera.intrinsics, self._config)
+        waited = f" ({self._pairing.waiting_count} frames waited for it)" if self._pairing.waiting else ""
+        self.get_logger().info(f"camera {camera.describe()}; {self._config.feature_type.upper()} frontend ready"
+                               + waited)
+        self._waiting_since = None
+        self._pair()
+
+    def _check_camera_info_wait(self) -> None:
+        """A start-up wait for camera_info is normal; one that goes on for camera_info_timeout_s is an error."""
+        if self._frontend is not None or self._waiting_since is None or self._wait_error_reported:
+            return
+        waited = time.monotonic() - self._waiting_since
+        if waited >= self._info_timeout_s:
+            rejected = " (the ones that came were rejected, see above)" if self._input.problems.active("camera_info") \
+                else ""
+            self.get_logger().error(f"no valid camera_info on {self._input.info_topic} for {waited:.1f} s while frames "
+                                    f"arrive on {self._rgb_topic}{rejected}: frames wait for it, "
+                                    f"only the newest {self._pairing.backlog} are kept")
+            self._wait_error_reported = True
 
     def _on_rgb(self, msg: Image) -> None:
-        self._pairing.add_rgb(msg)
+        if self._input.take_image(msg, "colour"):
+            self._pairing.add_rgb(msg)
         self._pair()
 
     def _on_depth(self, msg: Image) -> None:
-        self._pairing.add_depth(msg)
+        if self._input.take_image(msg, "depth"):
+            self._pairing.add_depth(msg)
         self._pair()
 
     def _pair(self) -> None:
         if self._frontend is None:
-            if self._pairing.waiting and not self._missing_info_reported:
-                self.get_logger().error("no camera_info received yet on camera/rgb/camera_info: frames wait for it")
-                self._missing_info_reported = True
+            if self._pairing.waiting and self._waiting_since is None:
+                self._waiting_since = time.monotonic()
+                self.get_logger().info(f"no camera_info received yet on {self._input.info_topic}: frames wait for it "
+                                       f"(normal at start-up; an error if it lasts {self._info_timeout_s:g} s)")
             self._pairing.trim()
             return
         now = time.monotonic()
@@ -215,14 +257,33 @@ class RgbdFrontendNode(GuardedNode):
         except ValueError:
             return True   # a broken transform tree is reported when the frame is processed
 
+    def _skip(self, stamp_s: float, reason: str) -> None:
+        self._input.problems.report(f"skipped the frame at {stamp_s:.3f} s: {reason}",
+                                    kind="frame " + self._input.problems.kind_of(reason))
+
     def _process(self, rgb_msg: Image, depth_msg: Image, stamp_s: float) -> None:
+        problem = self._input.problem_with(rgb_msg, depth_msg, stamp_s)
+        if problem:
+            self._skip(stamp_s, problem)
+            return
         try:
             rgb, depth = rgbd_from_msgs(rgb_msg, depth_msg)
             odometry = self._odometry_at(stamp_s, depth_msg.header.frame_id or rgb_msg.header.frame_id)
             result = self._frontend.add_frame(stamp_s, rgb, depth, odometry)
         except ValueError as exc:
-            self.get_logger().error(f"skipped the frame at {stamp_s:.3f} s: {exc}")
+            self._skip(stamp_s, str(exc))
             return
+        self._input.last_stamp_s = stamp_s
+        self._input.problems.clear("frame", f"frames go through again from the frame at {stamp_s:.3f} s")
+        if np.isfinite(depth).any():
+            self._input.problems.clear("depth", f"depth is valid again from the frame at {stamp_s:.3f} s",
+                                       "frames without")
+        else:
+            tie = "its odometry edge" if odometry is not None else "a weak identity edge"
+            self._input.problems.report(
+                f"the depth image of the frame at {stamp_s:.3f} s has no valid depth "
+                f"({describe_depth_values(depth_msg)}): no 3D features, the frame is tied to the previous one by {tie}",
+                "warning", kind="depth empty")
         odom_camera_pose = result.odometry.camera_pose if result.odometry is not None else None
         self._publisher.publish(update_msg(result.index, result.stamp_s, result.initial_pose, result.edges,
                                            self._frame_id, result.is_keyframe, odom_camera_pose))
