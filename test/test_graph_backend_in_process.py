@@ -68,5 +68,6 @@ def test_backend_rejects_an_edge_to_an_unknown_vertex_and_keeps_running(ros_cont
     wait_for(lambda: publisher.get_subscription_count() > 0, 5, "the backend's subscription")
     publisher.publish(_update(5, 0.0, 1.0))  # edge 4 -> 5, vertex 4 never sent
     publisher.publish(_update(6, 1.0, None))
-    wait_for(lambda: 6 in backend._graph.initial, 5, "the next update to be processed")
-    assert backend._graph.edges == []
+    # The backend keys vertices itself (0, 1, ... in arrival order): frontend vertex 6 is graph vertex 0.
+    wait_for(lambda: backend._store.frontend_id.get(0) == 6, 5, "the next update to be processed")
+    assert list(backend._graph.initial) == [0] and backend._graph.edges == []

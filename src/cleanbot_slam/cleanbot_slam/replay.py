@@ -11,7 +11,15 @@ from pathlib import Path
 
 import numpy as np
 
-from cleanbot_tools.tum import TumFormatError, load_depth, load_rgb, read_tum_folder, ros1_typestore
+from cleanbot_tools.tum import (
+    TUM_DEPTH_SCALE,
+    TumFormatError,
+    check_depth_scale,
+    load_depth,
+    load_rgb,
+    read_tum_folder,
+    ros1_typestore,
+)
 
 TUM_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info", "/camera/depth/camera_info",
               "/tf", "/pose")
@@ -37,22 +45,60 @@ class BagMessage:
     cdr: bytes
 
 
-def camera_for_folder(folder: Path, cameras: dict, name: str = "") -> dict:
-    """The intrinsics entry of config/tum_cameras.yaml: by name, else from 'freiburgN' in the folder's name."""
+def camera_for_folder(folder: Path, cameras, name: str = "") -> dict:
+    """The entry of config/tum_cameras.yaml: by name, else from 'freiburgN' in the folder's name; ReplayError for
+    an unknown name or an entry without valid intrinsics (positive finite width, height, fx, fy; finite cx, cy;
+    five distortion coefficients; a positive depth_scale)."""
+    if not isinstance(cameras, dict) or not cameras:
+        raise ReplayError("the cameras file holds no camera entries (expected 'name: {width: .., fx: .., ...}')")
     if not name:
         name = next((key for key in cameras if key in folder.name), "")
     if name not in cameras:
         raise ReplayError(f"no camera intrinsics for '{folder.name}': give one of {', '.join(cameras)}")
-    return cameras[name]
+    camera = cameras[name]
+    if not isinstance(camera, dict):
+        raise ReplayError(f"camera '{name}': expected a mapping of width, height, fx, fy, cx, cy, got {camera!r}")
+    for key in ("width", "height"):
+        if isinstance(camera.get(key), bool) or not isinstance(camera.get(key), int) or camera[key] <= 0:
+            raise ReplayError(f"camera '{name}': {key} must be a positive whole number of pixels, "
+                              f"got {camera.get(key)!r}")
+    for key in ("fx", "fy", "cx", "cy"):
+        value = camera.get(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or (
+                key in ("fx", "fy") and value <= 0):
+            raise ReplayError(f"camera '{name}': {key} must be a {'positive ' if key[0] == 'f' else ''}finite number, "
+                              f"got {value!r}")
+    distortion = camera.get("distortion", [0.0] * 5)
+    if not (isinstance(distortion, list) and len(distortion) == 5
+            and all(isinstance(v, (int, float)) and np.isfinite(v) for v in distortion)):
+        raise ReplayError(f"camera '{name}': distortion must be five finite numbers (k1 k2 p1 p2 k3), "
+                          f"got {distortion!r}")
+    camera_depth_scale(camera, name)
+    return camera
 
 
-def folder_frames(folder: str | Path, max_frames: int = 0) -> Iterator[FolderFrame]:
+def camera_depth_scale(camera: dict, name: str = "") -> float:
+    """PNG depth units per metre of a camera entry ('depth_scale', default TUM's 5000); ReplayError if invalid."""
+    try:
+        return check_depth_scale(camera.get("depth_scale", TUM_DEPTH_SCALE))
+    except TumFormatError as exc:
+        raise ReplayError(f"camera '{name}': {exc}" if name else str(exc)) from None
+
+
+def folder_frames(
+    folder: str | Path, max_frames: int = 0, depth_scale: float = TUM_DEPTH_SCALE
+) -> Iterator[FolderFrame]:
+    """The folder's frames, decoded one at a time (depth PNGs in units of 1/depth_scale m)."""
     try:
         frames = read_tum_folder(folder)
     except (TumFormatError, OSError) as exc:
         raise ReplayError(str(exc)) from None
     for frame in frames[:max_frames or None]:
-        yield FolderFrame(frame.stamp_s, frame.depth_stamp_s, load_rgb(frame.rgb_path), load_depth(frame.depth_path))
+        try:
+            rgb, depth = load_rgb(frame.rgb_path), load_depth(frame.depth_path, depth_scale)
+        except TumFormatError as exc:
+            raise ReplayError(str(exc)) from None
+        yield FolderFrame(frame.stamp_s, frame.depth_stamp_s, rgb, depth)
 
 
 def _open_bag(path: Path):

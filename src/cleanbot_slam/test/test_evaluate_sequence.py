@@ -73,6 +73,11 @@ def test_output_goes_to_results_and_the_folder_name_by_default(tum_folder, tmp_p
     ("unknown feature type", "unknown feature type 'surf': choose from orb, sift"),
     ("malformed rgb.txt", "rgb.txt line 5: expected 'timestamp filename'"),
     ("unknown camera", "give --camera with one of freiburg1, freiburg2, freiburg3"),
+    ("no matching workers", "--workers must be within 1..64, got 0"),
+    ("17 pyramid levels", "--orb-pyramid-levels must be within 1..16, got 17"),
+    ("missing cameras file", "cameras file"),
+    ("only rgb.txt", "depth.txt is missing, and there is no associate.txt"),
+    ("malformed associate.txt", "associate.txt line 2: expected 'rgb_stamp rgb_file depth_stamp depth_file'"),
 ])
 def test_bad_input_is_one_clear_line_and_status_2(case, expected, tum_folder, tmp_path):
     folder = tmp_path / "rgbd_dataset_freiburg1_xyz_copy"
@@ -94,6 +99,17 @@ def test_bad_input_is_one_clear_line_and_status_2(case, expected, tum_folder, tm
         (folder / "rgb.txt").write_text("\n".join(lines) + "\n")
     elif case == "unknown camera":
         args = [folder.rename(tmp_path / "my_own_sequence")]
+    elif case == "no matching workers":
+        args += ["--workers", 0]
+    elif case == "17 pyramid levels":
+        args += ["--orb-pyramid-levels", 17]
+    elif case == "missing cameras file":
+        args += ["--cameras-file", tmp_path / "no_cameras.yaml"]
+    elif case == "only rgb.txt":
+        (folder / "depth.txt").unlink()
+    elif case == "malformed associate.txt":
+        (folder / "rgb.txt").unlink()
+        (folder / "associate.txt").write_text("# rgb depth\n1305031102.175304 rgb/1305031102.175304.png\n")
     done = _run(*args, "--out", tmp_path / "out", cwd=tmp_path, timeout=60)
     assert done.returncode == 2, done.stdout + done.stderr
     assert "Traceback" not in done.stderr
@@ -102,3 +118,63 @@ def test_bad_input_is_one_clear_line_and_status_2(case, expected, tum_folder, tm
         done.stderr
     )
     assert not (tmp_path / "out").exists()
+
+
+def test_one_and_two_matching_workers_give_bit_identical_trajectories_for_seed_0(tum_folder, tmp_path):
+    """Issue 13 item 9: the result may not depend on the worker count (the frontend seeds each match itself)."""
+    runs = {}
+    for workers in (1, 2):
+        out = tmp_path / f"workers{workers}"
+        done = _run(tum_folder, "--max-frames", 30, "--seed", 0, "--workers", workers, "--out", out, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        record = json.loads((out / "results.json").read_text())
+        assert record["workers"] == workers
+        runs[workers] = ((out / "trajectory_orb_seed0.txt").read_text(), record["runs"][0]["ate_rmse_m"])
+    assert runs[1] == runs[2]
+
+
+def test_orb_pyramid_levels_reach_the_frontend(tum_folder, tmp_path):
+    trajectories = {}
+    for levels in (1, 8):
+        out = tmp_path / f"levels{levels}"
+        done = _run(tum_folder, "--max-frames", 12, "--orb-pyramid-levels", levels, "--out", out, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        assert json.loads((out / "results.json").read_text())["orb_pyramid_levels"] == levels
+        trajectories[levels] = (out / "trajectory_orb_seed0.txt").read_text()
+    assert trajectories[1] != trajectories[8]
+
+
+def _linked_copy(tum_folder, folder):
+    folder.mkdir()
+    for name in ("rgb.txt", "depth.txt", "groundtruth.txt"):
+        (folder / name).write_text((tum_folder / name).read_text())
+    for name in ("rgb", "depth"):
+        (folder / name).symlink_to(tum_folder / name)
+    return folder
+
+
+def test_a_folder_with_only_associate_txt_is_evaluated_like_the_lists(tum_folder, tmp_path):
+    """Issue 13 item 8: the published excerpts' associate.txt instead of rgb.txt and depth.txt."""
+    from cleanbot_tools.tum import read_tum_folder
+    folder = _linked_copy(tum_folder, tmp_path / "rgbd_dataset_freiburg1_xyz_associated")
+    lines = [f"{f.stamp_s:.6f} rgb/{f.rgb_path.name} {f.depth_stamp_s:.6f} depth/{f.depth_path.name}"
+             for f in read_tum_folder(folder)]
+    (folder / "rgb.txt").unlink()
+    (folder / "depth.txt").unlink()
+    (folder / "associate.txt").write_text("\n".join(lines) + "\n")
+    listed = _run(tum_folder, "--max-frames", 8, "--out", tmp_path / "listed", cwd=tmp_path)
+    associated = _run(folder, "--max-frames", 8, "--out", tmp_path / "associated", cwd=tmp_path)
+    assert listed.returncode == 0 and associated.returncode == 0, associated.stderr
+    assert ((tmp_path / "associated" / "trajectory_orb_seed0.txt").read_text()
+            == (tmp_path / "listed" / "trajectory_orb_seed0.txt").read_text())
+
+
+def test_freiburg2_depth_is_read_with_its_own_depth_scale(tum_folder, tmp_path):
+    """Issue 13 item 10: the camera file's depth_scale (5208 for freiburg2, TUM's 5000 for the others)."""
+    scales = {}
+    for name in ("freiburg1", "freiburg2"):
+        folder = _linked_copy(tum_folder, tmp_path / f"rgbd_dataset_{name}_copy")
+        done = _run(folder, "--max-frames", 4, "--out", tmp_path / name, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        scales[name] = json.loads((tmp_path / name / "results.json").read_text())["depth_scale"]
+    assert scales == {"freiburg1": 5000.0, "freiburg2": 5208.0}

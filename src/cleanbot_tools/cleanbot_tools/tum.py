@@ -1,5 +1,6 @@
 """TUM RGB-D benchmark files: trajectories ('timestamp tx ty tz qx qy qz qw' per line, '#' comments) and
-dataset folders (rgb.txt / depth.txt lists, colour PNGs, 16-bit depth PNGs in units of 1/5000 m)."""
+dataset folders (rgb.txt / depth.txt lists, or an associate.txt of colour/depth pairs, colour PNGs, 16-bit depth
+PNGs in units of 1/depth_scale m: 5000 by the TUM documentation, a per-camera entry of config/tum_cameras.yaml)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -69,8 +70,12 @@ def write_tum_trajectory(path: str | Path, stamps, poses) -> None:
             )
 
 
-# Depth PNGs of the TUM benchmark store metres * 5000; 0 means no reading.
+# Depth PNGs of the TUM benchmark store metres * 5000 (the benchmark's documentation); 0 means no reading. The
+# camera file (config/tum_cameras.yaml) can give a camera its own factor.
 TUM_DEPTH_SCALE = 5000.0
+# Published excerpts often come with the pairs already made (TUM's associate.py rgb.txt depth.txt) and without the
+# two lists; these names are read when rgb.txt or depth.txt is missing.
+ASSOCIATION_FILES = ("associate.txt", "associations.txt")
 
 
 @dataclass(frozen=True)
@@ -96,6 +101,26 @@ def read_file_list(path: str | Path) -> list[tuple[float, str]]:
     return entries
 
 
+def read_association_file(path: str | Path) -> list[RgbdFrame]:
+    """'rgb_stamp rgb_file depth_stamp depth_file' lines (file names relative to the file's folder), in colour-stamp
+    order; a malformed line raises TumFormatError with its number."""
+    path = Path(path)
+    frames = []
+    for number, text, fields in _data_lines(path):
+        try:
+            rgb_stamp, depth_stamp = float(fields[0]), float(fields[2])
+        except (ValueError, IndexError):
+            rgb_stamp = depth_stamp = float("nan")
+        if len(fields) != 4 or not (np.isfinite(rgb_stamp) and np.isfinite(depth_stamp)):
+            raise TumFormatError(
+                f"{path} line {number}: expected 'rgb_stamp rgb_file depth_stamp depth_file', got '{text[:80]}'")
+        if Path(fields[1]).parts[0] == "depth" and Path(fields[3]).parts[0] == "rgb":
+            raise TumFormatError(f"{path} line {number}: the depth image comes first; expected the colour pair first "
+                                 "('rgb_stamp rgb_file depth_stamp depth_file', associate.py rgb.txt depth.txt)")
+        frames.append(RgbdFrame(rgb_stamp, path.parent / fields[1], path.parent / fields[3], depth_stamp))
+    return sorted(frames, key=lambda f: f.stamp_s)
+
+
 def associate(first_stamps, second_stamps, max_difference: float = 0.02, offset: float = 0.0) -> np.ndarray:
     """Index pairs (i, j) with |first[i] - (second[j] + offset)| < max_difference, closest pairs first, each
     index used once; sorted by the first stamp (the TUM tools' association, as their associate.py and
@@ -115,12 +140,24 @@ def associate(first_stamps, second_stamps, max_difference: float = 0.02, offset:
     return np.array(pairs, dtype=int).reshape(-1, 2)
 
 
+def is_tum_folder(path: str | Path) -> bool:
+    """A folder with rgb.txt and depth.txt, or with an association file (ASSOCIATION_FILES)."""
+    path = Path(path)
+    return path.is_dir() and (all((path / name).is_file() for name in ("rgb.txt", "depth.txt"))
+                              or any((path / name).is_file() for name in ASSOCIATION_FILES))
+
+
 def read_tum_folder(folder: str | Path, max_difference: float = 0.02) -> list[RgbdFrame]:
-    """Colour frames of a TUM dataset folder with the depth image nearest in time (within max_difference)."""
+    """Colour frames of a TUM dataset folder with the depth image nearest in time (within max_difference), from
+    rgb.txt and depth.txt; without those two, the pairs of associate.txt as they are."""
     folder = Path(folder)
-    for name in ("rgb.txt", "depth.txt"):
-        if not (folder / name).is_file():
-            raise TumFormatError(f"{folder} is no TUM dataset folder: {name} is missing")
+    missing = [name for name in ("rgb.txt", "depth.txt") if not (folder / name).is_file()]
+    if missing:
+        association = next((folder / name for name in ASSOCIATION_FILES if (folder / name).is_file()), None)
+        if association is None:
+            raise TumFormatError(f"{folder} is no TUM dataset folder: {missing[0]} is missing, and there is no "
+                                 f"{' or '.join(ASSOCIATION_FILES)} of colour/depth pairs either")
+        return read_association_file(association)
     rgb, depth = read_file_list(folder / "rgb.txt"), read_file_list(folder / "depth.txt")
     pairs = associate([s for s, _ in rgb], [s for s, _ in depth], max_difference)
     return [RgbdFrame(rgb[i][0], folder / rgb[i][1], folder / depth[j][1], depth[j][0]) for i, j in pairs]
@@ -133,12 +170,24 @@ def load_rgb(path: str | Path) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
-def load_depth(path: str | Path) -> np.ndarray:
-    """Depth in metres (float32, NaN = no reading) from a TUM 16-bit depth PNG."""
+def check_depth_scale(depth_scale) -> float:
+    """A depth scale (PNG units per metre) must be a positive finite number; TumFormatError otherwise."""
+    try:
+        scale = float(depth_scale)
+    except (TypeError, ValueError):
+        scale = float("nan")
+    if not np.isfinite(scale) or scale <= 0:
+        raise TumFormatError(f"depth scale must be a positive number of PNG units per metre, got {depth_scale!r}")
+    return scale
+
+
+def load_depth(path: str | Path, depth_scale: float = TUM_DEPTH_SCALE) -> np.ndarray:
+    """Depth in metres (float32, NaN = no reading) from a TUM 16-bit depth PNG storing metres * depth_scale."""
+    scale = check_depth_scale(depth_scale)
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None or image.dtype != np.uint16 or image.ndim != 2:
         raise TumFormatError(f"{path}: expected a 16-bit single-channel depth PNG")
-    depth = image.astype(np.float32) / TUM_DEPTH_SCALE
+    depth = image.astype(np.float32) / np.float32(scale)
     depth[image == 0] = np.nan
     return depth
 

@@ -6,6 +6,11 @@ latched) and, when the vertices carry odometry poses, map -> odom on /tf (REP-10
 mode "offline": Levenberg-Marquardt over the whole graph, only when asked (or every optimize_every_n_updates),
 as the thesis evaluates. mode "online": iSAM2 takes every update incrementally and the trajectory and
 map -> odom follow each frame.
+
+Each update is checked whole before any part of it is applied (pose_graph.BackendGraph): a rejected one is one
+error line with the reason and changes nothing. A restarted frontend numbers its vertices from 0 again: an
+update with vertex 0 and no edge to earlier vertices begins a new run (a warning says so), kept beside the
+earlier ones; any other repeated vertex id is a duplicate and rejected.
 """
 from __future__ import annotations
 
@@ -20,7 +25,7 @@ from cleanbot_msgs.srv import SaveTrajectory
 from cleanbot_slam import convert
 from cleanbot_slam.evaluation import absolute_trajectory_error, relative_pose_error
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
-from cleanbot_slam.pose_graph import ROBUST_KERNELS, IncrementalPoseGraph, PoseGraph
+from cleanbot_slam.pose_graph import ROBUST_KERNELS, BackendGraph, Vertex
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
@@ -51,8 +56,9 @@ class GraphBackendNode(GuardedNode):
             raise UserError(f"parameter 'mode' must be 'offline' or 'online', got '{self._mode}'")
         self._odom_frame = p("odom_frame", "odom", "frame of the odometry poses, child of map -> odom")
         self._publish_tf = p("publish_map_to_odom", True, "publish map -> odom on /tf when vertices have odometry")
-        self._graph = PoseGraph()
-        self._online = IncrementalPoseGraph(self._kernel, self._kernel_parameter) if self._mode == "online" else None
+        self._store = BackendGraph(self._mode == "online", self._kernel, self._kernel_parameter)
+        self._graph = self._store.graph   # every accepted vertex (by graph key) and edge
+        self._online = self._store.online
         self._optimised: dict[int, np.ndarray] = {}
         self._odom_poses: dict[int, np.ndarray] = {}
         self._update_seconds: list[float] = []
@@ -64,21 +70,26 @@ class GraphBackendNode(GuardedNode):
         self.create_service(SaveTrajectory, "~/save_trajectory", self._on_save)
 
     def _on_update(self, msg: PoseGraphUpdate) -> None:
+        ids = [int(n.id) for n in msg.nodes]
         try:
-            vertices = {int(n.id): (convert.stamp_to_s(n.stamp), convert.pose_to_matrix(n.pose)) for n in msg.nodes}
+            vertices = [Vertex(int(n.id), convert.stamp_to_s(n.stamp), convert.pose_to_matrix(n.pose))
+                        for n in msg.nodes]
+            odometry = {int(n.id): convert.pose_to_matrix(n.odom_pose) for n in msg.nodes if n.has_odom_pose}
             edges = [convert.edge_from_msg(e) for e in msg.edges]
-            if self._online is not None:
-                self._update_seconds.append(self._online.update(vertices, edges))
-            for vertex, (stamp, pose) in vertices.items():
-                self._graph.add_vertex(vertex, stamp, pose)
-            for edge in edges:
-                self._graph.add_edge(edge)
-            for n in msg.nodes:
-                if n.has_odom_pose:
-                    self._odom_poses[int(n.id)] = convert.pose_to_matrix(n.odom_pose)
+            applied = self._store.apply(vertices, edges)
         except ValueError as exc:
-            self.get_logger().error(f"rejected a pose-graph update: {exc}")
+            self.get_logger().error(f"rejected a pose-graph update (vertices {ids[:5]}{'...' if len(ids) > 5 else ''}"
+                                    f", {len(msg.edges)} edges), the graph is unchanged: {exc}")
             return
+        if applied.new_run and applied.run > 0:
+            self.get_logger().warning(
+                f"vertex 0 came again with no edge to earlier vertices: the frontend restarted, run {applied.run} "
+                f"begins at graph vertex {applied.keys[0]} (the {len(self._graph.initial) - len(applied.keys)} "
+                "vertices of the earlier runs stay; the new run is anchored at its own first pose)")
+        for vertex_id, pose in odometry.items():
+            self._odom_poses[applied.keys[vertex_id]] = pose
+        if self._online is not None:
+            self._update_seconds.append(applied.seconds)
         self._updates += 1
         if self._online is not None:
             self._optimised = self._online.poses()
@@ -98,21 +109,28 @@ class GraphBackendNode(GuardedNode):
                                          self._frame_id, self._odom_frame)
             self._tf_pub.publish(TFMessage(transforms=[transform]))
 
-    def _optimise(self) -> str:
-        result = self._graph.optimise(self._kernel, self._kernel_parameter, self._max_iterations)
+    def _optimise(self) -> tuple[bool, str]:
+        """(success, summary); a graph gtsam cannot optimise is an error line, and the last estimate stays."""
+        try:
+            result = self._store.optimise(self._max_iterations)
+        except ValueError as exc:
+            message = f"optimisation of {len(self._graph.initial)} poses failed, the last estimate stays: {exc}"
+            self.get_logger().error(message)
+            return False, message
         self._optimised = result.poses
         self._publish()
+        runs = self._store.run + 1
         summary = (f"optimised {len(self._graph.initial)} poses, {len(self._graph.edges)} edges in "
                    f"{result.seconds * 1000:.1f} ms ({result.iterations} iterations, error "
-                   f"{result.initial_error:.4g} -> {result.final_error:.4g})")
+                   f"{result.initial_error:.4g} -> {result.final_error:.4g})" + (f", {runs} runs" if runs > 1 else ""))
         self.get_logger().info(summary)
-        return summary
+        return True, summary
 
     def _on_optimize(self, _request, response):
         if not self._graph.initial:
             response.success, response.message = False, "the pose graph is empty"
             return response
-        response.success, response.message = True, self._optimise()
+        response.success, response.message = self._optimise()
         return response
 
     def _on_save(self, request: SaveTrajectory.Request, response: SaveTrajectory.Response):
@@ -138,13 +156,17 @@ class GraphBackendNode(GuardedNode):
             self.get_logger().info(f"online updates: {len(ms)}, mean {ms.mean():.1f} ms, max {ms.max():.1f} ms")
         if self._save_on_exit and self._graph.initial:
             # Offline mode optimises once now; online mode keeps the incremental estimate it published.
-            if self._online is None or not self._optimised:
-                self._optimise()
-            vertices = sorted(self._optimised, key=lambda v: self._graph.stamps[v])
+            if (self._online is None or not self._optimised) and not self._optimise()[0]:
+                self.get_logger().error(f"writing the {'last' if self._optimised else 'initial'} estimate instead")
+            estimate = self._optimised or self._graph.initial
+            vertices = sorted(estimate, key=lambda v: self._graph.stamps[v])
             stamps = [self._graph.stamps[v] for v in vertices]
-            poses = [self._optimised[v] for v in vertices]
-            write_tum_trajectory(self._save_on_exit, stamps, poses)
-            self.get_logger().info(f"wrote {len(vertices)} poses to {self._save_on_exit}")
+            poses = [estimate[v] for v in vertices]
+            try:
+                write_tum_trajectory(self._save_on_exit, stamps, poses)
+                self.get_logger().info(f"wrote {len(vertices)} poses to {self._save_on_exit}")
+            except OSError as exc:
+                self.get_logger().error(f"cannot write the trajectory to '{self._save_on_exit}': {exc}")
             if self._ground_truth:
                 try:
                     ate = absolute_trajectory_error(*read_tum_trajectory(self._ground_truth), stamps, poses)
