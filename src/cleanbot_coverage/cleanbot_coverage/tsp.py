@@ -24,6 +24,7 @@ evaluated again on the original costs.
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass
 
@@ -83,6 +84,7 @@ def solve_tsp(costs, closed: bool = True, start: int | None = None, runs: int = 
     costs = _check_costs(costs)
     n = len(costs)
     _check_backend(backend, BACKENDS)
+    _check_time_limit(time_limit_s)
     if start is not None and not 0 <= start < n:
         raise ValueError(f"start node {start} is outside 0..{n - 1}")
     work = costs.copy()
@@ -130,6 +132,7 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
     costs = _check_costs(costs)
     n = len(costs)
     _check_backend(backend, GTSP_BACKENDS)
+    _check_time_limit(time_limit_s)
     index = gtsp.Clusters.from_lists(clusters, n)
     cluster_lists = [index.members(k) for k in range(index.count)]
     if start is not None:
@@ -208,10 +211,30 @@ def _g_tour_through_transformation(work, sub, initial, backend, max_trials, dead
 
 def _run_backend(integer, backend, runs, max_trials, time_limit_s, seed, initial):
     if backend == "lkh":
-        return backends.lkh_tour(integer, runs=runs, max_trials=max_trials, time_limit_s=time_limit_s, seed=seed,
-                                 initial_order=initial)
-    limit = time_limit_s if time_limit_s is not None else 1.0 + len(integer) / 50.0
-    return backends.ortools_tour(integer, time_limit_s=limit, initial_order=initial)
+        order = backends.lkh_tour(integer, runs=runs, max_trials=max_trials, time_limit_s=time_limit_s, seed=seed,
+                                  initial_order=initial)
+    else:
+        limit = time_limit_s if time_limit_s is not None else 1.0 + len(integer) / 50.0
+        order = backends.ortools_tour(integer, time_limit_s=limit, initial_order=initial)
+    return _checked_tour(order, len(integer), backend, time_limit_s)
+
+
+def _checked_tour(order, size: int, backend: str, time_limit_s: float | None) -> list[int]:
+    """The backend's tour if it is a permutation of 0..size-1; a ValueError otherwise. LKH (elkai) stopped by its
+    time limit before its first tour hands back the previous problem's tour: returned as success, that would be a
+    tour of another problem (issue 13, item 12)."""
+    order = [int(v) for v in order]
+    if len(order) != size or sorted(order) != list(range(size)):
+        limit = f" within its time limit of {time_limit_s:g} s" if time_limit_s is not None else ""
+        raise ValueError(f"the {backend} solver found no tour of these {size} nodes{limit} (it returned "
+                         f"{len(order)} nodes); allow it more time")
+    return order
+
+
+def _check_time_limit(time_limit_s: float | None) -> None:
+    if time_limit_s is not None and not (math.isfinite(time_limit_s) and time_limit_s > 0):
+        raise ValueError(f"time_limit_s must be a positive number of seconds (None: the solver's own), "
+                         f"got {time_limit_s!r}")
 
 
 def _check_costs(costs) -> np.ndarray:

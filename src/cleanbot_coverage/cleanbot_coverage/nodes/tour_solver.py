@@ -8,15 +8,15 @@ process. A request's time_limit_s > 0 bounds the solver; 0 leaves the budget to 
 from __future__ import annotations
 
 import numpy as np
-from rclpy.node import Node
 
 from cleanbot_coverage.tsp import BACKENDS, DEFAULT_BACKEND, solve_tsp
 from cleanbot_msgs.srv import SolveTour
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 
 
-class TourSolverNode(Node):
+class TourSolverNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("tour_solver", **node_options)
         self._runs = declare(self, "runs", 1, "LKH runs per problem (more: better tours, more time)", (1, 1000))
@@ -37,6 +37,11 @@ class TourSolverNode(Node):
                                 f"(size must be 1..{self._max_size})")
             return response
         start = None if request.start_node < 0 else int(request.start_node)
+        if not np.isfinite(request.time_limit_s) or request.time_limit_s < 0:
+            response.success = False
+            response.message = f"time_limit_s must be a finite number of seconds >= 0, got {request.time_limit_s}"
+            self.get_logger().error(f"rejected a tour request: {response.message}")
+            return response
         time_limit_s = float(request.time_limit_s) if request.time_limit_s > 0 else None
         try:
             tour = solve_tsp(costs.reshape(n, n), closed=request.closed, start=start, runs=self._runs,
