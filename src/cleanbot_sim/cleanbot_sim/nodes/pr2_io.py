@@ -89,7 +89,7 @@ class Pr2Interface:
             self.node.get_logger().error(f"scan_object: {exc}")
             return response
         response.success = True
-        response.cloud = points_to_cloud(points, "map", stamp, double_precision=True)
+        response.cloud = points_to_cloud(points, "map", stamp)
         response.message = (f"'{request.object_name}': {len(points)} points seen from the head camera at "
                             f"{viewpoint.round(4).tolist()}")
         self.node.get_logger().info(f"scan_object: {response.message}")
