@@ -154,7 +154,7 @@ def test_dirt_is_removed_with_p_clean_and_the_sensor_counts_it(ros_graph, config
         "cleanbot_sim",
         "sim",
         params_file=config_dir / "sim.yaml",
-        params={"real_time_factor": 2.0, "p_clean": p_clean, "scan_rate_hz": 0.0, "cmd_vel_timeout_s": 60.0},
+        params={"real_time_factor": 6.0, "p_clean": p_clean, "scan_rate_hz": 0.0, "cmd_vel_timeout_s": 60.0},
     )
     node = ros_graph.context.node("dirt_probe")
     ctx = ros_graph.context
