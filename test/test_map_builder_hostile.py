@@ -22,7 +22,7 @@ from cleanbot_msgs.srv import ExportMap
 from cleanbot_tools.images import camera_info_msg, image_to_msg
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import s_to_stamp
-from helpers import CONFIG
+from helpers import CONFIG, next_log_line
 
 FRAME_ID = "camera_optical_frame"
 CAMERA_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info")
@@ -113,15 +113,9 @@ class MapBuilder:
         return np.asarray(o3d.io.read_point_cloud(path).points)
 
     def log_after_last(self, text: str) -> str:
-        def found():
-            return text in self.process.output()[self._log_seen:]
-        self.graph.wait_for(found, DEADLINE_S, f"'{text}' in the map builder's log")
-        output = self.process.output()
-        start = output.index(text, self._log_seen)
-        line_start = output.rfind("\n", 0, start) + 1
-        line_end = output.find("\n", start)
-        self._log_seen = line_end if line_end >= 0 else len(output)
-        return output[line_start:self._log_seen]
+        line, self._log_seen = next_log_line(self.graph, self.process, self._log_seen, text, DEADLINE_S,
+                                             "the map builder's log")
+        return line
 
     def assert_alive(self) -> None:
         assert self.process.is_running(), self.process.output()

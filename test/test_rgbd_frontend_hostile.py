@@ -19,7 +19,7 @@ from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_tools.images import camera_info_msg, image_to_msg
 from cleanbot_tools.stamps import s_to_stamp
 from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder
-from helpers import CONFIG
+from helpers import CONFIG, next_log_line
 
 FRAME_ID = "openni_rgb_optical_frame"
 CAMERA_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info")
@@ -74,15 +74,9 @@ class Frontend:
 
     def log_after_last(self, text: str) -> str:
         """The first line with `text` printed since the last call (waiting for it, failing if the node died)."""
-        def found():
-            return text in self.process.output()[self._log_seen:]
-        self.graph.wait_for(found, DEADLINE_S, f"'{text}' in the frontend's log")
-        output = self.process.output()
-        start = output.index(text, self._log_seen)
-        line_start = output.rfind("\n", 0, start) + 1
-        line_end = output.find("\n", start)
-        self._log_seen = line_end if line_end >= 0 else len(output)
-        return output[line_start:self._log_seen]
+        line, self._log_seen = next_log_line(self.graph, self.process, self._log_seen, text, DEADLINE_S,
+                                             "the frontend's log")
+        return line
 
     def expect_update(self, vertex: int, visual_from: int | None) -> PoseGraphUpdate:
         """The update of vertex `vertex` (the next one: nothing came in between), with a visual edge from
