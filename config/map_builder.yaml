@@ -18,3 +18,4 @@
     map_frame: map
     export_on_exit_dir: ""
     max_stamp_difference_s: 0.02
+    sensor_reliability: best_effort   # reliable: lose no frame of bag_player (nothing from the simulator)

@@ -36,3 +36,4 @@
     max_stamp_difference_s: 0.02
     map_frame: map
     camera_info_timeout_s: 5.0
+    sensor_reliability: best_effort   # reliable: lose no frame of bag_player (nothing from the simulator)

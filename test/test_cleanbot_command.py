@@ -44,6 +44,13 @@ def test_a_node_given_a_bad_parameter_value_exits_with_a_one_line_error(ros_doma
     assert "robust_kernel" in line and "cauchy" in line
 
 
+def test_a_camera_node_given_an_unknown_sensor_reliability_exits_with_a_one_line_error(ros_domain_id, tmp_path):
+    result = run_cleanbot("run", "cleanbot_slam", "map_builder", "--ros-args", "-p", "sensor_reliability:=sometimes",
+                          env={"ROS_DOMAIN_ID": str(ros_domain_id), "ROS_LOG_DIR": str(tmp_path)})
+    line = _one_line_error(result)
+    assert "sensor_reliability" in line and "sometimes" in line and "best_effort, reliable" in line
+
+
 def test_unknown_scenario_is_a_one_line_error(ros_domain_id, tmp_path):
     result = run_cleanbot("run", "cleanbot_sim", "sim", "--ros-args", "-p", "scenario:=moonbase",
                           env={"ROS_DOMAIN_ID": str(ros_domain_id), "ROS_LOG_DIR": str(tmp_path)})

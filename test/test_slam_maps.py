@@ -23,8 +23,11 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
     ros_graph.start_node("cleanbot_slam", "graph_backend", params_file=CONFIG / "graph_backend.yaml",
                          params={"mode": "online", "robust_kernel": "huber", "kernel_parameter": 1.0})
     ros_graph.start_node("cleanbot_slam", "map_builder", params_file=CONFIG / "map_builder.yaml",
-                         params={"cloud_period_s": 5.0, "grid_min_z_m": 0.3, "grid_max_z_m": 3.0})
-    ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml")
+                         params={"cloud_period_s": 5.0, "grid_min_z_m": 0.3, "grid_max_z_m": 3.0,
+                                 # every replayed frame in the map: best effort lost 4 of 95 on a loaded CI machine
+                                 "sensor_reliability": "reliable"})
+    ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml",
+                         params={"sensor_reliability": "reliable"})
     node = ros_graph.context.node("map_probe")
     clouds, paths, grids = [], [], []
     node.create_subscription(PointCloud2, "/map/cloud", clouds.append, LATCHED)

@@ -19,12 +19,13 @@ nodes:
     package: cleanbot_slam
     executable: map_builder
     parameters: [../map_builder.yaml, {export_on_exit_dir: results/main/sim_apartment_maps, cloud_period_s: 0.0,
-                                       octomap_resolution_m: 0.04, mesh_voxel_m: 0.03, max_range_m: 3.5}]
+                                       octomap_resolution_m: 0.04, mesh_voxel_m: 0.03, max_range_m: 3.5,
+                                       sensor_reliability: reliable}]   # no replayed frame lost
     stop_timeout_s: 300   # writes the point cloud, OctoMap, TSDF mesh and occupancy grid when it stops (72 s here)
   - name: rgbd_frontend
     package: cleanbot_slam
     executable: rgbd_frontend
-    parameters: [../rgbd_frontend.yaml]
+    parameters: [../rgbd_frontend.yaml, {sensor_reliability: reliable}]
     remappings: {odom: /pose}   # the TUM robot sequences carry wheel odometry on /pose
   - name: bag_player
     package: cleanbot_slam

@@ -31,7 +31,7 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 from cleanbot_msgs.srv import ExportMap
 from cleanbot_slam import maps
 from cleanbot_slam.convert import CameraModel, describe_depth_values, pose_to_matrix, rgbd_from_msgs, stamp_to_s
-from cleanbot_slam.nodes.rgbd_pairing import RgbdInput, RgbdPairing, subscribe_sensor
+from cleanbot_slam.nodes.rgbd_pairing import RgbdInput, RgbdPairing, declare_sensor_reliability, subscribe_sensor
 from cleanbot_tools.grid_messages import occupancy_grid_msg
 from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
@@ -76,9 +76,11 @@ class MapBuilderNode(GuardedNode):
         self.executor_threads = 2
         self._lock = threading.Lock()
         receiving, building = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
-        subscribe_sensor(self, Image, "camera/rgb/image_color", self._on_rgb, callback_group=receiving)
-        subscribe_sensor(self, Image, "camera/depth/image", self._on_depth, callback_group=receiving)
-        info = subscribe_sensor(self, CameraInfo, "camera/rgb/camera_info", self._on_info, callback_group=receiving)
+        reliability = declare_sensor_reliability(self)
+        subscribe_sensor(self, Image, "camera/rgb/image_color", self._on_rgb, reliability, callback_group=receiving)
+        subscribe_sensor(self, Image, "camera/depth/image", self._on_depth, reliability, callback_group=receiving)
+        info = subscribe_sensor(self, CameraInfo, "camera/rgb/camera_info", self._on_info, reliability,
+                                callback_group=receiving)
         self._input = RgbdInput(self.get_logger(), info.topic_name)
         self.create_subscription(Path, "trajectory", self._on_trajectory, LATCHED, callback_group=receiving)
         self._cloud_pub = self.create_publisher(PointCloud2, "map/cloud", LATCHED)

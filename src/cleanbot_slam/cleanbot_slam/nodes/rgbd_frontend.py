@@ -39,7 +39,7 @@ from cleanbot_slam.convert import (
 from cleanbot_slam.features import FEATURE_TYPES
 from cleanbot_slam.frontend import FrontendConfig, OdometrySample, RgbdFrontend
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
-from cleanbot_slam.nodes.rgbd_pairing import RgbdInput, RgbdPairing, subscribe_sensor
+from cleanbot_slam.nodes.rgbd_pairing import RgbdInput, RgbdPairing, declare_sensor_reliability, subscribe_sensor
 from cleanbot_slam.odometry_buffer import OdometryBuffer
 from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_ODOMETRY, KIND_VISUAL
 from cleanbot_slam.transform_tree import TransformTree
@@ -129,9 +129,10 @@ class RgbdFrontendNode(GuardedNode):
         self._pairing = RgbdPairing(self._max_difference)
         self._frontend: RgbdFrontend | None = None
         self._publisher = self.create_publisher(PoseGraphUpdate, "pose_graph/updates", POSE_GRAPH_QOS)
-        rgb = subscribe_sensor(self, Image, "camera/rgb/image_color", self._on_rgb)
-        subscribe_sensor(self, Image, "camera/depth/image", self._on_depth)
-        info = subscribe_sensor(self, CameraInfo, "camera/rgb/camera_info", self._on_info)
+        reliability = declare_sensor_reliability(self)
+        rgb = subscribe_sensor(self, Image, "camera/rgb/image_color", self._on_rgb, reliability)
+        subscribe_sensor(self, Image, "camera/depth/image", self._on_depth, reliability)
+        info = subscribe_sensor(self, CameraInfo, "camera/rgb/camera_info", self._on_info, reliability)
         self._input = RgbdInput(self.get_logger(), info.topic_name)
         self._rgb_topic = rgb.topic_name
         self._waiting_since: float | None = None      # wall time the first frame began to wait for camera_info

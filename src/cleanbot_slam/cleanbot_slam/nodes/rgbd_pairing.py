@@ -9,7 +9,9 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from sensor_msgs.msg import CameraInfo, Image
 
 from cleanbot_slam.convert import CameraModel, camera_from_info
-from cleanbot_tools.qos import SENSOR_DATA_SUBSCRIPTION
+from cleanbot_tools.errors import UserError
+from cleanbot_tools.parameters import declare
+from cleanbot_tools.qos import SENSOR_RELIABILITIES, sensor_subscription
 from cleanbot_tools.stamps import stamp_to_s
 
 
@@ -157,9 +159,21 @@ class RgbdInput:
         return None
 
 
-def subscribe_sensor(node, msg_type, topic: str, callback, **kwargs):
-    """A sensor-data subscription (best effort: it takes a best-effort camera and a reliable player alike) that
-    logs each publisher it connects to. A best-effort reader drops what a writer sends before the reader itself
+def declare_sensor_reliability(node) -> str:
+    """The read-only parameter sensor_reliability of the nodes that take camera frames."""
+    value = declare(node, "sensor_reliability", "best_effort",
+                    f"QoS reliability of the image and camera_info subscriptions, one of {SENSOR_RELIABILITIES}: "
+                    "best_effort takes every publisher (the simulator's camera too) but may drop a frame on a "
+                    "loaded machine; reliable loses no frame of a reliable publisher (bag_player) and gets nothing "
+                    "from a best-effort one")
+    if value not in SENSOR_RELIABILITIES:
+        raise UserError(f"parameter 'sensor_reliability' = {value!r} must be one of {', '.join(SENSOR_RELIABILITIES)}")
+    return value
+
+
+def subscribe_sensor(node, msg_type, topic: str, callback, reliability: str = "best_effort", **kwargs):
+    """A sensor-data subscription (best effort by default: it takes a best-effort camera and a reliable player
+    alike; `reliability` from declare_sensor_reliability) that logs each publisher it connects to. A best-effort reader drops what a writer sends before the reader itself
     has matched that writer (the writer may already count the reader by then), so 'connected' in the log is the
     moment from which nothing is lost to discovery, and what a test waits for."""
     def on_matched(status) -> None:
@@ -169,6 +183,6 @@ def subscribe_sensor(node, msg_type, topic: str, callback, **kwargs):
         elif status.current_count_change < 0:
             node.get_logger().info(f"a publisher on {subscription.topic_name} left ({status.current_count} remain)")
 
-    subscription = node.create_subscription(msg_type, topic, callback, SENSOR_DATA_SUBSCRIPTION,
+    subscription = node.create_subscription(msg_type, topic, callback, sensor_subscription(reliability),
                                             event_callbacks=SubscriptionEventCallbacks(matched=on_matched), **kwargs)
     return subscription
