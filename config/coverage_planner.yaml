@@ -3,6 +3,10 @@
   ros__parameters:
     scenario: objects
     scenario_dir: ""
+    # What one goal may ask (README, coverage planner limits)
+    max_cloud_points: 50000
+    max_ik_samples: 1000
+    max_gtsp_nodes: 8000
     method: curvature_gtsp
     cost_function: task_time
     ik_samples: 3

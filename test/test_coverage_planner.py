@@ -1,6 +1,7 @@
 """The coverage_planner node over its action: Curvature-GTSP plans of the chair and the toy car, asked for by name
 and scanned by the simulator's head camera (/sim/scan_object), executed on the simulator's PR2 touch the reachable
-patches without the sponge or an arm link running into anything, and bad goals get a clear answer."""
+patches without the sponge or an arm link running into anything; a goal by name without a scan service gets a
+clear answer (the other bad goals, cancels and SIGINT: test_coverage_planner_hostile)."""
 import re
 
 import numpy as np
@@ -21,7 +22,7 @@ from cleanbot_msgs.srv import ScanObject
 from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_tools.actions import RaceFreeActionClient
-from cleanbot_tools.point_clouds import cloud_to_points, points_to_cloud
+from cleanbot_tools.point_clouds import cloud_to_points
 from helpers import CONFIG
 
 
@@ -51,8 +52,8 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     # /joint_states as dense as the plan's 1 cm rows (400 Hz): the touches and collisions are judged on the
     # states between which the motion is taken as straight in joint space, and at the default 50 Hz one state
     # spans about seven rows, whose chord cuts into the chair where the sponge turns.
-    _start_sim(ros_graph, real_time_factor=1.0, rate_hz=400.0, joint_states_rate_hz=400.0)
-    _start_planner(ros_graph, execute=True, use_sim_time=True)
+    sim_process = _start_sim(ros_graph, real_time_factor=1.0, rate_hz=400.0, joint_states_rate_hz=400.0)
+    planner = _start_planner(ros_graph, execute=True, use_sim_time=True)
     node = ros_graph.context.node("coverage_probe")
     states, feedback = [], []
     node.create_subscription(JointState, "/joint_states", states.append, 2000)
@@ -92,6 +93,8 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     # for the set cover and the IK).
     scan = ros_graph.context.call(node, ScanObject, "/sim/scan_object", ScanObject.Request(object_name=object_name))
     assert scan.success and scan.cloud.header.frame_id == "map", scan.message
+    # The checks below take a minute of CPU: the 400 Hz simulator and the planner need none of it any more.
+    assert planner.stop() == 0 and sim_process.stop() == 0
     viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
     rng = np.random.default_rng(0)
     patches = surface_patches(cloud_to_points(scan.cloud), viewpoint, rng=rng)
@@ -113,43 +116,9 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     for q in densify_joint_path(executed, arm.limits.continuous, 0.03)[::2]:
         sim.pr2.set_arm(q)
         touching += any(p.getClosestPoints(robot, body, 0.0, linkIndexA=link, physicsClientId=client)
-                        for body in bodies for link in links)
+                        for link in links for body in _bodies_near(client, robot, link, bodies))
     sim.close()
     assert touching == 0, f"an arm link touched the scene at {touching} executed configurations"
-
-
-def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph):
-    _start_sim(ros_graph)
-    planner = _start_planner(ros_graph)
-    node = ros_graph.context.node("coverage_probe")
-    client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
-    rng = np.random.default_rng(0)
-    grid = np.stack(np.meshgrid(np.arange(0, 0.2, 0.01), np.arange(0, 0.2, 0.01)), -1).reshape(-1, 2)
-    far_plane = np.column_stack([grid[:, 0] + 3.0, grid[:, 1], np.full(len(grid), 0.5)])   # beyond the arm
-    scattered = rng.uniform([0.4, -0.6, 0.4], [1.4, 0.4, 1.4], (60, 3))   # no 3 cm neighbourhood holds 5 points
-    goals = [
-        (PlanCoverage.Goal(), "cloud is empty and it names no object_name"),
-        (PlanCoverage.Goal(cloud=points_to_cloud([[0.6, -0.4, 0.55]])), "single valid point"),
-        (PlanCoverage.Goal(cloud=points_to_cloud(np.full((50, 3), np.nan))), "NaN"),
-        (PlanCoverage.Goal(cloud=points_to_cloud(scattered)), "no valid patch"),
-        (PlanCoverage.Goal(cloud=points_to_cloud(far_plane)), "reachable"),
-        (PlanCoverage.Goal(object_name="sofa"), "no object 'sofa' (known: "),
-        (PlanCoverage.Goal(object_name="chair", method="dijkstra"), "unknown method 'dijkstra'"),
-        (PlanCoverage.Goal(object_name="chair", cost_function="distance"), "unknown cost function 'distance'"),
-    ]
-    for goal, expected in goals:
-        result = _plan(ros_graph, client, goal, 120)
-        assert not result.success, expected
-        assert expected in result.message, result.message
-        assert planner.is_running()
-    assert "chair" in _plan(ros_graph, client, PlanCoverage.Goal(object_name="sofa"), 60).message
-    # ... and serves a good goal after them, here with the hierarchical Joint-GTSP (first step over the node's
-    # first_step_ik_samples, second over the goal's 20 samples).
-    served = _plan(ros_graph, client, PlanCoverage.Goal(object_name="toy_car", method="hierarchical_joint_gtsp",
-                                                        cost_function="effort", ik_samples=20), 300)
-    assert served.success, served.message
-    assert served.message.startswith("hierarchical_joint_gtsp/effort, 20 IK samples")
-    assert served.figures.surface_effort_rad > 0 and len(served.joint_trajectory.points) > 10
 
 
 def test_a_goal_by_name_without_a_scan_service_fails_clearly_and_the_node_keeps_serving(ros_graph):
@@ -162,3 +131,11 @@ def test_a_goal_by_name_without_a_scan_service_fails_clearly_and_the_node_keeps_
         assert "no /nowhere/scan_object service answered within 1 s to scan 'chair'" in result.message, result.message
         assert planner.is_running()
     assert "cloud is empty and it names no object_name" in _plan(ros_graph, client, PlanCoverage.Goal(), 60).message
+
+
+def _bodies_near(client: int, robot: int, link: int, bodies: list[int]) -> set[int]:
+    """The bodies whose bounding boxes overlap the link's: pybullet's broad phase, so that the exact closest-point
+    query runs only where contact is possible (a link at distance 0 from a body overlaps its box)."""
+    low, high = p.getAABB(robot, link, physicsClientId=client)
+    overlapping = p.getOverlappingObjects(low, high, physicsClientId=client) or []
+    return {body for body, _ in overlapping if body in bodies}

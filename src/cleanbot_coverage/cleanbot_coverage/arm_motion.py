@@ -44,6 +44,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose, wrapped_difference
 from cleanbot_coverage.euclidean_graph import EuclideanGraph
+from cleanbot_coverage.interruption import check_interrupted
 from cleanbot_coverage.joint_costs import effort, task_time
 from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.touch import densify_joint_path, sponge_face_poses
@@ -193,6 +194,7 @@ class MotionBuilder:
         poses, joints = [path.poses[0]], [path.joints[0]]
         flipped = False
         for k in range(1, len(path.poses)):
+            check_interrupted()
             start, start_q = poses[-1], joints[-1]
             end, end_q = path.poses[k], path.joints[k]
             if flipped:
@@ -447,6 +449,7 @@ class MotionBuilder:
 
         current = execute(current, first_index)
         while remaining:
+            check_interrupted()
             # Entries whose lift is blocked at every standoff are no option; an entry whose component cannot be
             # left again (its exit lift blocked) goes last, since from there no other component is reachable, and
             # before it those whose exit has no way home (such as a tap on a chair leg under the seat).
@@ -461,6 +464,7 @@ class MotionBuilder:
             for level, standoff in enumerate(p.standoffs_m):
                 tries = options if level == len(p.standoffs_m) - 1 else options[:p.candidates_per_standoff]
                 for _, index, candidate in tries:
+                    check_interrupted()
                     moved = self.transfer(current.poses[-1], current.joints[-1], candidate.poses[0],
                                           candidate.joints[0], standoff)
                     if moved is not None:
@@ -470,6 +474,7 @@ class MotionBuilder:
                     break
             if chosen is None:   # stuck here: through the home configuration, cheapest entry first
                 for _, index, candidate in options:
+                    check_interrupted()
                     moved = self.transfer_via_home(current.poses[-1], current.joints[-1], candidate.poses[0],
                                                    candidate.joints[0])
                     if moved is not None:

@@ -71,6 +71,7 @@ from cleanbot_coverage.arm_motion import ComponentPath, Motion, MotionBuilder, M
 from cleanbot_coverage.collision_scene import CollisionScene
 from cleanbot_coverage.euclidean_graph import EuclideanGraph, GraphParameters, build_euclidean_graph, patch_ik_samples
 from cleanbot_coverage.executed_motion import TouchTargets, judge_executed_motion
+from cleanbot_coverage.interruption import check_interrupted
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA, curvature_cost, effort, joint_cost, task_time
 from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.surface_patches import surface_patches
@@ -88,6 +89,9 @@ DEFAULT_GTSP_RESTARTS = 1
 DEFAULT_GTSP_ITERATIONS_PER_CLUSTER = 10
 # IK samples of the hierarchical Joint-GTSP's first step: docs/results.md#first-step-ik-samples
 DEFAULT_FIRST_STEP_IK_SAMPLES = 1
+# Most nodes of one component's Joint-GTSP: its all-pairs distances (float64) and predecessors (int32) take 12 bytes
+# a pair, 0.77 GB at 8000 nodes; the toy car at 20 IK samples has 4160 (60 s of Dijkstra here).
+DEFAULT_MAX_GTSP_NODES = 8000
 
 
 Progress = Callable[[str, float], None]
@@ -119,6 +123,7 @@ class PlannerOptions:
     gtsp_restarts: int = DEFAULT_GTSP_RESTARTS
     beta: float = DEFAULT_BETA
     motion_parameters: MotionParameters = MotionParameters()
+    max_gtsp_nodes: int = DEFAULT_MAX_GTSP_NODES
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -126,7 +131,8 @@ class PlannerOptions:
         if self.cost_function not in COST_FUNCTIONS:
             raise CoveragePlanningError(f"unknown cost function '{self.cost_function}' "
                                         f"(known: {', '.join(COST_FUNCTIONS)})")
-        for name, least in (("ik_samples", 1), ("first_step_ik_samples", 1), ("gtsp_restarts", 1), ("seed", 0)):
+        for name, least in (("ik_samples", 1), ("first_step_ik_samples", 1), ("gtsp_restarts", 1), ("seed", 0),
+                            ("max_gtsp_nodes", 2)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
                 raise CoveragePlanningError(f"{name} must be a whole number of at least {least}, got {value!r}")
@@ -473,10 +479,18 @@ def curvature_gtsp_path(graph: EuclideanGraph, nodes: EdgeEndPoses, beta: float,
 def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses,
                     patch_samples: Mapping[int, np.ndarray], cost: Callable, seed: int,
                     time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND,
-                    restarts: int = DEFAULT_GTSP_RESTARTS, arm_collision: ArmCollision | None = None
-                    ) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
+                    restarts: int = DEFAULT_GTSP_RESTARTS, arm_collision: ArmCollision | None = None,
+                    max_nodes: int = DEFAULT_MAX_GTSP_NODES) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
     """Sec. 4.1.3: the E-GTSP whose nodes are the IK samples of every edge-end pose (clusters: patches) with the
-    joint cost (Eq. 4.2 or 4.3) between samples of adjacent patches (Eq. 4.4); poses and joints along its path."""
+    joint cost (Eq. 4.2 or 4.3) between samples of adjacent patches (Eq. 4.4); poses and joints along its path.
+    CoveragePlanningError when it would have more than max_nodes nodes (before any large matrix is made)."""
+    node_count = sum(len(patch_samples[int(p)]) for p in nodes.patch)
+    if node_count > max_nodes:
+        raise CoveragePlanningError(
+            f"the Joint-GTSP of a component of {len(nodes.clusters)} patches would have {node_count} nodes (IK "
+            f"samples x {len(nodes.patch)} edge-end poses), more than max_gtsp_nodes = {max_nodes}: its all-pairs "
+            f"matrices would take {12 * node_count ** 2 / 1e9:.1f} GB. Ask for fewer IK samples, or for "
+            f"hierarchical_joint_gtsp (its Joint-GTSP uses first_step_ik_samples)")
     configuration, pose_of = [], []
     for k in range(len(nodes.patch)):
         patch = int(nodes.patch[k])
@@ -529,8 +543,12 @@ def layered_shortest_path(layers: list[np.ndarray], cost: Callable[[np.ndarray, 
     verdict: dict[tuple[int, int], bool] = {}
     first = (np.zeros(len(layers[0])) if start_configuration is None else
              np.asarray(cost(np.asarray(start_configuration)[None, :], layers[0]), float).reshape(-1))
-    steps = [cost(previous[:, None], layer[None, :]) for previous, layer in zip(layers, layers[1:])]
+    steps = []
+    for previous, layer in zip(layers, layers[1:]):
+        check_interrupted()
+        steps.append(cost(previous[:, None], layer[None, :]))
     while True:
+        check_interrupted()
         choice = _layered_choice(first, steps, allowed)
         if usable is None:
             return choice
@@ -597,7 +615,8 @@ def _plan_joint_gtsp(problem: ComponentProblem, component, time_limit_s: float |
     options = problem.options
     poses, joints = joint_gtsp_path(problem.graph, problem.arm, EdgeEndPoses.of(problem.graph, component),
                                     problem.patch_samples, problem.cost, options.seed, time_limit_s,
-                                    options.gtsp_backend, options.gtsp_restarts, problem.arm_collision)
+                                    options.gtsp_backend, options.gtsp_restarts, problem.arm_collision,
+                                    options.max_gtsp_nodes)
     return ComponentPath(poses, np.asarray(joints))
 
 
@@ -608,7 +627,7 @@ def _plan_hierarchical_joint_gtsp(problem: ComponentProblem, component, time_lim
     first_step = problem.patch_samples if problem.first_step_samples is None else problem.first_step_samples
     poses, _ = joint_gtsp_path(problem.graph, problem.arm, EdgeEndPoses.of(problem.graph, component), first_step,
                                problem.cost, options.seed, time_limit_s, options.gtsp_backend, options.gtsp_restarts,
-                               problem.arm_collision)
+                               problem.arm_collision, options.max_gtsp_nodes)
     return _layered_joints(problem, poses)
 
 
@@ -643,11 +662,22 @@ def _gtsp_iterations(clusters) -> int:
     return max(200, DEFAULT_GTSP_ITERATIONS_PER_CLUSTER * len(clusters))
 
 
+_ALL_PAIRS_BLOCK = 64
+
+
 def _all_pairs(rows, cols, weights, size: int) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 4.4 completed: shortest-path distances between all nodes (infinite cost = no edge) and predecessors."""
     matrix = coo_matrix((np.asarray(weights, float), (np.asarray(rows, int), np.asarray(cols, int))),
                         shape=(size, size)).tocsr()
-    distances, predecessors = shortest_path(matrix, method="D", directed=True, return_predecessors=True)
+    # Dijkstra from a block of sources at a time: the same rows as all at once, and a chance to stop between
+    # blocks (the Joint-GTSP's 4160 nodes of the toy car at 20 IK samples took 59 s in one call).
+    distances = np.empty((size, size))
+    predecessors = np.empty((size, size), np.int32)
+    for start in range(0, size, _ALL_PAIRS_BLOCK):
+        check_interrupted()
+        sources = np.arange(start, min(size, start + _ALL_PAIRS_BLOCK))
+        distances[sources], predecessors[sources] = shortest_path(matrix, method="D", directed=True,
+                                                                  return_predecessors=True, indices=sources)
     if not np.isfinite(distances).all():
         raise CoveragePlanningError("the patch graph of the planned component is not connected")
     return distances, predecessors

@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 from cleanbot_coverage.arm_collision import ArmCollision
 from cleanbot_coverage.arm_kinematics import Pr2RightArm, reference_tangent, surface_tool_pose, wrapped_difference
 from cleanbot_coverage.collision_scene import CollisionScene
+from cleanbot_coverage.interruption import check_interrupted
 from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.surface_patches import SurfacePatches
 
@@ -120,6 +121,7 @@ def reach_patches(patches: SurfacePatches, arm: Pr2RightArm, rng: np.random.Gene
     shoulder = arm.forward(arm.middle_configuration())[:3, 3]
     order = np.argsort(np.linalg.norm(patches.centres - shoulder, axis=1))
     for patch in order:
+        check_interrupted()
         if sweep is not None and not any(
                 not sweep.pose_collides(surface_tool_pose(patches.centres[patch], patches.normals[patch], direction))
                 for direction in (tangents[patch], np.cross(patches.normals[patch], tangents[patch]))):
@@ -166,8 +168,11 @@ def build_euclidean_graph(patches: SurfacePatches, arm: Pr2RightArm, scene: Coll
     reached_s = time.perf_counter()
     nodes = np.flatnonzero(reachable)
     candidates = candidate_edges(patches.centres, nodes, parameters.k, parameters.radius_m)
-    free = np.array([not sweep.collides(patches.centres[i], patches.normals[i], patches.centres[j], patches.normals[j])
-                     for i, j in candidates], bool)
+    free = np.ones(len(candidates), bool)
+    for k, (i, j) in enumerate(candidates):
+        if k % 32 == 0:
+            check_interrupted()
+        free[k] = not sweep.collides(patches.centres[i], patches.normals[i], patches.centres[j], patches.normals[j])
     swept_s = time.perf_counter()
     edges, rejected = candidates[free], candidates[~free]
     components = _components(len(patches), nodes, edges)
@@ -203,6 +208,7 @@ def patch_ik_samples(graph: EuclideanGraph, arm: Pr2RightArm, count: int, rng: n
     patches = np.flatnonzero(graph.reachable) if patches is None else np.asarray(patches, int)
     samples = {}
     for index, patch in enumerate(patches):
+        check_interrupted()
         patch = int(patch)
         found = arm.null_space_samples(graph.tool_pose(patch), count, rng, seed=graph.joint_solutions[patch],
                                        placement=placement)

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from cleanbot_coverage.interruption import check_interrupted
+
 # Simulated annealing on the typical edge: a worsening of a tenth of an edge is accepted with probability 1/e at
 # the start, of a thousandth of an edge at the end (on 89pcb442 0.1 beat 0.3 and 0.03, 3 seeds each).
 HOT, COLD = 0.1, 0.001
@@ -163,6 +165,7 @@ def improve_g_tour(costs: np.ndarray, g_tour, clusters: Clusters, *, iterations:
     hot, cold = HOT * mean_edge, COLD * mean_edge
     done = 0
     while done < iterations:
+        check_interrupted()
         progress = done / iterations
         if time_limit_s is not None:
             progress = max(progress, (time.perf_counter() - begin) / time_limit_s)

@@ -16,6 +16,8 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
+from cleanbot_coverage.interruption import check_interrupted
+
 
 @dataclass(frozen=True)
 class PatchParameters:
@@ -156,9 +158,10 @@ def candidate_patches(points: np.ndarray, parameters: PatchParameters, rng: np.r
                       viewpoint: np.ndarray) -> _Candidates:
     """Sec. 4.1.1 steps 1-3 for every point: epsilon-neighbourhood (KD-tree), RANSAC plane, RMSE acceptance."""
     tree = cKDTree(points)
-    neighbourhoods = tree.query_ball_point(points, parameters.epsilon_m)
     seeds, centres, normals, members, rmses = [], [], [], [], []
-    for seed, neighbourhood in enumerate(neighbourhoods):
+    for seed, neighbourhood in enumerate(_neighbourhoods(tree, points, parameters.epsilon_m)):
+        if seed % 256 == 0:
+            check_interrupted()
         if len(neighbourhood) < parameters.min_points:
             continue
         neighbourhood = np.asarray(neighbourhood)
@@ -187,6 +190,14 @@ def candidate_patches(points: np.ndarray, parameters: PatchParameters, rng: np.r
                        members, np.asarray(rmses))
 
 
+def _neighbourhoods(tree: cKDTree, points: np.ndarray, radius_m: float, chunk: int = 2048):
+    """The radius neighbourhood of every point, in order, queried a chunk at a time: a dense cloud's neighbourhoods
+    all at once would hold the memory and the thread for seconds without a chance to stop (interruption)."""
+    for start in range(0, len(points), chunk):
+        check_interrupted()
+        yield from tree.query_ball_point(points[start:start + chunk], radius_m)
+
+
 def greedy_set_cover(members: list[np.ndarray], universe_size: int, rng: np.random.Generator) -> list[int]:
     """Algorithm 3 (Sec. 2.5): repeatedly take the set with the most uncovered elements, ties broken at random,
     until every element that some set holds is covered. Returns the chosen set indices in the order chosen."""
@@ -201,6 +212,8 @@ def greedy_set_cover(members: list[np.ndarray], universe_size: int, rng: np.rand
     covered = np.zeros(universe_size, bool)
     chosen = []
     while uncovered_counts.max() > 0:
+        if len(chosen) % 64 == 0:
+            check_interrupted()
         best = uncovered_counts.max()
         chosen_set = int(rng.choice(np.flatnonzero(uncovered_counts == best)))
         chosen.append(chosen_set)

@@ -170,11 +170,17 @@ def test_plans_cover_the_component_with_joints_that_reach_the_poses_within_veloc
     assert figures.planned_patch_count == 12 and figures.reachable_patch_count <= figures.patch_count
 
 
-def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chair):
+@pytest.fixture(scope="module")
+def one_sample_plans(chair):
+    """The chair's plan of every method over one IK sample per patch (the same samples for all), planned once for
+    the tests that compare or measure them."""
     scenario, arm, graph, _ = chair
-    samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(0), graph.components[0])
-    figures = {method: plan_on(scenario, graph, arm, method, samples, ik_samples=1).figures
-               for method in METHODS}
+    samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(0), np.concatenate(graph.components))
+    return {method: plan_on(scenario, graph, arm, method, samples, ik_samples=1) for method in METHODS}
+
+
+def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(one_sample_plans):
+    figures = {method: plan.figures for method, plan in one_sample_plans.items()}
     # Distance as in the thesis's tables: the path over the patch centres; times over the whole executed motion.
     assert figures["euclidean_tsp"].surface_distance_m < figures["curvature_gtsp"].surface_distance_m
     assert figures["joint_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
@@ -182,11 +188,9 @@ def test_gtsp_plans_need_less_task_time_than_the_euclidean_tsp_on_the_chair(chai
     assert figures["hierarchical_joint_gtsp"].task_time_s < figures["euclidean_tsp"].task_time_s
 
 
-def test_surface_figures_of_every_method_are_measured_over_every_component(chair):
-    scenario, arm, graph, _ = chair
-    samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(0), np.concatenate(graph.components))
-    for method in METHODS:
-        plan = plan_on(scenario, graph, arm, method, samples, ik_samples=1)
+def test_surface_figures_of_every_method_are_measured_over_every_component(chair, one_sample_plans):
+    _, arm, graph, _ = chair
+    for method, plan in one_sample_plans.items():
         planned = [{p for p, _ in path.poses} for path in plan.surface_paths]
         assert planned == [set(int(p) for p in component) for component in graph.components], method
         velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
@@ -197,15 +201,22 @@ def test_surface_figures_of_every_method_are_measured_over_every_component(chair
         assert plan.figures.calculation_time_s > 0 and plan.figures.motion_time_s > 0
 
 
+@pytest.fixture(scope="module")
+def seed_two_graph(chair):
+    """The chair's graph, scene and one IK sample per patch at seed 2 (see the test below)."""
+    scenario, arm, _, cloud = chair
+    graph, scene = cloud_graph(cloud, scenario, arm, 2)
+    return graph, scene, patch_ik_samples(graph, arm, 1, np.random.default_rng(2), np.concatenate(graph.components))
+
+
 @pytest.mark.parametrize("method", ["curvature_gtsp", "joint_gtsp"])
-def test_no_executed_pose_collides_where_no_fallback_frees_a_leg(chair, method):
+def test_no_executed_pose_collides_where_no_fallback_frees_a_leg(chair, seed_two_graph, method):
     # Seed 2's chair has a leg (on the backrest, by the seat) that neither sliding, lifting nor flipping makes free:
     # the motion stops before it and reaches the rest of the path by a transfer (it ran 93 poses into the chair).
     # Without the transfers through a home (hovering above the chair) the motion then stuck after a tap on a leg
     # under the seat and executed 93 of the 158 reachable patches.
-    scenario, arm, _, cloud = chair
-    graph, scene = cloud_graph(cloud, scenario, arm, 2)
-    samples = patch_ik_samples(graph, arm, 1, np.random.default_rng(2), np.concatenate(graph.components))
+    scenario, arm, _, _ = chair
+    graph, scene, samples = seed_two_graph
     plan = plan_on_graph(graph, arm, PlannerOptions(method=method, ik_samples=1, seed=2), scene=scene,
                          home_configuration=scenario.pr2.arm_start, patch_samples=samples)
     assert plan.figures.colliding_pose_count == 0 and plan.figures.checked_pose_count > len(plan.joint_positions)

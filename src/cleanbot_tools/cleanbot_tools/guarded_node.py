@@ -15,10 +15,15 @@ service callback it creates:
 
 run_node (node_main) is the backstop for callbacks created another way (action servers): an exception that still
 reaches the executor is logged the same way and the node goes on spinning.
+
+Stopping: on SIGINT or SIGTERM run_node sets stop_requested and gives the node wait_until_idle(STOP_GRACE_S)
+before it destroys it. A callback that runs long (a coverage plan) checks stop_requested and ends early; a node
+with such callbacks overrides wait_until_idle to wait for them.
 """
 from __future__ import annotations
 
 import functools
+import threading
 import traceback
 from collections import Counter
 
@@ -32,6 +37,11 @@ class GuardedNode(Node):
     def __init__(self, node_name: str, **kwargs):
         super().__init__(node_name, **kwargs)
         self.unexpected_errors: Counter[str] = Counter()
+        self.stop_requested = threading.Event()
+
+    def wait_until_idle(self, timeout_s: float) -> bool:
+        """After stop_requested: wait up to timeout_s for long-running callbacks to end; True when none runs."""
+        return True
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         return super().create_subscription(msg_type, topic, self.guarded(callback, f"a message on '{topic}'"),

@@ -22,6 +22,9 @@ from cleanbot_tools.ament import ensure_ament_prefix
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.guarded_node import GuardedNode
 
+# How long a stopping node's running callbacks get to end before the node is destroyed.
+STOP_GRACE_S = 5.0
+
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threads: int = 1) -> int:
     name = _executable_name(make_node)
@@ -66,6 +69,10 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None, threa
         for sig in previous:
             signal.signal(sig, signal.SIG_IGN)
         if node is not None:
+            if isinstance(node, GuardedNode):   # a long callback ends early and is waited for (guarded_node)
+                node.stop_requested.set()
+                if not node.wait_until_idle(STOP_GRACE_S):
+                    node.get_logger().warning(f"a callback still runs {STOP_GRACE_S:g} s after the stop request")
             node.destroy_node()
         rclpy.try_shutdown()
 

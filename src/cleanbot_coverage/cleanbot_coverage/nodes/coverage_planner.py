@@ -13,6 +13,11 @@ cleanbot_coverage.arm_motion) and the figures of Tables 4.1/4.2 of that whole mo
 serve (empty, single-point or all-NaN cloud, no valid patch, nothing reachable, no scan service or an object it
 does not know, unknown method or cost function) ends with success = false and the reason in message.
 
+Limits (issue 13): a goal's cloud may hold max_cloud_points points, it may ask for max_ik_samples IK samples per
+patch, and a Joint-GTSP component may have max_gtsp_nodes nodes; beyond them the goal ends at once with the reason.
+A cancel, and SIGINT or SIGTERM, reach the planner's inner loops (cleanbot_coverage.interruption): the goal ends
+within about a second (cancelled, or aborted when the node stops) and the node then exits.
+
 With execute = true the trajectory then runs on arm_controller/execute_trajectory (the simulator's PR2), preceded
 by a joint-space approach from the arm's current /joint_states. The joint states received after the approach are
 judged as the planner judged its own motion (cleanbot_coverage.executed_motion, at the plan's MotionParameters):
@@ -29,7 +34,6 @@ import time
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cleanbot_coverage.arm_collision import ArmCollision
@@ -40,6 +44,7 @@ from cleanbot_coverage.coverage_plan import (
     COST_FUNCTIONS,
     DEFAULT_FIRST_STEP_IK_SAMPLES,
     DEFAULT_GTSP_RESTARTS,
+    DEFAULT_MAX_GTSP_NODES,
     METHODS,
     CoveragePlanningError,
     PlannerOptions,
@@ -47,6 +52,7 @@ from cleanbot_coverage.coverage_plan import (
     plan_coverage,
 )
 from cleanbot_coverage.executed_motion import after_approach, judge_executed_motion
+from cleanbot_coverage.interruption import PlanInterrupted, check_interrupted, interruptible
 from cleanbot_coverage.joint_costs import DEFAULT_BETA
 from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_models.scenario import find_scenario, scenario_object_names
@@ -54,16 +60,16 @@ from cleanbot_msgs.action import ExecuteTrajectory, PlanCoverage
 from cleanbot_msgs.srv import ScanObject
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.errors import UserError
+from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.point_clouds import cloud_to_points
 
+# Feedback goes out at most this often (the planner reports from inner loops).
+FEEDBACK_PERIOD_S = 0.2
 
-class _Cancelled(Exception):
-    pass
 
-
-class CoveragePlannerNode(Node):
+class CoveragePlannerNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("coverage_planner", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
@@ -73,6 +79,17 @@ class CoveragePlannerNode(Node):
         method = p("method", "curvature_gtsp", f"planner when a goal names none: one of {', '.join(METHODS)}")
         cost_function = p("cost_function", "task_time",
                           f"cost when a goal names none: one of {', '.join(COST_FUNCTIONS)}")
+        # What one goal may ask (issue 13): beyond these a plan takes many minutes or more memory than a robot's
+        # computer has. Measured here (2 cores): a 41k-point toy-car cloud's patches 43 s; 1000 IK samples per
+        # patch, Curvature-GTSP, 12 s; the Joint-GTSP's all-pairs step 60 s at 4160 nodes (20 samples).
+        self._max_cloud_points = p("max_cloud_points", 50000, "a goal's cloud may hold at most this many points "
+                                   "(patches take about a minute at 50 000 here; downsample denser scans)",
+                                   (3, 10_000_000))
+        self._max_ik_samples = p("max_ik_samples", 1000, "a goal may ask for at most this many IK samples per patch",
+                                 (1, 1_000_000))
+        max_gtsp_nodes = p("max_gtsp_nodes", DEFAULT_MAX_GTSP_NODES, "Joint-GTSP: most nodes (IK samples of the "
+                           "edge-end poses) of one component; its all-pairs matrices take 12 bytes per node pair",
+                           (2, 1_000_000))
         ik_samples = p("ik_samples", 3, "IK samples per patch when a goal asks for 0", (1, 1000))
         first_step_ik_samples = p("first_step_ik_samples", DEFAULT_FIRST_STEP_IK_SAMPLES,
                                   "hierarchical_joint_gtsp: IK samples of its Joint-GTSP first step (the goal's "
@@ -101,7 +118,8 @@ class CoveragePlannerNode(Node):
         try:
             self._options = PlannerOptions(method=method, cost_function=cost_function, ik_samples=ik_samples,
                                            first_step_ik_samples=first_step_ik_samples, seed=seed,
-                                           time_limit_s=time_limit_s or None, gtsp_restarts=gtsp_restarts, beta=beta)
+                                           time_limit_s=time_limit_s or None, gtsp_restarts=gtsp_restarts, beta=beta,
+                                           max_gtsp_nodes=max_gtsp_nodes)
         except CoveragePlanningError as exc:
             raise UserError(f"parameters: {exc}") from None
         try:
@@ -112,6 +130,10 @@ class CoveragePlannerNode(Node):
         self._scene = CollisionScene.from_scenario(self._scenario)
         self._arm_collision = ArmCollision(self._arm, self._scene)
         self._objects = scenario_object_names(self._scenario)
+        if self._options.ik_samples > self._max_ik_samples:
+            raise UserError(f"parameter 'ik_samples' = {self._options.ik_samples} is above max_ik_samples = "
+                            f"{self._max_ik_samples}")
+        self._last_feedback = 0.0
 
         # One goal at a time: planning takes seconds to minutes and execution owns the arm.
         self._busy = threading.Lock()
@@ -156,24 +178,42 @@ class CoveragePlannerNode(Node):
 
     def _on_goal(self, goal_handle) -> PlanCoverage.Result:
         with self._busy:
+            started = time.monotonic()
             try:
-                return self._serve(goal_handle)
-            except _Cancelled:
-                goal_handle.canceled()
-                self.get_logger().info("plan_coverage goal cancelled")
-                return PlanCoverage.Result(success=False, message="cancelled")
+                with interruptible(lambda: goal_handle.is_cancel_requested or self.stop_requested.is_set()):
+                    return self._serve(goal_handle)
+            except PlanInterrupted:
+                if goal_handle.is_cancel_requested:
+                    goal_handle.canceled()
+                    message = f"cancelled after {time.monotonic() - started:.1f} s"
+                else:
+                    goal_handle.abort()
+                    message = "aborted: the node is shutting down"
+                self.get_logger().info(f"plan_coverage goal {message}")
+                return PlanCoverage.Result(success=False, message=message)
+
+    def wait_until_idle(self, timeout_s: float) -> bool:
+        """The goal being served ends at its next check of stop_requested (interruption)."""
+        if not self._busy.acquire(timeout=timeout_s):
+            return False
+        self._busy.release()
+        return True
 
     def _serve(self, goal_handle) -> PlanCoverage.Result:
         goal = goal_handle.request
         try:
+            if int(goal.ik_samples) > self._max_ik_samples:
+                raise ValueError(f"the goal asks for {goal.ik_samples} IK samples per patch, at most "
+                                 f"{self._max_ik_samples} are served (parameter max_ik_samples)")
             options = dataclasses.replace(self._options, method=goal.method or self._options.method,
                                           cost_function=goal.cost_function or self._options.cost_function,
                                           ik_samples=int(goal.ik_samples) or self._options.ik_samples)
             points, what = self._goal_points(goal)
+            if len(points) > self._max_cloud_points:
+                raise ValueError(f"the {what} holds more than max_cloud_points = {self._max_cloud_points} points "
+                                 f"(downsample it, e.g. to a 5 mm voxel grid, or raise the parameter)")
             plan = plan_coverage(points, options, self._scenario,
                                  progress=lambda stage, fraction: self._feedback(goal_handle, stage, fraction))
-        except _Cancelled:
-            raise
         except (CoveragePlanningError, ValueError) as exc:
             return self._fail(goal_handle, f"cannot plan coverage: {exc}")
         figures = plan.figures
@@ -202,6 +242,11 @@ class CoveragePlannerNode(Node):
 
     def _goal_points(self, goal) -> tuple[np.ndarray, str]:
         """The cloud to plan on and a few words saying what it is; ValueError for a goal without one."""
+        declared = int(goal.cloud.width) * int(goal.cloud.height)
+        if declared > self._max_cloud_points:   # before its buffer is parsed
+            raise ValueError(f"the goal's cloud of {declared} points holds more than max_cloud_points = "
+                             f"{self._max_cloud_points} (downsample it, e.g. to a 5 mm voxel grid, or raise the "
+                             f"parameter)")
         points = cloud_to_points(goal.cloud)
         if len(points):
             return points, f"cloud of {len(points)} points"
@@ -221,18 +266,27 @@ class CoveragePlannerNode(Node):
         future = self._scan_client.call_async(ScanObject.Request(object_name=object_name))
         answered = threading.Event()
         future.add_done_callback(lambda _f: answered.set())
-        if not answered.wait(max(0.0, deadline - time.monotonic())):
-            self._scan_client.remove_pending_request(future)
-            raise ValueError(f"{service} did not answer within {timeout_s:g} s to scan '{object_name}'")
+        while not answered.wait(0.1):
+            if time.monotonic() > deadline:
+                self._scan_client.remove_pending_request(future)
+                raise ValueError(f"{service} did not answer within {timeout_s:g} s to scan '{object_name}'")
+            try:
+                check_interrupted()
+            except PlanInterrupted:
+                self._scan_client.remove_pending_request(future)
+                raise
         response = future.result()
         if not response.success:
             raise ValueError(f"{service} could not scan '{object_name}': {response.message}")
         return cloud_to_points(response.cloud)
 
     def _feedback(self, goal_handle, stage: str, fraction: float) -> None:
-        if goal_handle.is_cancel_requested:
-            raise _Cancelled()
-        goal_handle.publish_feedback(PlanCoverage.Feedback(stage=stage, progress=float(fraction)))
+        check_interrupted()
+        now = time.monotonic()
+        # Every stage's start and end goes out, what lies between at most every FEEDBACK_PERIOD_S.
+        if fraction in (0.0, 1.0) or now - self._last_feedback >= FEEDBACK_PERIOD_S:
+            self._last_feedback = now
+            goal_handle.publish_feedback(PlanCoverage.Feedback(stage=stage, progress=float(fraction)))
 
     def _fail(self, goal_handle, message: str) -> PlanCoverage.Result:
         self.get_logger().error(message)
@@ -284,9 +338,9 @@ class CoveragePlannerNode(Node):
         result_future.add_done_callback(lambda _f: finished.set())
         deadline = time.monotonic() + duration_s + self._execution_timeout_s
         while not finished.wait(0.2):
-            if goal_handle.is_cancel_requested:
+            if goal_handle.is_cancel_requested or self.stop_requested.is_set():
                 arm_goal.cancel_goal_async()
-                raise _Cancelled()
+                raise PlanInterrupted()
             if time.monotonic() > deadline:
                 arm_goal.cancel_goal_async()
                 return f"execution timed out after {duration_s + self._execution_timeout_s:.0f} s"

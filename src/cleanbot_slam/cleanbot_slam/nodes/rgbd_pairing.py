@@ -173,9 +173,10 @@ def declare_sensor_reliability(node) -> str:
 
 def subscribe_sensor(node, msg_type, topic: str, callback, reliability: str = "best_effort", **kwargs):
     """A sensor-data subscription (best effort by default: it takes a best-effort camera and a reliable player
-    alike; `reliability` from declare_sensor_reliability) that logs each publisher it connects to. A best-effort reader drops what a writer sends before the reader itself
-    has matched that writer (the writer may already count the reader by then), so 'connected' in the log is the
-    moment from which nothing is lost to discovery, and what a test waits for."""
+    alike; `reliability` from declare_sensor_reliability) that logs each publisher it connects to. A best-effort
+    reader drops what a writer sends before the reader itself has matched that writer (the writer may already
+    count the reader by then), so 'connected' in the log is the moment from which nothing is lost to discovery,
+    and what a test waits for."""
     def on_matched(status) -> None:
         if status.current_count_change > 0:
             node.get_logger().info(f"connected to a publisher on {subscription.topic_name} "
