@@ -22,10 +22,11 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
     folder = shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100"
     ros_graph.start_node("cleanbot_slam", "graph_backend", params_file=CONFIG / "graph_backend.yaml",
                          params={"mode": "online", "robust_kernel": "huber", "kernel_parameter": 1.0})
-    ros_graph.start_node("cleanbot_slam", "map_builder", params_file=CONFIG / "map_builder.yaml",
-                         params={"cloud_period_s": 5.0, "grid_min_z_m": 0.3, "grid_max_z_m": 3.0,
-                                 # every replayed frame in the map: best effort lost 4 of 95 on a loaded CI machine
-                                 "sensor_reliability": "reliable"})
+    builder = ros_graph.start_node("cleanbot_slam", "map_builder", params_file=CONFIG / "map_builder.yaml",
+                                   params={"cloud_period_s": 5.0, "grid_min_z_m": 0.3, "grid_max_z_m": 3.0,
+                                           # every replayed frame in the map: best effort lost 4 of 95 on a
+                                           # loaded CI machine
+                                           "sensor_reliability": "reliable"})
     ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml",
                          params={"sensor_reliability": "reliable"})
     node = ros_graph.context.node("map_probe")
@@ -75,3 +76,6 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
     bad = ros_graph.context.call(node, ExportMap, "/map_builder/export_map",
                                  ExportMap.Request(kind="octomap", path=str(tmp_path / "map.txt")), 60)
     assert not bad.success and ".bt" in bad.message
+    # The ray casting (seconds) ran once: the grid came from the octomap export's tree, the refused requests built
+    # nothing.
+    assert builder.output().count("built an OctoMap") == 1, builder.output()

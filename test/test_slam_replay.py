@@ -11,6 +11,7 @@ from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder, read_tum_t
 from helpers import CONFIG
 
 FR1 = PinholeIntrinsics(517.306408, 516.469215, 318.643040, 255.313989)
+FOLDER = ("tum", "rgbd_dataset_freiburg1_xyz_first100")
 
 
 def _tum_bag_from_folder(folder, path):
@@ -40,22 +41,43 @@ def _ros2_bag_from_ros1_bag(ros1_bag, path, storage):
     return path
 
 
+@pytest.fixture(scope="module")
+def ros1_bag(shared_data_dir, tmp_path_factory):
+    """The folder's frames as a ROS 1 bag, written once for the module: the ros1_bag, both ros2 and the truncated-bag
+    tests read it (seconds of PNG decoding and lz4 each time it was written per test); none of them changes it."""
+    path = tmp_path_factory.mktemp("bag") / "fr1_xyz_first100.bag"
+    return _tum_bag_from_folder(shared_data_dir.joinpath(*FOLDER), path)
+
+
+def _replay_source(source, folder, request, tmp_path):
+    """The path bag_player replays for this source: the folder, the ROS 1 bag, or a ROS 2 bag made from it."""
+    if source == "folder":
+        return folder
+    bag = request.getfixturevalue("ros1_bag")   # only the bag sources pay for writing it
+    if source == "ros1_bag":
+        return bag
+    return _ros2_bag_from_ros1_bag(bag, tmp_path / f"fr1_xyz_first100_{source}", source[5:])
+
+
 @pytest.mark.parametrize("source", ["folder", "ros1_bag", "ros2_sqlite3", "ros2_mcap"])
-def test_replayed_real_frames_give_a_trajectory_within_3_cm_ate(ros_graph, shared_data_dir, tmp_path, source):
-    folder = shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100"
-    path = folder if source == "folder" else _tum_bag_from_folder(folder, tmp_path / "fr1_xyz_first100.bag")
-    if source.startswith("ros2_"):
-        path = _ros2_bag_from_ros1_bag(path, tmp_path / f"fr1_xyz_first100_{source}", source[5:])
+def test_replayed_real_frames_give_a_trajectory_within_3_cm_ate(ros_graph, shared_data_dir, tmp_path, source,
+                                                              request):
+    folder = shared_data_dir.joinpath(*FOLDER)
+    path = _replay_source(source, folder, request, tmp_path)
     ros_graph.start_node("cleanbot_slam", "graph_backend", params_file=CONFIG / "graph_backend.yaml",
                          params={"robust_kernel": "huber", "kernel_parameter": 1.0})
-    ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml")
+    # Reliable, as for every bag replay: a best-effort frontend that loses a frame (here the first of the mcap
+    # replay, on a loaded machine) leaves the lock-step player waiting 30 s for its update, and the test fails.
+    ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml",
+                         params={"sensor_reliability": "reliable"})
+    # The probe's participant is discovered while the frames replay, not after, when the services are called.
+    node = ros_graph.context.node("slam_probe")
     player = ros_graph.start_node("cleanbot_slam", "bag_player", params_file=CONFIG / "bag_player.yaml",
                                   params={"source": str(path), "lock_step": True, "camera": "freiburg1"})
     frames = len(read_tum_folder(folder))   # the colour frames with a depth image within 0.02 s
     ros_graph.wait_for(lambda: not player.is_running(), 240, "the replay to finish")
     assert player.process.returncode == 0, player.output()
     assert f"replay finished: {frames} colour frames" in player.output()
-    node = ros_graph.context.node("slam_probe")
     assert ros_graph.context.call(node, Trigger, "/graph_backend/optimize", Trigger.Request(), 60).success
     target = tmp_path / "trajectory.txt"
     saved = ros_graph.context.call(node, SaveTrajectory, "/graph_backend/save_trajectory",
@@ -66,11 +88,9 @@ def test_replayed_real_frames_give_a_trajectory_within_3_cm_ate(ros_graph, share
     assert ate.rmse_m < 0.03, ate.rmse_m
 
 
-def test_a_truncated_bag_is_a_clear_error(ros_graph, shared_data_dir, tmp_path):
-    folder = shared_data_dir / "tum" / "rgbd_dataset_freiburg1_xyz_first100"
-    bag = _tum_bag_from_folder(folder, tmp_path / "whole.bag")
+def test_a_truncated_bag_is_a_clear_error(ros_graph, ros1_bag, tmp_path):
     truncated = tmp_path / "truncated.bag"
-    truncated.write_bytes(bag.read_bytes()[: bag.stat().st_size // 2])
+    truncated.write_bytes(ros1_bag.read_bytes()[: ros1_bag.stat().st_size // 2])
     player = ros_graph.start_node("cleanbot_slam", "bag_player", params_file=CONFIG / "bag_player.yaml",
                                   params={"source": str(truncated), "wait_for_subscribers": 0})
     wait_for(lambda: not player.is_running(), 60, "the player to stop")

@@ -84,10 +84,17 @@ def occupancy_at(tree, point) -> str:
         return "unknown"
 
 
-def write_octomap(tree, path: str | Path) -> None:
+def check_octomap_path(path: str | Path) -> Path:
+    """The path as a Path if an OctoMap can be written there by name, else ValueError (map_builder asks before it
+    builds the tree, which takes seconds)."""
     path = Path(path)
     if path.suffix != ".bt":
         raise ValueError(f"OctoMaps are written as binary .bt files, got '{path.name}'")
+    return path
+
+
+def write_octomap(tree, path: str | Path) -> None:
+    path = check_octomap_path(path)
     with atomic_path(path) as tmp:
         if not tree.writeBinary(str(tmp).encode()):
             raise OSError(f"cannot write OctoMap to {path}")
@@ -154,12 +161,19 @@ def occupancy_grid(tree, resolution_m: float, min_z_m: float, max_z_m: float) ->
     return grid, (float(origin[0]), float(origin[1]))
 
 
-def write_occupancy_grid(grid: np.ndarray, origin_xy, resolution_m: float, path: str | Path) -> None:
-    """The map_server format: a PGM image (occupied black, free white, unknown grey; first row = top = max y)
-    and a YAML file beside it with resolution and origin."""
+def check_occupancy_grid_path(path: str | Path) -> Path:
+    """The path as a Path if an occupancy grid can be written there by name, else ValueError (asked before the
+    OctoMap it is projected from is built)."""
     path = Path(path)
     if path.suffix != ".yaml":
         raise ValueError(f"occupancy grids are written as <name>.yaml + <name>.pgm, got '{path.name}'")
+    return path
+
+
+def write_occupancy_grid(grid: np.ndarray, origin_xy, resolution_m: float, path: str | Path) -> None:
+    """The map_server format: a PGM image (occupied black, free white, unknown grey; first row = top = max y)
+    and a YAML file beside it with resolution and origin."""
+    path = check_occupancy_grid_path(path)
     image = np.full(grid.shape, 205, np.uint8)
     image[grid == FREE], image[grid == OCCUPIED] = 254, 0
     image = image[::-1]

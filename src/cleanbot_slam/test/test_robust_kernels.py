@@ -41,10 +41,25 @@ def _with_false_loop_closures(graph, count, rng):
     return corrupted
 
 
+@pytest.fixture(scope="module")
+def corrupted_graph(real_graph):
+    """The real graph with 20 false loop closures, the same (one seed) for every kernel: built once."""
+    return _with_false_loop_closures(real_graph[0], 20, np.random.default_rng(5))
+
+
+@pytest.fixture(scope="module")
+def ates_without_kernel(real_graph, corrupted_graph):
+    """(clean, corrupted) ATE without a robust kernel. It does not depend on the kernel under test, so it is
+    optimised once for all of them (the corrupted graph is the slowest optimisation of the module)."""
+    graph, ground_truth = real_graph
+    return _ate(graph, ground_truth, "none", 1.0), _ate(corrupted_graph, ground_truth, "none", 1.0)
+
+
 @pytest.mark.parametrize("kernel,parameter", [("huber", 1.0), ("dcs", 10.0)])
-def test_robust_kernel_keeps_the_ate_with_false_loop_closures(real_graph, kernel, parameter):
+def test_robust_kernel_keeps_the_ate_with_false_loop_closures(real_graph, corrupted_graph, ates_without_kernel,
+                                                              kernel, parameter):
     graph, ground_truth = real_graph
     clean = _ate(graph, ground_truth, kernel, parameter)
-    corrupted = _with_false_loop_closures(graph, 20, np.random.default_rng(5))
-    assert _ate(corrupted, ground_truth, kernel, parameter) < 1.10 * clean
-    assert _ate(corrupted, ground_truth, "none", 1.0) > 2.0 * _ate(graph, ground_truth, "none", 1.0)
+    assert _ate(corrupted_graph, ground_truth, kernel, parameter) < 1.10 * clean
+    clean_without_kernel, corrupted_without_kernel = ates_without_kernel
+    assert corrupted_without_kernel > 2.0 * clean_without_kernel

@@ -16,9 +16,11 @@ service callback it creates:
 run_node (node_main) is the backstop for callbacks created another way (action servers): an exception that still
 reaches the executor is logged the same way and the node goes on spinning.
 
-Stopping: on SIGINT or SIGTERM run_node sets stop_requested and gives the node wait_until_idle(STOP_GRACE_S)
-before it destroys it. A callback that runs long (a coverage plan) checks stop_requested and ends early; a node
-with such callbacks overrides wait_until_idle to wait for them.
+Stopping: on SIGINT or SIGTERM run_node stops dispatching callbacks, sets stop_requested and gives the node
+wait_until_idle(STOP_GRACE_S) before it destroys it: the guarded callbacks still running in the executor's threads
+end first, so destroy_node never pulls a resource (the simulator's physics world) from under one. A callback that
+runs long (a coverage plan) checks stop_requested and ends early; a node with callbacks created another way (an
+action server) extends wait_until_idle to wait for them too.
 """
 from __future__ import annotations
 
@@ -38,10 +40,22 @@ class GuardedNode(Node):
         super().__init__(node_name, **kwargs)
         self.unexpected_errors: Counter[str] = Counter()
         self.stop_requested = threading.Event()
+        self._running = 0   # guarded callbacks in progress, in any thread
+        self._running_changed = threading.Condition()
 
     def wait_until_idle(self, timeout_s: float) -> bool:
-        """After stop_requested: wait up to timeout_s for long-running callbacks to end; True when none runs."""
-        return True
+        """Wait up to timeout_s until no guarded callback runs; True when none does."""
+        with self._running_changed:
+            return self._running_changed.wait_for(lambda: self._running == 0, timeout=timeout_s)
+
+    def _enter(self) -> None:
+        with self._running_changed:
+            self._running += 1
+
+    def _leave(self) -> None:
+        with self._running_changed:
+            self._running -= 1
+            self._running_changed.notify_all()
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         return super().create_subscription(msg_type, topic, self.guarded(callback, f"a message on '{topic}'"),
@@ -57,16 +71,20 @@ class GuardedNode(Node):
         """callback wrapped so that an unexpected exception is logged (with `what` it was handling) and dropped."""
         @functools.wraps(callback)
         def run(*args, **kwargs):
+            self._enter()
             try:
                 return callback(*args, **kwargs)
             except Exception as exc:   # the point of the guard: nothing else may end the node
                 self.report_unexpected_error(exc, what)
                 return None
+            finally:
+                self._leave()
         return run
 
     def _guarded_service(self, callback, service: str):
         @functools.wraps(callback)
         def run(request, response):
+            self._enter()
             try:
                 return callback(request, response)
             except Exception as exc:   # as above: the client gets an answer, the node goes on
@@ -76,6 +94,8 @@ class GuardedNode(Node):
                 if hasattr(response, "message"):
                     response.message = f"internal error: {reason}"
                 return response
+            finally:
+                self._leave()
         return run
 
     def report_unexpected_error(self, exc: BaseException, what: str) -> str:

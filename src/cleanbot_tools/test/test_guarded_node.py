@@ -1,5 +1,6 @@
 """An unexpected exception in a callback is logged with its context and dropped; the node keeps serving."""
 import math
+import time
 
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -41,3 +42,26 @@ def test_a_failing_service_answers_with_the_reason_and_serves_again(ros_context)
         assert not response.success
         assert "RuntimeError: the service broke" in response.message
     assert fragile.unexpected_errors["a request to '~/explode': RuntimeError"] == 2
+
+
+class _Slow(GuardedNode):
+    """A timer whose tick takes half a second: what a stopping node must wait for before it is destroyed."""
+
+    def __init__(self, context):
+        super().__init__("slow", context=context)
+        self.ticks_started, self.ticks_ended = 0, 0
+        self.create_timer(0.05, self._tick)
+
+    def _tick(self):
+        self.ticks_started += 1
+        time.sleep(0.5)
+        self.ticks_ended += 1
+
+
+def test_wait_until_idle_waits_for_a_running_callback(ros_context):
+    slow = ros_context.add(_Slow(ros_context.context))
+    wait_for(lambda: slow.ticks_started > slow.ticks_ended, 10, "a tick to be running")
+    assert not slow.wait_until_idle(0.0)   # a tick is running: not idle at once
+    ros_context.executor.remove_node(slow)   # no new ticks, as run_node stops spinning before it waits
+    assert slow.wait_until_idle(5.0)
+    assert slow.ticks_started == slow.ticks_ended

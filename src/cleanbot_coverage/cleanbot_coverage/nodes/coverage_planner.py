@@ -193,11 +193,13 @@ class CoveragePlannerNode(GuardedNode):
                 return PlanCoverage.Result(success=False, message=message)
 
     def wait_until_idle(self, timeout_s: float) -> bool:
-        """The goal being served ends at its next check of stop_requested (interruption)."""
+        """The goal being served (an action callback, not guarded) ends at its next check of stop_requested
+        (interruption); then the guarded callbacks."""
+        started = time.monotonic()
         if not self._busy.acquire(timeout=timeout_s):
             return False
         self._busy.release()
-        return True
+        return super().wait_until_idle(max(0.0, timeout_s - (time.monotonic() - started)))
 
     def _serve(self, goal_handle) -> PlanCoverage.Result:
         goal = goal_handle.request

@@ -40,6 +40,9 @@ from cleanbot_tools.point_clouds import points_to_cloud
 from cleanbot_tools.qos import LATCHED
 
 KINDS = ("point_cloud", "octomap", "mesh", "occupancy_grid")
+# The kinds whose writer accepts only some file names: asked before anything is built, so a request that cannot be
+# written is refused at once instead of after seconds of ray casting.
+PATH_CHECKS = {"octomap": maps.check_octomap_path, "occupancy_grid": maps.check_occupancy_grid_path}
 
 
 class MapBuilderNode(GuardedNode):
@@ -71,6 +74,9 @@ class MapBuilderNode(GuardedNode):
         self._received = [0, 0]
         self._trajectory: list[tuple[float, np.ndarray]] = []
         self._trajectory_changed = False
+        # (what it was built from, OcTree) of the last OctoMap: an occupancy_grid export, the octomap export before
+        # it and the exports at exit ray-cast the same frames at the same poses, seconds each.
+        self._octomap_cache: tuple[tuple, object] | None = None
         # Building a map takes seconds: it runs in its own thread so the frames that arrive meanwhile are taken
         # (with one thread, images queued behind a 2 s cloud build were lost).
         self.executor_threads = 2
@@ -148,15 +154,15 @@ class MapBuilderNode(GuardedNode):
             self._trajectory_changed = True
 
     def _posed_frames(self):
-        """[(rgb, depth)], [pose], [intrinsics]: the kept frames that have a vertex pose and a camera (their own,
-        or for the frames that came before the first camera_info, the current one if its size fits)."""
+        """[(rgb, depth)], [pose], [intrinsics], [stamp]: the kept frames that have a vertex pose and a camera (their
+        own, or for the frames that came before the first camera_info, the current one if its size fits)."""
         with self._lock:
             trajectory, kept = self._trajectory, sorted(self._frames.items(), key=lambda entry: entry[0])
         current = self._input.camera
         if not trajectory:
-            return [], [], []
+            return [], [], [], []
         stamps = np.array([s for s, _ in trajectory])
-        frames, poses, intrinsics = [], [], []
+        frames, poses, intrinsics, frame_stamps = [], [], [], []
         for stamp, (rgb, depth, camera) in kept:
             camera = camera or current
             if camera is None or depth.shape != (camera.height, camera.width):
@@ -166,13 +172,14 @@ class MapBuilderNode(GuardedNode):
                 frames.append((rgb, depth.astype(np.float32)))
                 poses.append(trajectory[k][1])
                 intrinsics.append(camera.intrinsics)
-        return frames, poses, intrinsics
+                frame_stamps.append(stamp)
+        return frames, poses, intrinsics, frame_stamps
 
     def _publish_cloud_if_changed(self) -> None:
         if not self._trajectory_changed or self._input.camera is None:
             return
         self._trajectory_changed = False
-        frames, poses, intrinsics = self._posed_frames()
+        frames, poses, intrinsics, _ = self._posed_frames()
         if frames:
             cloud = maps.point_cloud(frames, poses, intrinsics, self._voxel, self._cloud_stride)
             self._cloud_pub.publish(points_to_cloud(np.asarray(cloud.points), self._frame_id,
@@ -195,17 +202,21 @@ class MapBuilderNode(GuardedNode):
         if not request.path:
             response.message = "no path given"
             return response
+        problem = _path_problem(request.kind, request.path)
+        if problem:
+            response.message = f"cannot write the {request.kind} to '{request.path}': {problem}"
+            return response
         if self._input.camera is None:
             response.message = f"no valid camera_info received yet on {self._input.info_topic}"
             return response
-        frames, poses, intrinsics = self._posed_frames()
+        frames, poses, intrinsics, stamps = self._posed_frames()
         if not frames:
             response.message = (f"no frame has a pose yet ({len(self._frames)} frames kept, "
                                 f"{len(self._trajectory)} poses on trajectory)")
             return response
         begin = time.perf_counter()
         try:
-            what = self._export(request.kind, request.path, frames, poses, intrinsics)
+            what = self._export(request.kind, request.path, frames, poses, intrinsics, stamps)
         except (OSError, ValueError) as exc:
             response.message = f"cannot write the {request.kind} to '{request.path}': {exc}"
             return response
@@ -215,7 +226,7 @@ class MapBuilderNode(GuardedNode):
         self.get_logger().info(response.message)
         return response
 
-    def _export(self, kind: str, path: str, frames, poses, k) -> str:
+    def _export(self, kind: str, path: str, frames, poses, k, stamps) -> str:
         if kind == "point_cloud":
             cloud = maps.point_cloud(frames, poses, k, self._voxel, self._cloud_stride)
             maps.write_point_cloud(cloud, path)
@@ -224,7 +235,7 @@ class MapBuilderNode(GuardedNode):
             mesh = maps.tsdf_mesh(frames, poses, k, self._mesh_voxel, self._truncation, self._max_range)
             maps.write_mesh(mesh, path)
             return f"a TSDF mesh of {len(mesh.triangles)} triangles"
-        tree = maps.octomap(frames, poses, k, self._octomap_resolution, self._max_range, self._octomap_stride)
+        tree = self._octomap(frames, poses, k, stamps)
         if kind == "octomap":
             maps.write_octomap(tree, path)
             return f"an OctoMap of {tree.getNumLeafNodes()} leaves"
@@ -234,6 +245,21 @@ class MapBuilderNode(GuardedNode):
         return (f"an occupancy grid of {grid.shape[1]}x{grid.shape[0]} cells ({int((grid == maps.OCCUPIED).sum())} "
                 f"occupied, {int((grid == maps.FREE).sum())} free)")
 
+    def _octomap(self, frames, poses, k, stamps):
+        """The OctoMap of these frames at these poses, built only when they differ from the last one's. The key is
+        what the tree is made of: a frame's images never change once kept (a repeated stamp is refused), so its
+        stamp stands for them; a new trajectory, a frame dropped or added, or another camera gives a new key.
+        An octomap export's writeBinary turns the cached tree into its pruned maximum-likelihood form; the grid
+        projected from it and a later .bt file are the same as from a fresh tree (isNodeOccupied of every point
+        is kept, and a pruned node covers exactly the cells of its eight equal children)."""
+        key = (tuple(stamps), np.asarray(poses).tobytes(), tuple(k))
+        if self._octomap_cache is None or self._octomap_cache[0] != key:
+            self._octomap_cache = None   # the old tree is freed before the new one is built
+            begin = time.perf_counter()
+            tree = maps.octomap(frames, poses, k, self._octomap_resolution, self._max_range, self._octomap_stride)
+            self.get_logger().info(f"built an OctoMap from {len(frames)} frames in {time.perf_counter() - begin:.1f} s")
+            self._octomap_cache = (key, tree)
+        return self._octomap_cache[1]
 
     def destroy_node(self):
         self.get_logger().info(f"received {self._received[0]} colour and {self._received[1]} depth images, "
@@ -243,17 +269,28 @@ class MapBuilderNode(GuardedNode):
         super().destroy_node()
 
     def _export_all(self, folder: FilePath) -> None:
-        frames, poses, intrinsics = self._posed_frames()
+        frames, poses, intrinsics, stamps = self._posed_frames()
         if not frames:
             self.get_logger().error(f"no maps written to {folder}: no frame has a pose yet")
             return
         for kind, name in (("point_cloud", "cloud.ply"), ("octomap", "octomap.bt"), ("mesh", "mesh.ply"),
                            ("occupancy_grid", "grid.yaml")):
             try:
-                what = self._export(kind, str(folder / name), frames, poses, intrinsics)
+                what = self._export(kind, str(folder / name), frames, poses, intrinsics, stamps)
                 self.get_logger().info(f"wrote {what} to {folder / name}")
             except (OSError, ValueError) as exc:
                 self.get_logger().error(f"cannot write the {kind} to {folder / name}: {exc}")
+
+
+def _path_problem(kind: str, path: str) -> str | None:
+    """Why a map of this kind cannot be written under this name, or None."""
+    if kind not in PATH_CHECKS:
+        return None
+    try:
+        PATH_CHECKS[kind](path)
+    except ValueError as exc:
+        return str(exc)
+    return None
 
 
 def main(args=None):
