@@ -56,7 +56,7 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     planner = _start_planner(ros_graph, execute=True, use_sim_time=True)
     node = ros_graph.context.node("coverage_probe")
     states, feedback = [], []
-    node.create_subscription(JointState, "/joint_states", states.append, 2000)
+    node.create_subscription(JointState, "/joint_states", states.append, 20000)
     client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
     ros_graph.wait_for(lambda: states, 60, "joint states of the PR2")
 

@@ -3,6 +3,7 @@ OctoMap with free and occupied space by ray casting (the real OctoMap library, .
 PLY; Open3D 0.20's ScalableTSDFVolume integrates nothing, so the pinned 0.19 is used). Files are written atomically."""
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -93,11 +94,27 @@ def check_octomap_path(path: str | Path) -> Path:
     return path
 
 
-def write_octomap(tree, path: str | Path) -> None:
+def _copy_octree(tree):
+    """The same OcTree, every node's log-odds included, through a full .ot file (the bindings have no copy)."""
+    import octomap as om
+    with tempfile.TemporaryDirectory() as folder:
+        path = str(Path(folder) / "tree.ot").encode()
+        if not tree.write(path):
+            raise OSError("cannot copy the OctoMap through a temporary .ot file")
+        return om.OcTree.read(path)
+
+
+def write_octomap(tree, path: str | Path) -> int:
+    """Write the tree as a binary .bt file and return the leaves written. writeBinary turns the tree it writes into
+    its pruned maximum-likelihood form, which moves the float32 faces of some leaves across the occupancy grid's
+    edges: a copy is written, so the caller's tree stays as built (map_builder projects its grid from the same
+    tree after writing it)."""
     path = check_octomap_path(path)
+    written = _copy_octree(tree)
     with atomic_path(path) as tmp:
-        if not tree.writeBinary(str(tmp).encode()):
+        if not written.writeBinary(str(tmp).encode()):
             raise OSError(f"cannot write OctoMap to {path}")
+    return written.getNumLeafNodes()
 
 
 def tsdf_mesh(frames, poses, k: Intrinsics, voxel_m: float = 0.02, truncation_m: float = 0.08,

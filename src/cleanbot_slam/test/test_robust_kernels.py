@@ -49,8 +49,8 @@ def corrupted_graph(real_graph):
 
 @pytest.fixture(scope="module")
 def ates_without_kernel(real_graph, corrupted_graph):
-    """(clean, corrupted) ATE without a robust kernel. It does not depend on the kernel under test, so it is
-    optimised once for all of them (the corrupted graph is the slowest optimisation of the module)."""
+    """(clean, corrupted) ATE without a robust kernel: it does not depend on the kernel under test, so both graphs
+    are optimised without one once for all the kernels."""
     graph, ground_truth = real_graph
     return _ate(graph, ground_truth, "none", 1.0), _ate(corrupted_graph, ground_truth, "none", 1.0)
 

@@ -140,8 +140,10 @@ class CoveragePlannerNode(GuardedNode):
         self._joint_lock = threading.Lock()
         self._latest_arm: np.ndarray | None = None
         self._recorded: list[np.ndarray] | None = None
-        # A deep queue: at 400 Hz (the execution test) no state is lost while a callback runs.
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 1000)
+        # A deep queue: the executed motion is judged on every state, and a state lost while the callbacks fall
+        # behind on a loaded machine leaves a chord that misses patches. 20 000 states are 50 s at the execution
+        # test's 400 Hz (its plans take about 20 s), a few MB.
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 20000)
         # Goals go out from the execute callback's thread: rclpy's own client can lose the answer there.
         self._arm_client = RaceFreeActionClient(self, ExecuteTrajectory, "arm_controller/execute_trajectory")
         # The scan is asked for from the execute callback's thread too; its answer comes in on the other one.

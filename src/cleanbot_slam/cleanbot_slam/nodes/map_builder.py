@@ -237,8 +237,7 @@ class MapBuilderNode(GuardedNode):
             return f"a TSDF mesh of {len(mesh.triangles)} triangles"
         tree = self._octomap(frames, poses, k, stamps)
         if kind == "octomap":
-            maps.write_octomap(tree, path)
-            return f"an OctoMap of {tree.getNumLeafNodes()} leaves"
+            return f"an OctoMap of {maps.write_octomap(tree, path)} leaves"
         grid, origin = maps.occupancy_grid(tree, self._grid_resolution, self._grid_min_z, self._grid_max_z)
         maps.write_occupancy_grid(grid, origin, self._grid_resolution, path)
         self._grid_pub.publish(self._grid_msg(grid, origin))
@@ -249,9 +248,8 @@ class MapBuilderNode(GuardedNode):
         """The OctoMap of these frames at these poses, built only when they differ from the last one's. The key is
         what the tree is made of: a frame's images never change once kept (a repeated stamp is refused), so its
         stamp stands for them; a new trajectory, a frame dropped or added, or another camera gives a new key.
-        An octomap export's writeBinary turns the cached tree into its pruned maximum-likelihood form; the grid
-        projected from it and a later .bt file are the same as from a fresh tree (isNodeOccupied of every point
-        is kept, and a pruned node covers exactly the cells of its eight equal children)."""
+        maps.write_octomap leaves the tree as built, so a grid projected after an octomap export is the grid of a
+        fresh tree."""
         key = (tuple(stamps), np.asarray(poses).tobytes(), tuple(k))
         if self._octomap_cache is None or self._octomap_cache[0] != key:
             self._octomap_cache = None   # the old tree is freed before the new one is built
