@@ -115,16 +115,22 @@ def _long_goal(cloud) -> PlanCoverage.Goal:
     return PlanCoverage.Goal(cloud=cloud, method="joint_gtsp", cost_function="task_time", ik_samples=20)
 
 
-def test_a_cancel_during_solving_ends_the_goal_at_once_and_a_busy_planner_rejects_goals(ros_graph, toy_car_cloud):
+def _planner_solving(ros_graph, cloud):
+    """A planner two seconds into the solving stage of the long goal (well inside the Joint-GTSP's all-pairs
+    step): (its process, the action client, the goal's handle)."""
     planner = _start_planner(ros_graph)
-    node = ros_graph.context.node("coverage_probe")
-    client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
+    client = RaceFreeActionClient(ros_graph.context.node("coverage_probe"), PlanCoverage, "/plan_coverage")
     feedback = []
-    handle = _send(ros_graph, client, _long_goal(toy_car_cloud), feedback)
+    handle = _send(ros_graph, client, _long_goal(cloud), feedback)
     assert handle.accepted
-    result = handle.get_result_async()
     ros_graph.wait_for(lambda: any(f.feedback.stage == "solving" for f in feedback), 120, "the solving stage")
-    time.sleep(2.0)   # well inside the Joint-GTSP's all-pairs step
+    time.sleep(2.0)
+    return planner, client, handle
+
+
+def test_a_cancel_during_solving_ends_the_goal_at_once_and_a_busy_planner_rejects_goals(ros_graph, toy_car_cloud):
+    planner, client, handle = _planner_solving(ros_graph, toy_car_cloud)
+    result = handle.get_result_async()
     assert not result.done()
     second = _send(ros_graph, client, PlanCoverage.Goal(cloud=toy_car_cloud))
     assert not second.accepted   # one goal at a time
@@ -143,14 +149,7 @@ def test_a_cancel_during_solving_ends_the_goal_at_once_and_a_busy_planner_reject
 
 
 def test_sigint_during_solving_stops_the_node_within_seconds(ros_graph, toy_car_cloud):
-    planner = _start_planner(ros_graph)
-    node = ros_graph.context.node("coverage_probe")
-    client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
-    feedback = []
-    handle = _send(ros_graph, client, _long_goal(toy_car_cloud), feedback)
-    assert handle.accepted
-    ros_graph.wait_for(lambda: any(f.feedback.stage == "solving" for f in feedback), 120, "the solving stage")
-    time.sleep(2.0)
+    planner, _, _ = _planner_solving(ros_graph, toy_car_cloud)
     asked = time.monotonic()
     planner.process.send_signal(signal.SIGINT)
     ros_graph.wait_for(lambda: not planner.is_running(), 30, "coverage_planner to exit after SIGINT")
