@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cleanbot_models.planar import wrap_angle
+from cleanbot_models.planar import wrap_angle, wrap_angles
 
 
 @dataclass(frozen=True)
@@ -82,20 +82,40 @@ def planar_increment(base_from: np.ndarray, base_to: np.ndarray) -> tuple[float,
 
 def sample_odometry_step(odom_pose, true_from, true_to, model: OdometryMotionModel, rng: np.random.Generator):
     """Advance the planar pose odom_pose by the true motion true_from -> true_to, perturbed by the model: the
-    simulator's odometry (its odometry frame drifts from the truth) and a particle's motion update alike."""
+    simulator's odometry (its odometry frame drifts from the truth). A part whose variance is zero draws no random
+    number, so a robot standing still leaves the simulator's random stream where it was."""
     rot1, translation, rot2 = decompose_planar_motion(true_from, true_to)
-    var_rot1, var_trans, var_rot2 = model.variances(rot1, translation, rot2)
+    noise = np.array([float(rng.normal(0.0, math.sqrt(v))) if v > 0 else 0.0
+                      for v in model.variances(rot1, translation, rot2)])
+    x, y, theta = _apply_noisy_motion(np.asarray(odom_pose, float)[None, :], rot1, translation, rot2, noise[None, :])[0]
+    return float(x), float(y), float(theta)
 
-    def sample(variance: float) -> float:
-        return float(rng.normal(0.0, math.sqrt(variance))) if variance > 0 else 0.0
 
-    rot1_hat = rot1 - sample(var_rot1)
-    trans_hat = translation - sample(var_trans)
-    rot2_hat = rot2 - sample(var_rot2)
-    x, y, theta = odom_pose
-    x += trans_hat * math.cos(theta + rot1_hat)
-    y += trans_hat * math.sin(theta + rot1_hat)
-    return x, y, wrap_angle(theta + rot1_hat + rot2_hat)
+def sample_odometry_motion(poses: np.ndarray, odom_from, odom_to, model: OdometryMotionModel,
+                           rng: np.random.Generator) -> np.ndarray:
+    """The sample motion model of Probabilistic Robotics (Table 5.6) for many poses at once: every row (x, y, yaw)
+    of poses moved by the odometry's motion odom_from -> odom_to, each with its own noise; a localiser's particle
+    update. Returns a new (N, 3) array."""
+    poses = np.asarray(poses, float).reshape(-1, 3)
+    rot1, translation, rot2 = decompose_planar_motion(odom_from, odom_to)
+    sigmas = np.sqrt(model.variances(rot1, translation, rot2))
+    noise = rng.normal(0.0, 1.0, (len(poses), 3)) * sigmas
+    return _apply_noisy_motion(poses, rot1, translation, rot2, noise)
+
+
+def _apply_noisy_motion(poses: np.ndarray, rot1: float, translation: float, rot2: float,
+                        noise: np.ndarray) -> np.ndarray:
+    """poses (N, 3) moved by (rot1, trans, rot2) less the noise (N, 3) of each part: the one place the model's
+    motion is applied (the simulator's odometry and the particles alike)."""
+    rot1_hat = rot1 - noise[:, 0]
+    trans_hat = translation - noise[:, 1]
+    rot2_hat = rot2 - noise[:, 2]
+    heading = poses[:, 2] + rot1_hat
+    moved = np.empty_like(poses)
+    moved[:, 0] = poses[:, 0] + trans_hat * np.cos(heading)
+    moved[:, 1] = poses[:, 1] + trans_hat * np.sin(heading)
+    moved[:, 2] = wrap_angles(heading + rot2_hat)
+    return moved
 
 
 def motion_covariance(base_from: np.ndarray, base_to: np.ndarray, model: OdometryMotionModel) -> np.ndarray:
