@@ -14,6 +14,7 @@ NODES = [
     ("cleanbot_sim.nodes.sim", "SimNode", "sim.yaml"),
     ("cleanbot_sim.nodes.drive_path", "DrivePathNode", "drive_path.yaml"),
     ("cleanbot_dirt.nodes.dirt_map", "DirtMapNode", "dirt_map.yaml"),
+    ("cleanbot_dirt.nodes.localizer", "LocalizerNode", "localizer.yaml"),
     ("cleanbot_slam.nodes.graph_backend", "GraphBackendNode", "graph_backend.yaml"),
     ("cleanbot_coverage.nodes.tour_solver", "TourSolverNode", "tour_solver.yaml"),
     ("cleanbot_coverage.nodes.coverage_planner", "CoveragePlannerNode", "coverage_planner.yaml"),

@@ -18,6 +18,7 @@ setup(
     entry_points={
         "console_scripts": [
             "dirt_map = cleanbot_dirt.nodes.dirt_map:main",
+            "localizer = cleanbot_dirt.nodes.localizer:main",
         ],
     },
 )
