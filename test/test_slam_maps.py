@@ -52,7 +52,15 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
         assert f"from {len(frames)} frames" in response.message, response.message
         return response
 
-    export("point_cloud", tmp_path / "cloud.ply")
+    # The trajectory can be complete before map_builder has taken the last images out of its queue (on a loaded
+    # machine 91 of 95 were in when the first export came): wait until its map holds every replayed frame.
+    def holds_every_frame() -> bool:
+        response = ros_graph.context.call(node, ExportMap, "/map_builder/export_map",
+                                          ExportMap.Request(kind="point_cloud", path=str(tmp_path / "cloud.ply")),
+                                          180)
+        return response.success and f"from {len(frames)} frames" in response.message
+
+    ros_graph.wait_for(holds_every_frame, 60, "map_builder to hold every replayed frame")
     assert len(o3d.io.read_point_cloud(str(tmp_path / "cloud.ply")).points) > 10000
     export("mesh", tmp_path / "mesh.ply")
     assert len(o3d.io.read_triangle_mesh(str(tmp_path / "mesh.ply")).triangles) > 1000
