@@ -29,3 +29,48 @@ def next_log_line(graph, process, seen: int, text: str, timeout_s: float, where:
     line_end = output.find("\n", start)
     end = line_end if line_end >= 0 else len(output)
     return output[line_start:end], end
+
+
+CAMERA_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info")
+
+
+def camera_publishers(graph, node, process, timeout_s: float):
+    """Reliable publishers of colour, depth and camera_info on `node`, returned once the node under test (`process`,
+    a map builder or frontend) has subscribed to all three and logged that it is connected to each: its best-effort
+    subscriptions drop what comes before they have matched our publishers themselves."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CameraInfo, Image
+
+    qos = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
+    publishers = tuple(node.create_publisher(msg_type, topic, qos)
+                       for msg_type, topic in zip((Image, Image, CameraInfo), CAMERA_TOPICS))
+    graph.wait_for(lambda: all(p.get_subscription_count() for p in publishers), timeout_s,
+                   f"{process.name} to subscribe to colour, depth and camera_info")
+    for topic in CAMERA_TOPICS:
+        line = f"connected to a publisher on {topic}"
+        graph.wait_for(lambda line=line: line in process.output(), timeout_s,
+                       f"{process.name} to connect to our publisher on {topic}")
+    return publishers
+
+
+def start_coverage_planner(graph, **params):
+    """The coverage_planner node with config/coverage_planner.yaml and these parameters."""
+    return graph.start_node("cleanbot_coverage", "coverage_planner", params_file=CONFIG / "coverage_planner.yaml",
+                            params=params)
+
+
+def send_coverage_goal(graph, client, goal, feedback: list | None = None):
+    """Send a PlanCoverage goal once the action server is there; the goal handle (accepted or not)."""
+    graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the plan_coverage action server")
+    sent = client.send_goal_async(goal, feedback_callback=(feedback.append if feedback is not None else None))
+    graph.wait_for(sent.done, 10, "the plan_coverage goal to be answered")
+    return sent.result()
+
+
+def plan_coverage_goal(graph, client, goal, timeout_s: float, feedback: list | None = None):
+    """Send a PlanCoverage goal, which must be accepted, and wait for its result."""
+    handle = send_coverage_goal(graph, client, goal, feedback)
+    assert handle.accepted
+    result = handle.get_result_async()
+    graph.wait_for(result.done, timeout_s, "the plan_coverage result")
+    return result.result().result

@@ -23,12 +23,7 @@ from cleanbot_sim.bullet import pybullet as p
 from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.point_clouds import cloud_to_points
-from helpers import CONFIG
-
-
-def _start_planner(ros_graph, **params):
-    return ros_graph.start_node("cleanbot_coverage", "coverage_planner", params_file=CONFIG / "coverage_planner.yaml",
-                                params=params)
+from helpers import CONFIG, plan_coverage_goal, start_coverage_planner
 
 
 def _start_sim(ros_graph, **params):
@@ -37,31 +32,21 @@ def _start_sim(ros_graph, **params):
                                 params={"scenario": "objects", **params})
 
 
-def _plan(ros_graph, client, goal: PlanCoverage.Goal, timeout_s: float, feedback: list | None = None):
-    ros_graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the plan_coverage action server")
-    sent = client.send_goal_async(goal, feedback_callback=(feedback.append if feedback is not None else None))
-    ros_graph.wait_for(sent.done, 10, "the plan_coverage goal to be answered")
-    assert sent.result().accepted
-    result = sent.result().get_result_async()
-    ros_graph.wait_for(result.done, timeout_s, "the plan_coverage result")
-    return result.result().result
-
-
 @pytest.mark.parametrize("object_name", ["chair", "toy_car"])
 def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reachable_patches(ros_graph, object_name):
     # /joint_states as dense as the plan's 1 cm rows (400 Hz): the touches and collisions are judged on the
     # states between which the motion is taken as straight in joint space, and at the default 50 Hz one state
     # spans about seven rows, whose chord cuts into the chair where the sponge turns.
     sim_process = _start_sim(ros_graph, real_time_factor=1.0, rate_hz=400.0, joint_states_rate_hz=400.0)
-    planner = _start_planner(ros_graph, execute=True, use_sim_time=True)
+    planner = start_coverage_planner(ros_graph, execute=True, use_sim_time=True)
     node = ros_graph.context.node("coverage_probe")
     states, feedback = [], []
     node.create_subscription(JointState, "/joint_states", states.append, 20000)
     client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
     ros_graph.wait_for(lambda: states, 60, "joint states of the PR2")
 
-    result = _plan(ros_graph, client, PlanCoverage.Goal(object_name=object_name, method="curvature_gtsp",
-                                                        cost_function="task_time", ik_samples=3), 600, feedback)
+    goal = PlanCoverage.Goal(object_name=object_name, method="curvature_gtsp", cost_function="task_time", ik_samples=3)
+    result = plan_coverage_goal(ros_graph, client, goal, 600, feedback)
     assert result.success, result.message
     assert f"'{object_name}' as /sim/scan_object saw it (" in result.message, result.message
     assert {f.feedback.stage for f in feedback} >= {"patches", "graph", "solving", "execution"}
@@ -122,15 +107,16 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
 
 
 def test_a_goal_by_name_without_a_scan_service_fails_clearly_and_the_node_keeps_serving(ros_graph):
-    planner = _start_planner(ros_graph, object_scan_service="/nowhere/scan_object", object_scan_timeout_s=1.0)
+    planner = start_coverage_planner(ros_graph, object_scan_service="/nowhere/scan_object", object_scan_timeout_s=1.0)
     node = ros_graph.context.node("coverage_probe")
     client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
     for _ in range(2):
-        result = _plan(ros_graph, client, PlanCoverage.Goal(object_name="chair"), 60)
+        result = plan_coverage_goal(ros_graph, client, PlanCoverage.Goal(object_name="chair"), 60)
         assert not result.success
         assert "no /nowhere/scan_object service answered within 1 s to scan 'chair'" in result.message, result.message
         assert planner.is_running()
-    assert "cloud is empty and it names no object_name" in _plan(ros_graph, client, PlanCoverage.Goal(), 60).message
+    empty = plan_coverage_goal(ros_graph, client, PlanCoverage.Goal(), 60)
+    assert "cloud is empty and it names no object_name" in empty.message
 
 
 def _bodies_near(client: int, robot: int, link: int, bodies: list[int]) -> set[int]:

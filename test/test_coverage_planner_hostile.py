@@ -14,16 +14,11 @@ from cleanbot_msgs.action import PlanCoverage
 from cleanbot_sim.object_scanner import sample_object_cloud
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.point_clouds import points_to_cloud
-from helpers import CONFIG
+from helpers import CONFIG, plan_coverage_goal, send_coverage_goal, start_coverage_planner
 
 # The longest a cancel or SIGINT may take to end a goal (the planner checks every few hundred milliseconds; the
 # issue asks for a second or two, and a loaded CI machine gets a little more).
 STOP_BOUND_S = 3.0
-
-
-def _start_planner(ros_graph, **params):
-    return ros_graph.start_node("cleanbot_coverage", "coverage_planner", params_file=CONFIG / "coverage_planner.yaml",
-                                params=params)
 
 
 def _toy_car_cloud() -> np.ndarray:
@@ -32,21 +27,6 @@ def _toy_car_cloud() -> np.ndarray:
     setup = scenario.pr2
     viewpoint = head_camera_position(setup.base_xy_yaw, setup.torso_m, setup.head_pan_tilt)
     return sample_object_cloud(scenario, "toy_car", viewpoint)
-
-
-def _send(ros_graph, client, goal: PlanCoverage.Goal, feedback: list | None = None):
-    ros_graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the plan_coverage action server")
-    sent = client.send_goal_async(goal, feedback_callback=(feedback.append if feedback is not None else None))
-    ros_graph.wait_for(sent.done, 10, "the plan_coverage goal to be answered")
-    return sent.result()
-
-
-def _plan(ros_graph, client, goal: PlanCoverage.Goal, timeout_s: float):
-    handle = _send(ros_graph, client, goal)
-    assert handle.accepted
-    result = handle.get_result_async()
-    ros_graph.wait_for(result.done, timeout_s, "the plan_coverage result")
-    return result.result().result
 
 
 def _malformed(**fields):
@@ -58,7 +38,7 @@ def _malformed(**fields):
 
 def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph):
     ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml", params={"scenario": "objects"})
-    planner = _start_planner(ros_graph, max_cloud_points=5000, max_gtsp_nodes=500)
+    planner = start_coverage_planner(ros_graph, max_cloud_points=5000, max_gtsp_nodes=500)
     node = ros_graph.context.node("coverage_probe")
     client = RaceFreeActionClient(node, PlanCoverage, "/plan_coverage")
     rng = np.random.default_rng(0)
@@ -87,18 +67,19 @@ def test_bad_goals_end_with_a_clear_message_and_the_node_keeps_serving(ros_graph
     ]
     for goal, expected in goals:
         started = time.monotonic()
-        result = _plan(ros_graph, client, goal, 120)
+        result = plan_coverage_goal(ros_graph, client, goal, 120)
         assert not result.success, expected
         assert expected in result.message, result.message
         assert "internal error" not in result.message, result.message
         assert planner.is_running(), planner.output()
         if "max_" in expected or "at most" in expected:   # the limits are checked before any planning
             assert time.monotonic() - started < 20, (expected, time.monotonic() - started)
-    assert "chair" in _plan(ros_graph, client, PlanCoverage.Goal(object_name="sofa"), 60).message
+    assert "chair" in plan_coverage_goal(ros_graph, client, PlanCoverage.Goal(object_name="sofa"), 60).message
     # ... and serves a good goal after them, here with the hierarchical Joint-GTSP (first step over the node's
     # first_step_ik_samples, second over the goal's 20 samples).
-    served = _plan(ros_graph, client, PlanCoverage.Goal(object_name="toy_car", method="hierarchical_joint_gtsp",
-                                                        cost_function="effort", ik_samples=20), 300)
+    good = PlanCoverage.Goal(object_name="toy_car", method="hierarchical_joint_gtsp", cost_function="effort",
+                             ik_samples=20)
+    served = plan_coverage_goal(ros_graph, client, good, 300)
     assert served.success, served.message
     assert served.message.startswith("hierarchical_joint_gtsp/effort, 20 IK samples")
     assert served.figures.surface_effort_rad > 0 and len(served.joint_trajectory.points) > 10
@@ -118,10 +99,10 @@ def _long_goal(cloud) -> PlanCoverage.Goal:
 def _planner_solving(ros_graph, cloud):
     """A planner two seconds into the solving stage of the long goal (well inside the Joint-GTSP's all-pairs
     step): (its process, the action client, the goal's handle)."""
-    planner = _start_planner(ros_graph)
+    planner = start_coverage_planner(ros_graph)
     client = RaceFreeActionClient(ros_graph.context.node("coverage_probe"), PlanCoverage, "/plan_coverage")
     feedback = []
-    handle = _send(ros_graph, client, _long_goal(cloud), feedback)
+    handle = send_coverage_goal(ros_graph, client, _long_goal(cloud), feedback)
     assert handle.accepted
     ros_graph.wait_for(lambda: any(f.feedback.stage == "solving" for f in feedback), 120, "the solving stage")
     time.sleep(2.0)
@@ -132,7 +113,7 @@ def test_a_cancel_during_solving_ends_the_goal_at_once_and_a_busy_planner_reject
     planner, client, handle = _planner_solving(ros_graph, toy_car_cloud)
     result = handle.get_result_async()
     assert not result.done()
-    second = _send(ros_graph, client, PlanCoverage.Goal(cloud=toy_car_cloud))
+    second = send_coverage_goal(ros_graph, client, PlanCoverage.Goal(cloud=toy_car_cloud))
     assert not second.accepted   # one goal at a time
     asked = time.monotonic()
     handle.cancel_goal_async()
@@ -143,8 +124,8 @@ def test_a_cancel_during_solving_ends_the_goal_at_once_and_a_busy_planner_reject
     assert not answer.success and answer.message.startswith("cancelled after"), answer.message
     assert took < STOP_BOUND_S, f"the cancel took {took:.1f} s"
     assert planner.is_running()
-    served = _plan(ros_graph, client, PlanCoverage.Goal(cloud=toy_car_cloud, method="curvature_gtsp",
-                                                        ik_samples=3), 120)
+    served = plan_coverage_goal(ros_graph, client,
+                                PlanCoverage.Goal(cloud=toy_car_cloud, method="curvature_gtsp", ik_samples=3), 120)
     assert served.success, served.message
 
 

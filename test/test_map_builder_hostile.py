@@ -15,17 +15,14 @@ import open3d as o3d
 import pytest
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
 
 from cleanbot_msgs.srv import ExportMap
 from cleanbot_tools.images import camera_info_msg, image_to_msg
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import s_to_stamp
-from helpers import CONFIG, next_log_line
+from helpers import CONFIG, camera_publishers, next_log_line
 
 FRAME_ID = "camera_optical_frame"
-CAMERA_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info")
 WIDTH, HEIGHT = 160, 120
 K = (120.0, 120.0, 80.0, 60.0)   # fx fy cx cy
 SURFACE_M = 2.0                   # every good frame sees a wall this far ahead
@@ -42,19 +39,10 @@ class MapBuilder:
         self.process = ros_graph.start_node("cleanbot_slam", "map_builder", params_file=CONFIG / "map_builder.yaml",
                                             params={"cloud_period_s": 0.0, "octomap_resolution_m": 0.05})
         self.node = ros_graph.context.node("hostile_map_probe")
-        qos = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
-        self.rgb = self.node.create_publisher(Image, "camera/rgb/image_color", qos)
-        self.depth = self.node.create_publisher(Image, "camera/depth/image", qos)
-        self.info = self.node.create_publisher(CameraInfo, "camera/rgb/camera_info", qos)
         self.trajectory = self.node.create_publisher(Path, "trajectory", LATCHED)
         self.grids: list[OccupancyGrid] = []
         self.node.create_subscription(OccupancyGrid, "map/grid", self.grids.append, LATCHED)
-        ros_graph.wait_for(lambda: all(p.get_subscription_count() for p in (self.rgb, self.depth, self.info)),
-                           DEADLINE_S, "map_builder to subscribe to colour, depth and camera_info")
-        for topic in CAMERA_TOPICS:
-            line = f"connected to a publisher on {topic}"
-            ros_graph.wait_for(lambda line=line: line in self.process.output(), DEADLINE_S,
-                               f"map_builder to connect to our publisher on {topic}")
+        self.rgb, self.depth, self.info = camera_publishers(ros_graph, self.node, self.process, DEADLINE_S)
         self._log_seen = 0
         self._exports = 0
 

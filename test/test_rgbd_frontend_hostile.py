@@ -11,18 +11,15 @@ import math
 
 import numpy as np
 import pytest
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
 
 from cleanbot_msgs.msg import PoseGraphEdge, PoseGraphUpdate
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_tools.images import camera_info_msg, image_to_msg
 from cleanbot_tools.stamps import s_to_stamp
 from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder
-from helpers import CONFIG, next_log_line
+from helpers import CONFIG, camera_publishers, next_log_line
 
 FRAME_ID = "openni_rgb_optical_frame"
-CAMERA_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info")
 FR1 = (517.306408, 516.469215, 318.643040, 255.313989)   # fx fy cx cy of the Freiburg 1 Kinect
 DEADLINE_S = 30
 
@@ -38,19 +35,9 @@ class Frontend:
                                             params={"candidates_random": 0, "candidates_geodesic": 0,
                                                     "candidates_predecessors": 3, "use_odometry": False})
         node = ros_graph.context.node("hostile_frontend_probe")
-        qos = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
-        self.rgb = node.create_publisher(Image, "camera/rgb/image_color", qos)
-        self.depth = node.create_publisher(Image, "camera/depth/image", qos)
-        self.info = node.create_publisher(CameraInfo, "camera/rgb/camera_info", qos)
         self.updates: list[PoseGraphUpdate] = []
         node.create_subscription(PoseGraphUpdate, "pose_graph/updates", self.updates.append, POSE_GRAPH_QOS)
-        ros_graph.wait_for(lambda: all(p.get_subscription_count() for p in (self.rgb, self.depth, self.info)),
-                           DEADLINE_S, "rgbd_frontend to subscribe to colour, depth and camera_info")
-        # Best-effort subscriptions drop what comes before they have matched our publishers themselves.
-        for topic in CAMERA_TOPICS:
-            line = f"connected to a publisher on {topic}"
-            ros_graph.wait_for(lambda line=line: line in self.process.output(), DEADLINE_S,
-                               f"rgbd_frontend to connect to our publisher on {topic}")
+        self.rgb, self.depth, self.info = camera_publishers(ros_graph, node, self.process, DEADLINE_S)
         self._log_seen = 0
 
     def camera_info(self, intrinsics=FR1, width: int = 640, height: int = 480) -> None:

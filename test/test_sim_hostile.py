@@ -13,12 +13,18 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from cleanbot_msgs.srv import GetDirtMap, SetSeed, SpreadDirt
+from cleanbot_tools.stamps import stamp_to_s
 from cleanbot_tools.testing import wait_for
 from helpers import CONFIG
 
 
-def _stamp_s(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+def _speed_over_a_second(truths: list) -> float:
+    """The robot's speed along x over the next simulated second of ground-truth poses (m/s)."""
+    start = truths[-1]
+    start_s = stamp_to_s(start.header.stamp)
+    wait_for(lambda: stamp_to_s(truths[-1].header.stamp) - start_s > 1.0, 20, "1 s of driving")
+    end = truths[-1]
+    return (end.pose.position.x - start.pose.position.x) / (stamp_to_s(end.header.stamp) - start_s)
 
 
 def test_the_simulator_survives_every_kind_of_bad_input_and_answers_the_next_good_one(ros_graph):
@@ -66,10 +72,7 @@ def test_the_simulator_survives_every_kind_of_bad_input_and_answers_the_next_goo
         assert truths[-1].pose.position.x == pytest.approx(x, abs=1e-9), kind
     cmd.publish(twist(1e300))
     wait_for(lambda: truths[-1].pose.position.x > 1.05, 30, "the robot to move on a huge command")
-    start = truths[-1]
-    wait_for(lambda: _stamp_s(truths[-1]) - _stamp_s(start) > 1.0, 20, "1 s of driving")
-    end = truths[-1]
-    speed = (end.pose.position.x - start.pose.position.x) / (_stamp_s(end) - _stamp_s(start))
+    speed = _speed_over_a_second(truths)
     assert speed <= 0.5 + 1e-6, speed           # max_linear_m_s of config/sim.yaml
     cmd.publish(twist(0.0))
 
@@ -118,20 +121,16 @@ def test_the_simulator_survives_every_kind_of_bad_input_and_answers_the_next_goo
     still_good("bad parameter changes")
 
     # 13. reset in a burst: the robot is back at the start each time, the clock goes on
-    before_s = _stamp_s(truths[-1])
+    before_s = stamp_to_s(truths[-1].header.stamp)
     for _ in range(5):
         assert ctx.call(node, Trigger, "/sim/reset", Trigger.Request()).success
-    wait_for(lambda: _stamp_s(truths[-1]) > before_s + 0.1, 10, "poses after the resets")
+    wait_for(lambda: stamp_to_s(truths[-1].header.stamp) > before_s + 0.1, 10, "poses after the resets")
     assert truths[-1].pose.position.x == pytest.approx(1.0) and truths[-1].pose.position.y == pytest.approx(1.0)
     still_good("resets in a burst")
 
     # The next good command drives as commanded.
     cmd.publish(twist(0.3))
     wait_for(lambda: truths[-1].pose.position.x > 1.1, 30, "the robot to drive after it all")
-    start = truths[-1]
-    wait_for(lambda: _stamp_s(truths[-1]) - _stamp_s(start) > 1.0, 20, "1 s of driving")
-    end = truths[-1]
-    speed = (end.pose.position.x - start.pose.position.x) / (_stamp_s(end) - _stamp_s(start))
-    assert speed == pytest.approx(0.3, abs=0.01)
+    assert _speed_over_a_second(truths) == pytest.approx(0.3, abs=0.01)
     assert "Traceback" not in sim.output() and "unexpected error" not in sim.output()
     assert sim.stop() == 0

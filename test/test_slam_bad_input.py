@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import Image
 
 from cleanbot_msgs.msg import PoseGraphEdge, PoseGraphUpdate
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
@@ -17,10 +16,9 @@ from cleanbot_tools.images import camera_info_msg, image_to_msg
 from cleanbot_tools.stamps import s_to_stamp
 from cleanbot_tools.testing import wait_for
 from cleanbot_tools.tum import load_depth, load_rgb, read_tum_folder
-from helpers import CONFIG
+from helpers import CONFIG, camera_publishers
 
 FRAME_ID = "openni_rgb_optical_frame"
-CAMERA_TOPICS = ("/camera/rgb/image_color", "/camera/depth/image", "/camera/rgb/camera_info")
 FR1 = (517.306408, 516.469215, 318.643040, 255.313989)   # fx fy cx cy of the Freiburg 1 Kinect
 NODE_TIMEOUT_S = 30
 
@@ -33,19 +31,9 @@ class FrontendUnderTest:
         self.process = ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml",
                                             params=params)
         node = ros_graph.context.node("bad_input_probe")
-        reliable = QoSProfile(depth=30, reliability=ReliabilityPolicy.RELIABLE)
-        self.rgb = node.create_publisher(Image, "camera/rgb/image_color", reliable)
-        self.depth = node.create_publisher(Image, "camera/depth/image", reliable)
-        self.info = node.create_publisher(CameraInfo, "camera/rgb/camera_info", reliable)
         self.updates: list[PoseGraphUpdate] = []
         node.create_subscription(PoseGraphUpdate, "pose_graph/updates", self.updates.append, POSE_GRAPH_QOS)
-        ros_graph.wait_for(lambda: all(p.get_subscription_count() for p in (self.rgb, self.depth, self.info)),
-                           NODE_TIMEOUT_S, "rgbd_frontend to subscribe to colour, depth and camera_info")
-        # Best-effort subscriptions drop what comes before they have matched our publishers themselves.
-        for topic in CAMERA_TOPICS:
-            line = f"connected to a publisher on {topic}"
-            ros_graph.wait_for(lambda line=line: line in self.process.output(), NODE_TIMEOUT_S,
-                               f"rgbd_frontend to connect to our publisher on {topic}")
+        self.rgb, self.depth, self.info = camera_publishers(ros_graph, node, self.process, NODE_TIMEOUT_S)
 
     def send_camera_info(self, intrinsics=FR1) -> None:
         fx, fy, cx, cy = intrinsics

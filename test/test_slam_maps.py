@@ -24,8 +24,8 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
                          params={"mode": "online", "robust_kernel": "huber", "kernel_parameter": 1.0})
     builder = ros_graph.start_node("cleanbot_slam", "map_builder", params_file=CONFIG / "map_builder.yaml",
                                    params={"cloud_period_s": 5.0, "grid_min_z_m": 0.3, "grid_max_z_m": 3.0,
-                                           # every replayed frame in the map: best effort lost 4 of 95 on a
-                                           # loaded CI machine
+                                           # every replayed frame in the map: best effort may drop some on a
+                                           # loaded machine
                                            "sensor_reliability": "reliable"})
     ros_graph.start_node("cleanbot_slam", "rgbd_frontend", params_file=CONFIG / "rgbd_frontend.yaml",
                          params={"sensor_reliability": "reliable"})
@@ -45,9 +45,12 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
     ros_graph.wait_for(lambda: clouds and clouds[-1].width > 10000, 30, "a point cloud on map/cloud")
     assert clouds[-1].header.frame_id == "map" and clouds[-1].point_step == 16
 
+    def ask(kind, path, timeout_s=180):
+        return ros_graph.context.call(node, ExportMap, "/map_builder/export_map",
+                                      ExportMap.Request(kind=kind, path=str(path)), timeout_s)
+
     def export(kind, path):
-        response = ros_graph.context.call(node, ExportMap, "/map_builder/export_map",
-                                          ExportMap.Request(kind=kind, path=str(path)), 180)
+        response = ask(kind, path)
         assert response.success, response.message
         assert f"from {len(frames)} frames" in response.message, response.message
         return response
@@ -55,9 +58,7 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
     # The trajectory can be complete before map_builder has taken the last images out of its queue (on a loaded
     # machine 91 of 95 were in when the first export came): wait until its map holds every replayed frame.
     def holds_every_frame() -> bool:
-        response = ros_graph.context.call(node, ExportMap, "/map_builder/export_map",
-                                          ExportMap.Request(kind="point_cloud", path=str(tmp_path / "cloud.ply")),
-                                          180)
+        response = ask("point_cloud", tmp_path / "cloud.ply")
         return response.success and f"from {len(frames)} frames" in response.message
 
     ros_graph.wait_for(holds_every_frame, 60, "map_builder to hold every replayed frame")
@@ -78,11 +79,9 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
     assert (tmp_path / "grid.pgm").stat().st_size > 100
     ros_graph.wait_for(lambda: grids, 10, "map/grid")
     assert {-1, 0, 100} <= set(grids[-1].data)
-    bad = ros_graph.context.call(node, ExportMap, "/map_builder/export_map",
-                                 ExportMap.Request(kind="voxels", path=str(tmp_path / "x")), 30)
+    bad = ask("voxels", tmp_path / "x", 30)
     assert not bad.success and "kind must be one of" in bad.message
-    bad = ros_graph.context.call(node, ExportMap, "/map_builder/export_map",
-                                 ExportMap.Request(kind="octomap", path=str(tmp_path / "map.txt")), 60)
+    bad = ask("octomap", tmp_path / "map.txt", 60)
     assert not bad.success and ".bt" in bad.message
     # The ray casting (seconds) ran once: the grid came from the octomap export's tree, the refused requests built
     # nothing.

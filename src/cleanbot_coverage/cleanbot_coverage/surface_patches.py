@@ -192,9 +192,9 @@ def candidate_patches(points: np.ndarray, parameters: PatchParameters, rng: np.r
 
 def _neighbourhoods(tree: cKDTree, points: np.ndarray, radius_m: float, chunk: int = 2048):
     """The radius neighbourhood of every point, in order, queried a chunk at a time: a dense cloud's neighbourhoods
-    all at once would hold the memory and the thread for seconds without a chance to stop (interruption)."""
+    all at once would hold the memory and the thread for seconds, with no check of an interruption between (the
+    caller checks every few points)."""
     for start in range(0, len(points), chunk):
-        check_interrupted()
         yield from tree.query_ball_point(points[start:start + chunk], radius_m)
 
 

@@ -9,27 +9,24 @@ one (bag_player), where a reliable subscription gets nothing from a best-effort 
 than qos_profile_sensor_data's 5 so that a consumer busy for a moment loses no frame of a lock-step replay
 (bag_player sends the next frame once the frontend has answered, but the map builder is not in that loop).
 sensor_subscription(reliability): the same profile, reliable where a node is asked to lose no frame of a
-reliable publisher: best effort drops a sample whose fragments do not all arrive in time (on a loaded machine
-map_builder kept 91 of 95 replayed frames in CI); a reliable subscription gets them all, but nothing from a
-best-effort publisher such as the simulator's camera.
+reliable publisher: best effort drops a sample whose fragments do not all arrive in time, or that comes while the
+reader's queue is full; a reliable subscription gets them all, but nothing from a best-effort publisher such as
+the simulator's camera.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 TF_STATIC_SUBSCRIPTION = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                     reliability=ReliabilityPolicy.RELIABLE)
-SENSOR_DATA_SUBSCRIPTION = QoSProfile(depth=30, history=HistoryPolicy.KEEP_LAST,
-                                      reliability=ReliabilityPolicy.BEST_EFFORT,
-                                      durability=DurabilityPolicy.VOLATILE)
-
-SENSOR_RELIABILITIES = ("best_effort", "reliable")
+SENSOR_RELIABILITIES = {"best_effort": ReliabilityPolicy.BEST_EFFORT, "reliable": ReliabilityPolicy.RELIABLE}
 
 
 def sensor_subscription(reliability: str = "best_effort") -> QoSProfile:
-    """SENSOR_DATA_SUBSCRIPTION with the reliability named as in SENSOR_RELIABILITIES."""
+    """The sensor-data subscription profile with the reliability named by a key of SENSOR_RELIABILITIES."""
     if reliability not in SENSOR_RELIABILITIES:
         raise ValueError(f"sensor reliability must be one of {', '.join(SENSOR_RELIABILITIES)}, not {reliability!r}")
-    if reliability == "best_effort":
-        return SENSOR_DATA_SUBSCRIPTION
-    return QoSProfile(depth=SENSOR_DATA_SUBSCRIPTION.depth, history=HistoryPolicy.KEEP_LAST,
-                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(depth=30, history=HistoryPolicy.KEEP_LAST, reliability=SENSOR_RELIABILITIES[reliability],
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+SENSOR_DATA_SUBSCRIPTION = sensor_subscription()

@@ -162,12 +162,15 @@ class RgbdInput:
 def declare_sensor_reliability(node) -> str:
     """The read-only parameter sensor_reliability of the nodes that take camera frames."""
     value = declare(node, "sensor_reliability", "best_effort",
-                    f"QoS reliability of the image and camera_info subscriptions, one of {SENSOR_RELIABILITIES}: "
+                    "QoS reliability of the image and camera_info subscriptions, one of "
+                    f"{tuple(SENSOR_RELIABILITIES)}: "
                     "best_effort takes every publisher (the simulator's camera too) but may drop a frame on a "
                     "loaded machine; reliable loses no frame of a reliable publisher (bag_player) and gets nothing "
                     "from a best-effort one")
-    if value not in SENSOR_RELIABILITIES:
-        raise UserError(f"parameter 'sensor_reliability' = {value!r} must be one of {', '.join(SENSOR_RELIABILITIES)}")
+    try:
+        sensor_subscription(value)   # the one check of the name
+    except ValueError as exc:
+        raise UserError(f"parameter 'sensor_reliability': {exc}") from None
     return value
 
 
