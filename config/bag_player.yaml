@@ -7,6 +7,7 @@
     lock_step_timeout_s: 30.0
     max_frames: 0
     wait_for_subscribers: 1
+    start_delay_s: 0.5
     camera: ""
     cameras_file: ""
     frame_id: openni_rgb_optical_frame

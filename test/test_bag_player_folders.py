@@ -54,7 +54,7 @@ def _replay(ros_graph, folder) -> tuple[list[Image], object]:
     output = player.output()
     assert player.process.returncode == 0 and "Traceback" not in output, output
     assert f"replay finished: {FRAMES} colour frames" in output, output
-    wait_for(lambda: len(depth) == FRAMES, 10, f"{FRAMES} depth images")
+    wait_for(lambda: len(depth) == FRAMES, 10, f"{FRAMES} depth images", lambda: f"{len(depth)} arrived")
     return depth, output
 
 

@@ -69,6 +69,8 @@ class BagPlayerNode(GuardedNode):
         self._max_frames = p("max_frames", 0, "stop after this many colour frames (0: all)", (0, 10**9))
         self._wait_for = p("wait_for_subscribers", 1,
                            "subscribers of colour, depth and camera_info each to wait for before starting", (0, 100))
+        self._start_delay_s = p(
+            "start_delay_s", 0.5, "wait this long after the subscribers are matched before the first frame", (0.0, 60.0))
         camera = p("camera", "", "folders: freiburg1/2/3 intrinsics ('' = from the folder's name)")
         cameras_file = p("cameras_file", "", "camera intrinsics file ('' = the installed config/tum_cameras.yaml)")
         self._frame_id = p("frame_id", "openni_rgb_optical_frame", "folders: frame of the published images")
@@ -110,6 +112,7 @@ class BagPlayerNode(GuardedNode):
         self._frames = 0
         self._pending = None
         self._start_wall = None
+        self._matched_at = None
         self._first_stamp = None
         self._waiting_since = None
         self._publisher(RGB_TOPIC, Image)
@@ -185,6 +188,12 @@ class BagPlayerNode(GuardedNode):
             # the first camera_info (matched a moment after the colour image) would wait for it for ever.
             if any(self._topic_publishers[topic].get_subscription_count() < self._wait_for
                    for topic in FRAME_TOPICS if topic in self._topic_publishers):
+                return
+            # The player's publishers have matched the subscribers, but a reliable subscriber that has not yet
+            # matched the player in turn drops what it is sent (a replay test lost depth frames this way).
+            if self._matched_at is None:
+                self._matched_at = time.monotonic()
+            if time.monotonic() - self._matched_at < self._start_delay_s:
                 return
             self._start_wall = time.monotonic()
         for _ in range(50):   # publish what is due, a bounded amount per tick
