@@ -16,3 +16,5 @@
     publish_period_s: 1.0
     max_speed_m_s: 1.0
     max_count_rate_per_s: 100000.0
+    pose_source: pose
+    view_max_dirt: 0.0

@@ -48,11 +48,14 @@ class PoissonDirtMap:
                 raise ValueError(f"{name} has shape {getattr(self, name).shape}, the grid {self.grid.shape}")
         self._reset_traversal()
 
-    def observe(self, rows, cols, covered, count: float, stamp_s: float) -> None:
+    def observe(self, rows, cols, covered, count: float, stamp_s: float, share=None) -> None:
         """Add one dirt-sensor count to the current traversal.
 
         The sensor reports one total for the whole area swept since its previous reading, so the count is
-        shared among the swept cells in proportion to their covered fractions (the even split of Sec. 6.3.1).
+        shared among the swept cells: each cell gets `share` of it (fractions summing to 1; sensor_paths.swept_share
+        splits it over the particles of a localiser), by default in proportion to the covered fractions (the even
+        split of Sec. 6.3.1 for one pose). covered is what the unit passed over of each cell (its expectation over
+        the particles), which decides at the traversal's end whether the cell was cleaned.
         """
         rows, cols, covered = np.asarray(rows, int), np.asarray(cols, int), np.asarray(covered, float)
         if rows.size == 0:
@@ -61,10 +64,13 @@ class PoissonDirtMap:
             raise ValueError(f"dirt count must be a non-negative number, got {count}")
         if ((covered < 0) | (covered > 1)).any() or covered.sum() <= 0:
             raise ValueError("covered fractions must lie in [0, 1] and not all be zero")
+        share = covered / covered.sum() if share is None else np.asarray(share, float)
+        if share.shape != covered.shape or (share < 0).any() or not np.isclose(share.sum(), 1.0):
+            raise ValueError("the shares of a count must be one per cell, non-negative and sum to 1")
         latest = np.nanmax(self.last_cleaned_s[rows, cols], initial=-np.inf)
         if stamp_s < latest:
             raise ValueError(f"dirt reading at {stamp_s:.3f} s is older than a cell's last cleaning at {latest:.3f} s")
-        np.add.at(self._pending_dirt, (rows, cols), count * covered / covered.sum())
+        np.add.at(self._pending_dirt, (rows, cols), count * share)
         np.add.at(self._pending_coverage, (rows, cols), covered)
         self._pending_visit_s[rows, cols] = stamp_s
         self.time_s = stamp_s if not np.isfinite(self.time_s) else max(self.time_s, stamp_s)
@@ -109,6 +115,10 @@ class PoissonDirtMap:
     def observed_cells(self) -> int:
         return int(np.count_nonzero(self.exposure_s > 0))
 
+    def seen(self) -> np.ndarray:
+        """Cells the unit has passed over: cleaned in a traversal, with a learned rate, or touched in this one."""
+        return np.isfinite(self.last_cleaned_s) | (self.exposure_s > 0) | (self._pending_coverage > 0)
+
     def restart_clocks(self) -> None:
         """Forget when each cell was last cleaned (a world whose time restarted): the next cleaning of every cell
         starts its clock again, as a first one does; the sums of Eq. 6.6 stay."""
@@ -127,6 +137,9 @@ class PoissonDirtMap:
     @classmethod
     def load(cls, path: str | Path) -> PoissonDirtMap:
         try:
+            if Path(path).is_file() and not zipfile.is_zipfile(path):
+                # np.load would take it for a pickle and suggest allow_pickle, which a map file never needs.
+                raise ValueError("it is not a .npz archive (the dirt map format)")
             data = np.load(path)
             grid = GridGeometry(float(data["resolution_m"]), int(data["width"]), int(data["height"]),
                                 float(data["origin_x_m"]), float(data["origin_y_m"]))

@@ -19,6 +19,20 @@ What is not a path, and why (each outcome names its kind, for a log that says so
   than max_wait_s of readings).
 And what was lost on the way: a reading whose interval starts later than the previous one ended says that the
 readings in between never arrived (readings lost); the reading itself is used.
+
+Under localisation uncertainty (Sec. 6.3.1) the pose is the localiser's particle set: a pose here is then the
+set's mean, carrying each particle's offset from it, and swept_share splits a reading's count evenly over the
+particles and each particle's share over the floor that particle's unit swept. One pose is the case of one
+particle, so a single pose and a particle set go through the same sharing (swept_share).
+
+Which particle of one set is which of the next: none is. The localiser (particle_filter.ParticleSet) resamples by
+low-variance sampling, which fills index i with a copy of whichever ancestor the i-th pointer falls on, and a
+geometry_msgs/PoseArray says neither whether a set was resampled nor from which ancestors; pairing index i of one
+set with index i of the next would sweep each particle from one hypothesis to an unrelated one across the cloud.
+So a particle's path over a reading's interval is the mean's path (the means of consecutive sets, interpolated as
+single poses are) carried rigidly onto the particle: the particle moved as the mean did, which is the odometry's
+motion that every particle shares up to its motion noise, and it ended where it is in the first set at or after
+the reading's end.
 """
 from __future__ import annotations
 
@@ -28,7 +42,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cleanbot_models.planar import wrap_angle
+from cleanbot_dirt.particle_filter import ParticleSet
+from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_models.grid import GridGeometry
+from cleanbot_models.planar import wrap_angle, wrap_angles
 
 # The kinds of problem (a log says each once, then counts it).
 POSE_JUMP = "pose jump"
@@ -46,6 +63,8 @@ BAD_COUNT = "implausible count"
 STAMP_TOLERANCE_S = 1e-6
 # A jump must exceed the distance drivable at max_speed_m_s by this much (stamp jitter, localisation noise).
 JUMP_SLACK_M = 0.02
+# Area samples per cell edge of a footprint: covered_fraction's default, with which the simulator removes dirt.
+SAMPLES_PER_AXIS = 4
 
 
 @dataclass(frozen=True)
@@ -56,6 +75,8 @@ class SweptPath:
     count: int
     poses: np.ndarray
     stamps_s: np.ndarray
+    # (K, 3) the rigid motions (x, y, yaw) that carry the path onto each particle; None: one pose, no particles.
+    particles: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -77,6 +98,7 @@ class ReadingPaths:
         self.max_wait_s = max_wait_s
         self._stamps: list[float] = []        # poses, sorted by stamp
         self._poses: list[tuple[float, float, float]] = []
+        self._particles: list[np.ndarray | None] = []   # each pose's particle offsets (particle_offsets), or None
         self._pending: list[tuple[float, float, int]] = []   # readings (stamp, interval, count) waiting for poses
         self._last_reading_s = -math.inf       # stamp of the latest reading accepted
 
@@ -84,8 +106,9 @@ class ReadingPaths:
     def pending(self) -> int:
         return len(self._pending)
 
-    def add_pose(self, stamp_s: float, pose) -> list:
-        """A pose of the robot (x, y, yaw in the map frame); returns the readings it completes."""
+    def add_pose(self, stamp_s: float, pose, particles: np.ndarray | None = None) -> list:
+        """A pose of the robot (x, y, yaw in the map frame), with the offsets of the particles from it when it is
+        a particle set's mean (particle_offsets); returns the readings it completes."""
         pose = tuple(float(v) for v in pose)
         if not (math.isfinite(stamp_s) and stamp_s >= 0 and all(math.isfinite(v) for v in pose)):
             return [Dropped(stamp_s, BAD_POSE, f"pose {pose} at {stamp_s} s has a NaN, infinite or negative value")]
@@ -96,6 +119,7 @@ class ReadingPaths:
                                                  f"{self._stamps[-1]:.3f} s")]
         self._stamps.append(stamp_s)
         self._poses.append(pose)
+        self._particles.append(particles)
         return self._complete()
 
     def add_reading(self, stamp_s: float, interval_s: float, count: int) -> list:
@@ -188,7 +212,9 @@ class ReadingPaths:
                            f"{self.max_speed_m_s:g} allows")
         if len(times) == 1:   # one pose exactly at the reading's end and nothing before: the unit stood there
             times_a, poses_a = np.repeat(times_a, 2), np.repeat(poses_a, 2, axis=0)
-        return SweptPath(stamp_s, interval_s, count, poses_a, times_a)
+        # The particles of the first set at or after the reading's end (the module docstring says why).
+        particles = self._particles[bisect.bisect_left(stamps, stamp_s - STAMP_TOLERANCE_S)]
+        return SweptPath(stamp_s, interval_s, count, poses_a, times_a, particles)
 
     def _forget_old_poses(self) -> None:
         """Keep the poses a future reading can still need: from the last one before the oldest interval on."""
@@ -199,6 +225,7 @@ class ReadingPaths:
         if keep_from > 0:
             del self._stamps[:keep_from]
             del self._poses[:keep_from]
+            del self._particles[:keep_from]
 
 
 def _interpolate(t0: float, pose0, t1: float, pose1, t: float) -> tuple[float, float, float]:
@@ -207,3 +234,77 @@ def _interpolate(t0: float, pose0, t1: float, pose1, t: float) -> tuple[float, f
     x = pose0[0] + a * (pose1[0] - pose0[0])
     y = pose0[1] + a * (pose1[1] - pose0[1])
     return x, y, wrap_angle(pose0[2] + a * wrap_angle(pose1[2] - pose0[2]))
+
+
+def particle_offsets(particles) -> tuple[np.ndarray, np.ndarray]:
+    """The mean pose of equally weighted particles (K, 3: x, y, yaw) and each particle's offset from it: the rigid
+    motion (x, y, yaw) that carries the mean onto the particle, (K, 3). A ValueError names what is wrong."""
+    particles = np.asarray(particles, float).reshape(-1, 3)
+    mean = ParticleSet(particles).mean_and_covariance()[0]    # ValueError for no particles or non-finite ones
+    turn = wrap_angles(particles[:, 2] - mean[2])
+    c, s = np.cos(turn), np.sin(turn)
+    shift = particles[:, :2] - np.stack([c * mean[0] - s * mean[1], s * mean[0] + c * mean[1]], axis=1)
+    return mean, np.column_stack([shift, turn])
+
+
+@dataclass(frozen=True)
+class SweptShare:
+    """The cells one reading taught, with the share of its count each gets (summing to 1) and the fraction of
+    each the unit newly passed over (the mean over the particles: the expected covered fraction)."""
+    rows: np.ndarray
+    cols: np.ndarray
+    coverage: np.ndarray
+    share: np.ndarray
+
+
+NOTHING_SWEPT = SweptShare(np.empty(0, int), np.empty(0, int), np.empty(0), np.empty(0))
+
+
+def swept_share(grid: GridGeometry, unit: CleaningUnit, poses, particles: np.ndarray | None = None,
+                samples_per_axis: int = SAMPLES_PER_AXIS) -> SweptShare:
+    """Sec. 6.3.1 under localisation uncertainty: a reading's count split evenly over K particles, each particle's
+    share over the cells in proportion to the area its unit newly swept along `poses` (N >= 2, x y yaw) carried
+    by the particle's offset (particle_offsets; None: one particle, the path itself).
+
+    The floor the path newly swept is area-sampled once, at the centres of cells samples_per_axis times finer than
+    the grid and aligned with it (so one particle without offset samples the points covered_fraction samples on
+    the grid, up to rounding), and each particle's footprint is those points moved by its offset, all particles at
+    once.
+    A particle whose footprint lies off the grid gives its share to the others; NOTHING_SWEPT when all do.
+    """
+    offsets = np.zeros((1, 3)) if particles is None else np.asarray(particles, float).reshape(-1, 3)
+    points = _newly_swept_points(grid, unit, np.asarray(poses, float).reshape(-1, 3), samples_per_axis)
+    if len(points) == 0:
+        return NOTHING_SWEPT
+    c, s = np.cos(offsets[:, 2:3]), np.sin(offsets[:, 2:3])
+    x = c * points[:, 0] - s * points[:, 1] + offsets[:, 0:1]          # (K, P)
+    y = s * points[:, 0] + c * points[:, 1] + offsets[:, 1:2]
+    rows, cols = grid.cell_of(x, y)
+    inside = grid.contains(rows, cols)
+    if not inside.any():
+        return NOTHING_SWEPT
+    cells, local = np.unique((rows * grid.width + cols)[inside], return_inverse=True)
+    particle = np.broadcast_to(np.arange(len(offsets))[:, None], inside.shape)[inside]
+    counts = np.bincount(particle * len(cells) + local, minlength=len(offsets) * len(cells))
+    counts = counts.reshape(len(offsets), len(cells))          # samples of particle k in cell j
+    per_particle = counts.sum(axis=1)
+    on_grid = per_particle > 0
+    share = (counts[on_grid] / per_particle[on_grid, None]).sum(axis=0) / on_grid.sum()
+    # A rotated lattice can put a few more samples than samples_per_axis^2 into one cell: it is covered once.
+    cell_samples = samples_per_axis ** 2
+    coverage = np.minimum(counts, cell_samples).sum(axis=0) / (len(offsets) * cell_samples)
+    rows, cols = np.divmod(cells, grid.width)
+    return SweptShare(rows, cols, coverage, share)
+
+
+def _newly_swept_points(grid: GridGeometry, unit: CleaningUnit, poses: np.ndarray, samples_per_axis: int):
+    """(P, 2) the area samples of the floor the unit newly passed over along poses: covered_fraction on a local
+    grid samples_per_axis times finer than `grid` and aligned with its cells, one sample per fine cell."""
+    reach = abs(unit.offset_m) + 0.5 * math.hypot(unit.width_m, unit.depth_m)
+    lo, hi = poses[:, :2].min(axis=0) - reach, poses[:, :2].max(axis=0) + reach
+    (r0, r1), (c0, c1) = grid.cell_of(np.array([lo[0], hi[0]]), np.array([lo[1], hi[1]]))
+    fine = grid.resolution_m / samples_per_axis
+    local = GridGeometry(fine, int(c1 - c0 + 1) * samples_per_axis, int(r1 - r0 + 1) * samples_per_axis,
+                         grid.origin_x_m + int(c0) * grid.resolution_m, grid.origin_y_m + int(r0) * grid.resolution_m)
+    rows, cols, _ = covered_fraction(local, unit, poses, samples_per_axis=1, newly_covered=True)
+    return np.column_stack([local.origin_x_m + (cols + 0.5) * fine, local.origin_y_m + (rows + 0.5) * fine])

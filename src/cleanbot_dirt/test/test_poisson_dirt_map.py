@@ -115,3 +115,28 @@ def test_a_map_file_with_impossible_values_is_a_clear_error(tmp_path):
     dirt_map.save(tmp_path / "bad.npz")
     with pytest.raises(ValueError, match="exposure_s holds negative"):
         PoissonDirtMap.load(tmp_path / "bad.npz")
+
+
+def test_the_rviz_view_scales_the_expected_dirt_to_0_100_and_marks_unseen_cells_unknown():
+    from cleanbot_dirt.convert import dirt_view_cells, dirt_view_msg
+
+    dirt_map = PoissonDirtMap(GridGeometry(1.0, 4, 1))
+    for count, stamp in ((0.0, 10.0), (20.0, 30.0)):        # cell 0: 1 particle/s; cell 1 cleaned, nothing seen
+        dirt_map.observe([0, 0], [0, 1], [1.0, 1.0], count, stamp, [1.0, 0.0])
+        dirt_map.end_traversal()
+    dirt_map.observe([0], [2], [0.3], 0.0, 35.0)               # cell 2 touched in this traversal; cell 3 never
+    assert dirt_map.seen().tolist() == [[True, True, True, False]]
+    expected = dirt_map.expected_dirt(40.0, 0.0)               # 10 particles in cell 0 since 30 s
+    assert dirt_view_cells(expected, dirt_map.seen(), 0.0).tolist() == [[100, 0, 0, -1]]   # by the maximum
+    assert dirt_view_cells(expected, dirt_map.seen(), 40.0).tolist() == [[25, 0, 0, -1]]
+    assert dirt_view_cells(expected, dirt_map.seen(), 5.0).tolist() == [[100, 0, 0, -1]]   # saturates
+    assert dirt_view_cells(np.zeros((1, 4)), dirt_map.seen(), 0.0).tolist() == [[0, 0, 0, -1]]
+    msg = dirt_view_msg(dirt_map, 40.0, 0.0, "map", 40.0)
+    assert list(msg.data) == [25, 0, 0, -1] and msg.header.frame_id == "map" and msg.info.width == 4
+
+
+def test_a_map_file_that_is_no_archive_says_so_without_suggesting_pickles(tmp_path):
+    (tmp_path / "text.npz").write_text("a dirt map, honestly")
+    with pytest.raises(ValueError, match="is not a .npz archive") as raised:
+        PoissonDirtMap.load(tmp_path / "text.npz")
+    assert "pickle" not in str(raised.value)

@@ -147,3 +147,18 @@ def test_memory_stays_bounded_over_a_long_drive():
         if k % 5 == 0:
             paths.add_reading(t, 0.1, 0)
     assert len(paths._stamps) < 20
+
+
+def test_a_path_carries_the_particles_of_the_first_set_at_or_after_the_readings_end():
+    paths = ReadingPaths(1.0)
+    sets = {t: np.full((k, 3), t) for t, k in ((0.0, 1), (0.15, 3), (0.3, 500), (0.45, 2))}
+    out = []
+    for t, offsets in sets.items():
+        out += paths.add_pose(t, (1.0 + 0.3 * t, 1.0, 0.0), offsets)
+        if t == 0.0:
+            out += paths.add_reading(0.1, 0.1, 1) + paths.add_reading(0.2, 0.1, 1) + paths.add_reading(0.3, 0.1, 1)
+    assert [round(p.stamp_s, 2) for p in out] == [0.1, 0.2, 0.3]
+    assert [p.particles is sets[t] for p, t in zip(out, (0.15, 0.3, 0.3))] == [True] * 3
+    assert ReadingPaths(1.0).add_pose(0.0, (0.0, 0.0, 0.0)) == []     # a single pose: no particles
+    single = _feed(ReadingPaths(1.0), [("pose", p) for p in _drive()] + [("reading", r) for r in _readings()])
+    assert all(p.particles is None for p in single)

@@ -1,7 +1,12 @@
-"""dirt_map node: learns the Poisson dirt map from dirt-sensor readings and the robot's pose (thesis Sec. 6.1.3).
+"""dirt_map node: learns the Poisson dirt map from dirt-sensor readings and the robot's pose (thesis Sec. 6.1.3),
+or under localisation uncertainty from the localiser's particles (Sec. 6.3.1).
 
-Subscribes: dirt_sensor (cleanbot_msgs/DirtSensorReading), pose (geometry_msgs/PoseStamped in frame_id, remap it
-to the localisation or ground-truth pose). Publishes: dirt_map (cleanbot_msgs/DirtMap, latched).
+Subscribes: dirt_sensor (cleanbot_msgs/DirtSensorReading) and, by pose_source, either pose
+(geometry_msgs/PoseStamped in frame_id, remap it to the localisation or ground-truth pose) or particles
+(geometry_msgs/PoseArray in frame_id, the localizer's particle set after each filter update; every set counts as
+equally weighted, as one is after resampling). Publishes: dirt_map (cleanbot_msgs/DirtMap, latched) and
+dirt_map/grid (nav_msgs/OccupancyGrid, latched: the dirt expected now scaled to 0..100 by view_max_dirt, or by
+the largest expected dirt when view_max_dirt is 0; -1 where the unit never passed), for RViz.
 Services: ~/export (cleanbot_msgs/ExportMap, kind "dirt_map"), ~/end_traversal (std_srvs/Trigger: the
 robot has covered the environment once; the counts collected since the last one become samples of Eq. 6.6;
 also done at exit). The map is loaded from and saved to `map_file` (if set) so the estimate carries over between
@@ -13,9 +18,12 @@ their poses, both queues are deep and are emptied at exit, so no reading is lost
 depends on the messages alone. A reading's count is shared among the cells by the floor the unit newly passed
 over during its interval (as the simulator removes dirt, Eq. 7.4): standing still cleans nothing. A reading that
 teaches nothing (a pose jump, a bad interval, no poses) is dropped, and the log says so once per kind of problem,
-with counts (and the totals at exit). When map_file cannot be written at exit,
-the map goes to a fallback file (dirt_map-<time>.npz under $ROS_LOG_DIR, else the ROS log folder, else the
-temporary folder) and the log says where.
+with counts (and the totals at exit). With particles, the count is split evenly over the particles and each
+particle's share over the floor its own unit newly passed over (sensor_paths.swept_share; sensor_paths says how a
+particle's path is found when the sets carry no ancestry); one pose is the case of one particle. A particle set
+that is empty, holds a NaN or infinite pose or is in another frame is ignored with its reason and changes nothing.
+When map_file cannot be written at exit, the map goes to a fallback file (dirt_map-<time>.npz under $ROS_LOG_DIR,
+else the ROS log folder, else the temporary folder) and the log says where.
 """
 from __future__ import annotations
 
@@ -26,14 +34,23 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
+from nav_msgs.msg import OccupancyGrid
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from cleanbot_dirt.convert import dirt_map_to_msg
+from cleanbot_dirt.convert import dirt_map_to_msg, dirt_view_msg, particles_to_xy_yaw
 from cleanbot_dirt.poisson_dirt_map import PoissonDirtMap
-from cleanbot_dirt.sensor_paths import BAD_POSE, POSE_ORDER, READING_GAP, Dropped, ReadingPaths
-from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_dirt.sensor_paths import (
+    BAD_POSE,
+    POSE_ORDER,
+    READING_GAP,
+    Dropped,
+    ReadingPaths,
+    particle_offsets,
+    swept_share,
+)
+from cleanbot_models.cleaning_unit import CleaningUnit
 from cleanbot_models.grid import GridGeometry
 from cleanbot_models.planar import pose_to_xy_yaw
 from cleanbot_msgs.msg import DirtMap, DirtSensorReading
@@ -48,8 +65,15 @@ from cleanbot_tools.stamps import stamp_to_s
 # Deep enough for minutes of poses at a 50 Hz simulation running several times faster than real time while this
 # node is busy: every pose and reading counts (the publishers are as deep: cleanbot_sim's vacuum_io).
 QUEUE_DEPTH = 5000
+# Particle sets come at the localizer's filter updates (every 5 cm or 0.1 rad of odometry), 500 poses each (28 kB):
+# a queue of 500 holds a minute of them at 10 Hz (14 MB).
+PARTICLES_QUEUE_DEPTH = 500
 WRONG_FRAME = "pose in another frame"
+PARTICLES_WRONG_FRAME = "particles in another frame"
+BAD_PARTICLES = "bad particle set"
 POSE_KINDS = (BAD_POSE, POSE_ORDER, WRONG_FRAME)
+PARTICLE_KINDS = (PARTICLES_WRONG_FRAME, BAD_PARTICLES)
+POSE_SOURCES = ("pose", "particles")
 
 
 class DirtMapNode(GuardedNode):
@@ -72,9 +96,18 @@ class DirtMapNode(GuardedNode):
                       "jumped (relocalised), and the reading over it is a gap, no cells cleaned", (0.01, 100.0))
         max_rate = p("max_count_rate_per_s", 1e5, "a reading counting more particles per second than this is "
                      "rejected as a sensor fault", (1.0, 1e12))
-        self._frame_id = p("frame_id", "map", "frame of the dirt map; poses must be in it")
+        self._frame_id = p("frame_id", "map", "frame of the dirt map; poses and particle sets must be in it")
         self._map_file = p("map_file", "", "load the map from here at start and save it at exit ('' = none)")
         period = p("publish_period_s", 1.0, "seconds between published dirt maps", (0.01, 3600.0))
+        self._pose_source = p("pose_source", "pose", "where the robot's pose comes from: 'pose' (PoseStamped on "
+                              "pose) or 'particles' (the localizer's PoseArray on particles; each reading is split "
+                              "evenly over the particles)")
+        if self._pose_source not in POSE_SOURCES:
+            raise UserError(f"parameter 'pose_source' must be 'pose' or 'particles', not '{self._pose_source}'")
+        self._view_max_dirt = p("view_max_dirt", 0.0, "expected dirt (sensor counts) drawn as 100 in the "
+                                "dirt_map/grid view, more saturates; 0: the largest expected dirt of the map at the "
+                                "time",
+                                (0.0, 1e12))
 
         grid = GridGeometry(resolution, width, height, origin_x, origin_y)
         self._map = PoissonDirtMap(grid, epsilon)
@@ -98,15 +131,32 @@ class DirtMapNode(GuardedNode):
         self._total_count = 0
         self._problems: Counter[str] = Counter()
         self._publisher = self.create_publisher(DirtMap, "dirt_map", LATCHED)
+        self._view_publisher = self.create_publisher(OccupancyGrid, "dirt_map/grid", LATCHED)
         deep = QoSProfile(depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        self._inputs = [(self.create_subscription(PoseStamped, "pose", self._on_pose, deep), self._on_pose),
-                        (self.create_subscription(DirtSensorReading, "dirt_sensor", self._on_reading, deep),
-                         self._on_reading)]
+        self._busy_s = 0.0     # time spent handling poses, particle sets and readings
+        if self._pose_source == "pose":
+            pose_input = (PoseStamped, "pose", self._on_pose, deep)
+        else:
+            pose_input = (PoseArray, "particles", self._on_particles,
+                          QoSProfile(depth=PARTICLES_QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
+        self._inputs = []
+        for msg_type, topic, callback, qos in (pose_input, (DirtSensorReading, "dirt_sensor", self._on_reading, deep)):
+            timed = self._timed(callback)
+            self._inputs.append((self.create_subscription(msg_type, topic, timed, qos), timed))
         self.create_service(ExportMap, "~/export", self._on_export)
         self.create_service(Trigger, "~/end_traversal", self._on_end_traversal)
         self.create_timer(period, self._publish)
 
     # --- inputs --------------------------------------------------------------------------------
+    def _timed(self, callback):
+        def timed(msg) -> None:
+            began = time.perf_counter()
+            try:
+                callback(msg)
+            finally:
+                self._busy_s += time.perf_counter() - began
+        return timed
+
     def _on_pose(self, msg: PoseStamped) -> None:
         if msg.header.frame_id != self._frame_id:
             self._problem(Dropped(stamp_to_s(msg.header.stamp), WRONG_FRAME,
@@ -118,6 +168,21 @@ class DirtMapNode(GuardedNode):
         if self._start_s is None and np.isfinite(stamp) and np.isfinite(pose).all():
             self._first_pose(stamp)
         self._take(self._paths.add_pose(stamp, pose))
+
+    def _on_particles(self, msg: PoseArray) -> None:
+        stamp = stamp_to_s(msg.header.stamp)
+        if msg.header.frame_id != self._frame_id:
+            self._problem(Dropped(stamp, PARTICLES_WRONG_FRAME, f"particles in frame '{msg.header.frame_id}', the "
+                                                                f"dirt map is in '{self._frame_id}'"), "ignored")
+            return
+        try:
+            mean, offsets = particle_offsets(particles_to_xy_yaw(msg))
+        except ValueError as exc:    # no particles, or a NaN or infinite one
+            self._problem(Dropped(stamp, BAD_PARTICLES, f"{len(msg.poses)} particles: {exc}"), "ignored")
+            return
+        if self._start_s is None and np.isfinite(stamp):
+            self._first_pose(stamp)
+        self._take(self._paths.add_pose(stamp, mean, offsets))
 
     def _first_pose(self, stamp: float) -> None:
         self._start_s = stamp
@@ -142,14 +207,15 @@ class DirtMapNode(GuardedNode):
                 continue
             # Only the area the unit newly passed over in this interval gave up the dirt counted (the actuator
             # model, Eq. 7.4): a robot standing still cleans nothing more, however many readings it sends.
-            rows, cols, fractions = covered_fraction(self._map.grid, self._unit, outcome.poses, newly_covered=True)
-            if rows.size == 0 and outcome.count > 0:
+            swept = swept_share(self._map.grid, self._unit, outcome.poses, outcome.particles)
+            if swept.rows.size == 0 and outcome.count > 0:
                 self._problem(Dropped(outcome.stamp_s, "count without motion",
                                       f"{outcome.count} particles counted while the unit swept no new floor"),
                               "dropped")
                 continue
             try:
-                self._map.observe(rows, cols, fractions, float(outcome.count), outcome.stamp_s)
+                self._map.observe(swept.rows, swept.cols, swept.coverage, float(outcome.count), outcome.stamp_s,
+                                  swept.share)
             except ValueError as exc:
                 self._problem(Dropped(outcome.stamp_s, "rejected reading", str(exc)), "dropped")
                 continue
@@ -160,7 +226,7 @@ class DirtMapNode(GuardedNode):
         """Once per kind of problem a warning with the detail; then a line at 10, 100, ... and the totals at exit."""
         self._problems[dropped.kind] += 1
         count = self._problems[dropped.kind]
-        what = "pose" if dropped.kind in POSE_KINDS else "reading"
+        what = "pose" if dropped.kind in POSE_KINDS else "particle set" if dropped.kind in PARTICLE_KINDS else "reading"
         if dropped.kind == READING_GAP:
             action, what = "before", "reading"
         if count == 1:
@@ -188,6 +254,8 @@ class DirtMapNode(GuardedNode):
             return
         now_s = self.get_clock().now().nanoseconds * 1e-9
         self._publisher.publish(dirt_map_to_msg(self._map, now_s, self._start_s, self._frame_id))
+        self._view_publisher.publish(dirt_view_msg(self._map, now_s, self._start_s, self._frame_id,
+                                                   self._view_max_dirt))
 
     def _on_export(self, request: ExportMap.Request, response: ExportMap.Response):
         if request.kind not in ("dirt_map", ""):
@@ -222,7 +290,7 @@ class DirtMapNode(GuardedNode):
         return (f"{self._progress()}, {self._total_count} particles counted, "
                 f"{self._traversals} traversals, {cleaned} cells cleaned, {int(learned.sum())} cells with a rate "
                 f"estimate from {int(self._map.sample_count.sum())} samples, highest rate {peak * 3600:.2f} "
-                "particles/h")
+                f"particles/h; handling the {self._pose_source} and readings took {self._busy_s:.2f} s")
 
     def save_at_exit(self) -> Path | None:
         """Save to map_file, or to a fallback file when it cannot be written; returns where it went."""
