@@ -51,8 +51,23 @@ def test_planners_import_without_pybullet():
     done = _imports_without(["pybullet", "pybullet_data"], [
         "cleanbot_coverage.coverage_plan", "cleanbot_coverage.nodes.coverage_planner",
         "cleanbot_coverage.nodes.tour_solver", "cleanbot_slam.frontend", "cleanbot_slam.nodes.rgbd_frontend",
-        "cleanbot_dirt.poisson_dirt_map", "cleanbot_dirt.nodes.dirt_map"])
+        "cleanbot_dirt.poisson_dirt_map", "cleanbot_dirt.nodes.dirt_map", "cleanbot_dirt.nodes.cleaning_planner",
+        "cleanbot_dirt.nodes.localizer", "cleanbot_dirt.nodes.path_follower"])
     assert done.returncode == 0, done.stderr
+
+
+# All that cleanbot_dirt may take of cleanbot_coverage: the solver layer (its cleaning tours).
+SOLVER_LAYER = {"cleanbot_coverage", "cleanbot_coverage.tsp", "cleanbot_coverage.gtsp", "cleanbot_coverage.backends",
+                "cleanbot_coverage.interruption"}
+
+
+def test_the_dirt_package_takes_only_the_solver_layer_of_coverage():
+    graph = grimp.build_graph(*PACKAGES)
+    taken = set()
+    for module in graph.find_children("cleanbot_dirt") | graph.find_descendants("cleanbot_dirt"):
+        taken |= {m for m in graph.find_upstream_modules(module) if m.split(".")[0] == "cleanbot_coverage"}
+    assert "cleanbot_coverage.tsp" in taken, "the cleaning tours no longer use the solver layer: check this test"
+    assert taken <= SOLVER_LAYER, f"cleanbot_dirt pulls in more of cleanbot_coverage: {sorted(taken - SOLVER_LAYER)}"
 
 
 def test_the_simulator_needs_pybullet_so_the_check_above_can_fail():

@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DirtMap.msg"
   "msg/DirtSensorReading.msg"
   "msg/CoverageFigures.msg"
+  "msg/WeightedRegion.msg"
   "srv/SaveTrajectory.srv"
   "srv/ExportMap.srv"
   "srv/SolveTour.srv"
@@ -24,6 +25,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SpreadDirt.srv"
   "srv/GetDirtMap.srv"
   "srv/ScanObject.srv"
+  "srv/PlanCleaning.srv"
   "action/PlanCoverage.action"
   "action/ExecuteTrajectory.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs sensor_msgs trajectory_msgs

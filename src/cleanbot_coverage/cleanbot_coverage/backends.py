@@ -23,11 +23,13 @@ LICENCES = {"lkh": "LKH-3 via elkai: academic/research/non-commercial use only",
 
 
 def lkh_tour(costs: np.ndarray, *, runs: int = 1, max_trials: int | None = None, time_limit_s: float | None = None,
-             seed: int = 0, initial_order=None) -> list[int]:
+             seed: int = 0, initial_order=None, subgradient: bool = True) -> list[int]:
     """LKH on an integer matrix (symmetric -> TSP, otherwise ATSP); returns a closed tour as node indices.
 
     `max_trials` bounds LKH's trials per run (its default is the dimension), `time_limit_s` the whole call,
-    `initial_order` (a permutation) is LKH's initial tour: a warm start from a previous solution.
+    `initial_order` (a permutation) is LKH's initial tour: a warm start from a previous solution. Without
+    `subgradient`, LKH skips the subgradient ascent of its candidate edges: on 1240 random points (5 trials) the
+    call took 0.31 s instead of 2.9 s for a tour 0.4 % longer, which the cleaning planner's thousand-cell tours need.
     """
     import elkai._elkai as lkh_native
 
@@ -37,7 +39,8 @@ def lkh_tour(costs: np.ndarray, *, runs: int = 1, max_trials: int | None = None,
     # process, and some of LKH's parameters are globals that outlive a call.
     lines = [f"RUNS = {max(1, int(runs))}", f"SEED = {int(seed) + 1}", "PROBLEM_FILE = :stdin:",
              f"MAX_TRIALS = {max(1, int(max_trials if max_trials is not None else n))}",
-             f"TOTAL_TIME_LIMIT = {max(float(time_limit_s), 1e-3) if time_limit_s is not None else 1e9:.3f}"]
+             f"TOTAL_TIME_LIMIT = {max(float(time_limit_s), 1e-3) if time_limit_s is not None else 1e9:.3f}",
+             f"SUBGRADIENT = {'YES' if subgradient else 'NO'}"]
     # elkai's LKH keeps INITIAL_TOUR_FILE from one call to the next (a later call then opens a deleted file), and
     # it rejects partial tours, so every call gets a full initial tour: the warm start or a seeded random order.
     # A random first tour left LKH's results unchanged on pcb442 and lin318 (5 seeds, 20 and 100 trials).

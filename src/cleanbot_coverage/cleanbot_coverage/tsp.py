@@ -73,12 +73,13 @@ def scale_to_integers(costs: np.ndarray, limit: int = MAX_INTEGER_WEIGHT) -> np.
 
 def solve_tsp(costs, closed: bool = True, start: int | None = None, runs: int = 1, *, initial_tour=None,
               time_limit_s: float | None = None, max_trials: int | None = None, backend: str = DEFAULT_BACKEND,
-              seed: int = 0) -> Tour:
+              seed: int = 0, subgradient: bool = True) -> Tour:
     """A short tour through every node; `start` fixes the first node (open tours then start there).
 
     runs / max_trials: LKH's runs and trials per run (default: one run of n trials); time_limit_s bounds the
     solver (OR-Tools searches until it, 1 + n / 50 s when not given); initial_tour: a warm start, any sequence of
-    node indices (unknown or repeated ones are dropped, missing ones inserted where cheapest).
+    node indices (unknown or repeated ones are dropped, missing ones inserted where cheapest); subgradient: LKH's
+    ascent for its candidate edges (off: far quicker on large instances, slightly longer tours; backends.lkh_tour).
     """
     begin = time.perf_counter()
     costs = _check_costs(costs)
@@ -105,7 +106,7 @@ def solve_tsp(costs, closed: bool = True, start: int | None = None, runs: int = 
         used = "brute force"
     else:
         integer = scale_to_integers(work)
-        order = _run_backend(integer, backend, runs, max_trials, time_limit_s, seed, initial)
+        order = _run_backend(integer, backend, runs, max_trials, time_limit_s, seed, initial, subgradient)
         used = backend
     first = dummy if dummy is not None else (start if start is not None else order[0])
     order = _rotate(order, first)
@@ -209,10 +210,10 @@ def _g_tour_through_transformation(work, sub, initial, backend, max_trials, dead
     return g_tour if gtsp.g_tour_cost(work, g_tour) <= gtsp.g_tour_cost(work, initial) else np.asarray(initial)
 
 
-def _run_backend(integer, backend, runs, max_trials, time_limit_s, seed, initial):
+def _run_backend(integer, backend, runs, max_trials, time_limit_s, seed, initial, subgradient: bool = True):
     if backend == "lkh":
         order = backends.lkh_tour(integer, runs=runs, max_trials=max_trials, time_limit_s=time_limit_s, seed=seed,
-                                  initial_order=initial)
+                                  initial_order=initial, subgradient=subgradient)
     else:
         limit = time_limit_s if time_limit_s is not None else 1.0 + len(integer) / 50.0
         order = backends.ortools_tour(integer, time_limit_s=limit, initial_order=initial)

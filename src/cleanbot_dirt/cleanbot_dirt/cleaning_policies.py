@@ -14,7 +14,8 @@ is at the policy's start t; `horizon_s` predicts at t + tau instead (the dirt th
 where tau is the run's duration from `tour_duration_s`, found as a fixed point.
 
 Bounded time: the cells by decreasing weighted expected dirt are added one at a time, and the tour through them is
-solved again, until the next cell would make the run last tau_max or longer. The quantiles are not needed, since
+solved again, until the next cell would make the run last tau_max or longer (or, with the same result for tours
+that grow with the cells, the longest such prefix is found by bisection). The quantiles are not needed, since
 for delta < 0.5 the cell with the highest expected dirt also has the highest (1 - delta) quantile (Sec. 6.2.2).
 The tour is the caller's: tour_duration_s(cells) gives the run's duration through the (row, col) cells from the
 dock and back (the solver layer over shortest collision-free paths, at constant speed).
@@ -85,28 +86,71 @@ def bounded_dirt_cells(expected: np.ndarray, d_max: float, confidence: float = 0
     return cells
 
 
+BOUNDED_TIME_SEARCHES = ("incremental", "bisection")
+
+
 def bounded_time_cells(expected: np.ndarray, tau_max_s: float, tour_duration_s: TourDuration,
-                       weights: np.ndarray | None = None) -> tuple[Cells, float, float]:
+                       weights: np.ndarray | None = None, search: str = "incremental") -> tuple[Cells, float, float]:
     """The bounded-time policy (Sec. 6.2.2): (cells in the order added, the run's duration, the highest weighted
-    expected dirt left in an unchosen cell). Cells of no expected dirt are never added."""
+    expected dirt left in an unchosen cell). Cells of no expected dirt are never added.
+
+    search "incremental" is the thesis's procedure: add the next cell, solve the tour again, stop before tau_max.
+    "bisection" finds the same cells with O(log n) tours instead of n: the candidates are a prefix of the cells by
+    decreasing weighted dirt, and on shortest-path lengths (a metric) an optimal tour through more cells is never
+    shorter, so the longest prefix under tau_max is the first one the incremental search would stop at. With a
+    heuristic solver the two may differ where tours are not monotone in the prefix."""
     if not (np.isfinite(tau_max_s) and tau_max_s > 0):
         raise ValueError(f"tau_max must be a positive number of seconds, got {tau_max_s}")
+    if search not in BOUNDED_TIME_SEARCHES:
+        raise ValueError(f"unknown search '{search}' (one of {', '.join(BOUNDED_TIME_SEARCHES)})")
     weighted = weighted_prediction(expected, weights)
     order = np.argsort(-weighted, axis=None, kind="stable")
-    chosen: Cells = []
+    rows, cols = np.unravel_index(order[weighted.ravel()[order] > 0], weighted.shape)
+    candidates: Cells = list(zip(rows.tolist(), cols.tolist()))
     duration = float(tour_duration_s([]))   # the dock and back: nothing to clean
     if duration >= tau_max_s:
         return [], duration, float(weighted.max())
-    for flat in order:
-        row, col = np.unravel_index(flat, weighted.shape)
-        if weighted[row, col] <= 0:
-            break
-        candidate = chosen + [(int(row), int(col))]
-        longer = float(tour_duration_s(candidate))
-        if longer >= tau_max_s:
-            break
-        chosen, duration = candidate, longer
+    if search == "incremental":
+        count = 0
+        for k in range(1, len(candidates) + 1):
+            longer = float(tour_duration_s(candidates[:k]))
+            if longer >= tau_max_s:
+                break
+            count, duration = k, longer
+    else:
+        count, duration = _longest_prefix_under(candidates, tau_max_s, tour_duration_s, duration)
+    chosen = candidates[:count]
     return chosen, duration, _highest_left(weighted, chosen)
+
+
+def _longest_prefix_under(candidates: Cells, tau_max_s: float, tour_duration_s: TourDuration,
+                          empty_duration: float) -> tuple[int, float]:
+    """The largest k with tour_duration_s(candidates[:k]) < tau_max_s, for durations that grow with k: doubling
+    until a prefix is too long, then bisection between the last good and the first bad one."""
+    good, good_duration, bad = 0, empty_duration, None
+    k = 1
+    while k <= len(candidates):
+        value = float(tour_duration_s(candidates[:k]))
+        if value >= tau_max_s:
+            bad = k
+            break
+        good, good_duration = k, value
+        k *= 2
+    if bad is None:
+        if good == len(candidates):
+            return good, good_duration
+        value = float(tour_duration_s(candidates))
+        if value < tau_max_s:
+            return len(candidates), value
+        bad = len(candidates)
+    while bad - good > 1:
+        middle = (good + bad) // 2
+        value = float(tour_duration_s(candidates[:middle]))
+        if value < tau_max_s:
+            good, good_duration = middle, value
+        else:
+            bad = middle
+    return good, good_duration
 
 
 def _highest_left(weighted: np.ndarray, chosen: Sequence[tuple[int, int]]) -> float:

@@ -79,6 +79,23 @@ def test_bounded_time_stays_under_the_budget_and_grows_with_it():
     assert len(previous) == 64 and left == 0.0            # a budget for everything cleans everything
 
 
+@pytest.mark.parametrize("tau_max", [4.0, 10.0, 33.0, 61.0, 120.0, 399.0, 1000.0])
+def test_bisection_finds_the_cells_the_incremental_search_finds_when_tours_grow_with_the_cells(tau_max):
+    expected = np.random.default_rng(1).exponential(3.0, (8, 8))
+    calls = {"incremental": 0, "bisection": 0}
+    results = {}
+    for search in calls:
+        def counted(cells, search=search):
+            calls[search] += 1
+            return _tour_seconds(cells)
+        results[search] = bounded_time_cells(expected, tau_max, counted, search=search)
+    assert results["bisection"] == results["incremental"]
+    chosen = len(results["incremental"][0])
+    assert calls["bisection"] <= 2 * math.ceil(math.log2(chosen + 2)) + 2   # O(log n) tours, not n
+    if chosen > 8:
+        assert calls["bisection"] < calls["incremental"]
+
+
 def test_bad_policy_inputs_are_refused():
     with pytest.raises(ValueError, match="confidence"):
         poisson_quantile(1.0, 1.0)
@@ -86,6 +103,8 @@ def test_bad_policy_inputs_are_refused():
         bounded_dirt_cells(np.ones((2, 2)), -1.0)
     with pytest.raises(ValueError, match="tau_max"):
         bounded_time_cells(np.ones((2, 2)), 0.0, _tour_seconds)
+    with pytest.raises(ValueError, match="unknown search"):
+        bounded_time_cells(np.ones((2, 2)), 10.0, _tour_seconds, search="greedy")
     with pytest.raises(ValueError, match="weights"):
         weighted_prediction(np.ones((2, 2)), np.ones((3, 2)))
     with pytest.raises(ValueError, match="non-negative"):

@@ -1,0 +1,170 @@
+"""Cleaning runs on the floor: tours from the dock through dirt-map cells, and the policies of Sec. 6.2 planned on
+them (bounded dirt, bounded time, the user's weights), with the requests a planner must refuse."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cleanbot_dirt.cleaning_plan import (
+    CleaningRequest,
+    PlanningError,
+    WeightedRegion,
+    plan_cleaning,
+    weights_from_regions,
+)
+from cleanbot_dirt.cleaning_tours import CleaningTourPlanner
+from cleanbot_dirt.floor_paths import FloorRoadmap, UnreachableError
+from cleanbot_models.grid import GridGeometry
+
+RES = 0.05
+DIRT = GridGeometry(0.10, 40, 30)   # a 4 m x 3 m floor in 0.10 m dirt cells
+DOCK = (0.5, 0.5)
+SPEED = 0.5
+
+
+def _apartment(closet: bool = False):
+    """4 m x 3 m, walls one cell thick, a wall at x = 2 with a doorway at y 1.8-2.6; with closet, a walled-off
+    square in the east room that no door leads into."""
+    geometry = GridGeometry.covering(0.0, 0.0, 4.0, 3.0, RES)
+    cells = np.zeros(geometry.shape, np.int8)
+    cells[[0, -1], :] = 100
+    cells[:, [0, -1]] = 100
+    xs, ys = geometry.cell_centres()
+    cells[(np.abs(xs - 2.0) < RES / 2 + 1e-9) & ~((ys > 1.8) & (ys < 2.6))] = 100
+    if closet:
+        square = np.maximum(np.abs(xs - 3.2), np.abs(ys - 0.8))   # distance from (3.2, 0.8) in the max norm
+        cells[(square < 0.6) & (square > 0.55)] = 100
+    return FloorRoadmap(cells, geometry, robot_radius_m=0.17)
+
+
+def _planner(closet: bool = False, dock=DOCK) -> CleaningTourPlanner:
+    return CleaningTourPlanner(_apartment(closet), DIRT, dock, SPEED)
+
+
+def _cell_xy(cell):
+    return np.array([DIRT.origin_x_m + (cell[1] + 0.5) * DIRT.resolution_m,
+                     DIRT.origin_y_m + (cell[0] + 0.5) * DIRT.resolution_m])
+
+
+def test_a_tour_visits_every_cell_once_from_the_dock_and_back():
+    planner = _planner()
+    cells = [(5, 5), (25, 35), (10, 30), (20, 10), (5, 35)]
+    tour = planner.tour(cells)
+    assert sorted(tour.cells) == sorted(cells)
+    route = tour.route_xy
+    assert np.allclose(route[0], route[-1]) and np.linalg.norm(route[0] - DOCK) < 0.1
+    legs = np.linalg.norm(np.diff(route, axis=0), axis=1).sum()
+    assert legs == pytest.approx(tour.length_m, rel=1e-6)
+    assert tour.duration_s == pytest.approx(tour.length_m / SPEED)
+    for cell in cells:   # the route passes over every cell (within the unit's half width)
+        dense = np.vstack([np.linspace(a, b, 50) for a, b in zip(route[:-1], route[1:])])
+        assert np.min(np.linalg.norm(dense - _cell_xy(cell), axis=1)) <= planner.reach_m + RES
+    # the east room is only reached through the doorway
+    assert route[:, 1].max() > 1.8
+
+
+def test_an_empty_tour_stays_at_the_dock():
+    tour = _planner().tour([])
+    assert tour.cells == () and tour.length_m == 0.0 and tour.duration_s == 0.0
+
+
+def test_cells_inside_walls_or_walled_off_are_unreachable_and_a_dock_in_a_wall_is_refused():
+    planner = _planner(closet=True)
+    ok, not_ok = planner.reachable([(5, 5), (8, 32), (0, 0), (15, 19)])
+    assert ok == [(5, 5)] and not_ok == [(8, 32), (0, 0), (15, 19)]   # inside the closet, a corner wall, the wall
+    with pytest.raises(UnreachableError, match="cannot be reached"):
+        planner.tour([(8, 32)])
+    with pytest.raises(UnreachableError, match="the dock is not a place"):
+        _planner(dock=(2.0, 1.0))
+
+
+def _dirt(lam_west=1.0, lam_east=8.0):
+    expected = np.zeros(DIRT.shape)
+    xs, _ = DIRT.cell_centres()
+    expected[:, :] = np.where(xs < 2.0, lam_west, lam_east)
+    return expected, expected / 3600.0
+
+
+def test_bounded_dirt_cleans_the_cells_whose_quantile_exceeds_d_max_as_in_fig_6_3():
+    # Fig. 6.3a/b: at 95 %, cells of lambda <= 5 stay below 9 and cells of lambda <= 9 below 14.
+    expected = np.full(DIRT.shape, 5.0)
+    expected[12:16, 25:35] = 5.5      # Poisson(5.5)'s 95 % quantile is 10 > 9
+    plan = plan_cleaning(CleaningRequest("bounded_dirt", d_max=9), expected, expected / 3600, _planner())
+    assert sorted(plan.tour.cells) == [(r, c) for r in range(12, 16) for c in range(25, 35)]
+    assert plan.highest_left == pytest.approx(5.0)
+    expected[:] = 9.0
+    plan = plan_cleaning(CleaningRequest("bounded_dirt", d_max=14), expected, expected / 3600, _planner())
+    assert plan.tour.cells == ()
+
+
+def test_bounded_dirt_leaves_out_unreachable_cells_and_says_so():
+    expected, rate = _dirt(0.0, 0.0)
+    expected[5:10, 30:35] = 20.0     # inside the closet
+    expected[20, 10] = 20.0
+    plan = plan_cleaning(CleaningRequest("bounded_dirt", d_max=5), expected, rate, _planner(closet=True))
+    assert plan.tour.cells == ((20, 10),) and len(plan.unreachable) == 25
+    assert "25 unreachable" in plan.message
+    expected[20, 10] = 0.0
+    with pytest.raises(PlanningError, match="none of the 25 cells above d_max 5 can be reached"):
+        plan_cleaning(CleaningRequest("bounded_dirt", d_max=5), expected, rate, _planner(closet=True))
+
+
+def test_bounded_time_stays_under_tau_max_and_cleans_more_as_it_grows():
+    rng = np.random.default_rng(3)
+    expected = rng.exponential(3.0, DIRT.shape)
+    planner = _planner()
+    counts, left = [], []
+    for tau in (15.0, 30.0, 60.0):
+        plan = plan_cleaning(CleaningRequest("bounded_time", tau_max_s=tau), expected, expected / 3600, planner)
+        assert plan.tour.duration_s < tau
+        counts.append(len(plan.tour.cells))
+        left.append(plan.highest_left)
+    assert counts == sorted(counts) and counts[0] < counts[-1]
+    assert left == sorted(left, reverse=True) and left[-1] < left[0]
+    # the cells it takes are the dirtiest ones: none left behind is dirtier than one taken
+    taken = [expected[c] for c in plan.tour.cells]
+    assert min(taken) >= plan.highest_left - 1e-12
+
+
+def test_weights_change_the_plan_as_in_fig_6_3c_and_f():
+    expected = np.full(DIRT.shape, 4.0)
+    region = WeightedRegion(0.5, 1.5, 1.5, 2.5, 3.0)            # 300 % in the west room's north part
+    weights = weights_from_regions(DIRT, [region])
+    xs, ys = DIRT.cell_centres()
+    inside = (xs >= 0.5) & (xs <= 1.5) & (ys >= 1.5) & (ys <= 2.5)
+    assert weights[inside].tolist() == [3.0] * int(inside.sum()) and (weights[~inside] == 1.0).all()
+    planner = _planner()
+    plain = plan_cleaning(CleaningRequest("bounded_dirt", d_max=9), expected, expected / 3600, planner)
+    weighted = plan_cleaning(CleaningRequest("bounded_dirt", d_max=9, weights=weights), expected, expected / 3600,
+                             planner)
+    assert plain.tour.cells == ()   # Poisson(4): 95 % quantile 8 <= 9
+    assert sorted(weighted.tour.cells) == sorted(map(tuple, np.argwhere(inside).tolist()))   # 3 x 8 = 24 > 9
+    expected = np.random.default_rng(0).uniform(3.0, 4.0, DIRT.shape)
+    timed = [plan_cleaning(CleaningRequest("bounded_time", tau_max_s=40.0, weights=w), expected, expected / 3600,
+                           planner).tour.cells for w in (None, weights)]
+    # Fig. 6.3f: with the weights the run takes every cell of the rectangle first (3 x 3..4 > any 4 outside)
+    assert sum(inside[c] for c in timed[0]) < inside.sum() <= len(timed[1])
+    assert set(map(tuple, np.argwhere(inside).tolist())) <= set(timed[1])
+
+
+def test_requests_that_cannot_be_planned_are_refused_with_their_reason():
+    expected, rate = _dirt()
+    planner = _planner()
+    for request, reason in [
+        (CleaningRequest("bounded_dirt", d_max=-1.0), "d_max must be a non-negative"),
+        (CleaningRequest("bounded_dirt", d_max=3.0, confidence=1.0), r"confidence 1 - delta must lie in \(0, 1\)"),
+        (CleaningRequest("bounded_dirt", d_max=3.0, confidence=0.0), r"must lie in \(0, 1\)"),
+        (CleaningRequest("bounded_time", tau_max_s=0.0), "tau_max must be a positive"),
+        (CleaningRequest("bounded_time", tau_max_s=1.0), "shorter than the way to the dirtiest reachable cell"),
+        (CleaningRequest("bounded_dirt", d_max=3.0, weights=np.ones((3, 4))), "12 weights for a dirt map of 40 x 30"),
+        (CleaningRequest("bounded_dirt", d_max=3.0, weights=-np.ones(DIRT.shape)), "finite and non-negative"),
+        (CleaningRequest("vacuum_everything"), "unknown policy"),
+    ]:
+        with pytest.raises(PlanningError, match=reason):
+            plan_cleaning(request, expected, rate, planner)
+    with pytest.raises(PlanningError, match="expected dirt must be"):
+        plan_cleaning(CleaningRequest("bounded_dirt", d_max=3.0), np.full(DIRT.shape, np.nan), rate, planner)
+    with pytest.raises(PlanningError, match="no cell has any expected dirt"):
+        plan_cleaning(CleaningRequest("bounded_time", tau_max_s=60.0), np.zeros(DIRT.shape), rate, planner)
+    with pytest.raises(PlanningError, match="max > min"):
+        weights_from_regions(DIRT, [WeightedRegion(2.0, 0.0, 1.0, 1.0, 3.0)])
