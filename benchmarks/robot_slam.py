@@ -40,7 +40,7 @@ def record_sequence(scenario_name: str, waypoints, frames: int, camera_rate: flo
     from cleanbot_models.odometry_motion_model import OdometryMotionModel
     from cleanbot_models.scenario import find_scenario
     from cleanbot_sim.camera import CameraIntrinsics
-    from cleanbot_sim.path_following import FollowerGains
+    from cleanbot_models.steering import FollowerGains
     from cleanbot_sim.record import drive_along, planar_pose
     from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
 

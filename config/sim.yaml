@@ -20,7 +20,7 @@
     cleaning_width_m: 0.30
     cleaning_depth_m: 0.05
     cleaning_offset_m: 0.0
-    p_clean: 0.8
+    p_clean: -1.0                # -1: the scenario's dirt.p_clean (0.8 where it gives none); [0, 1] overrides it
     dirt_sensor_period_s: 0.1
     odom_frame: odom
     base_frame: base_link

@@ -123,8 +123,10 @@ else
 fi
 
 # --- 5. colcon build of every package in src/ ------------------------------------------------------
-# The stamp is a hash of every file under src/ (names and contents), so any edit triggers a rebuild.
-src_hash=$(cd "$ROOT" && find src -type f -not -path '*/__pycache__/*' -not -name '*.pyc' -print0 | sort -z |
+# The stamp is a hash of every file under src/ and of the config files the packages install (the scenarios,
+# the camera intrinsics, the DDS profile), names and contents, so any edit of them triggers a rebuild.
+src_hash=$(cd "$ROOT" && { find src config/scenarios -type f -not -path '*/__pycache__/*' -not -name '*.pyc' -print0
+  printf '%s\0' config/tum_cameras.yaml config/fastdds_large_data.xml; } | sort -z |
   xargs -0 sha256sum | sha256sum | cut -d' ' -f1)
 build_stamp=$VENV/.cleanbot-build-stamp
 if ((REBUILD)) || [ "$(cat "$build_stamp" 2>/dev/null)" != "$src_hash" ]; then

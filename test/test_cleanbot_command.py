@@ -27,7 +27,7 @@ def test_unknown_package_is_a_one_line_error():
 
 def test_unknown_executable_lists_the_packages_executables():
     line = _one_line_error(run_cleanbot("run", "cleanbot_sim", "simulator"))
-    assert "has no executable 'simulator'" in line and "sim" in line and "drive_path" in line
+    assert "has no executable 'simulator'" in line and "sim" in line and "record_tum_bag" in line
 
 
 def test_malformed_parameters_file_is_a_one_line_error(tmp_path):

@@ -12,9 +12,9 @@ BUILT_IN = {"use_sim_time", "start_type_description_service"}
 
 NODES = [
     ("cleanbot_sim.nodes.sim", "SimNode", "sim.yaml"),
-    ("cleanbot_sim.nodes.drive_path", "DrivePathNode", "drive_path.yaml"),
     ("cleanbot_dirt.nodes.dirt_map", "DirtMapNode", "dirt_map.yaml"),
     ("cleanbot_dirt.nodes.localizer", "LocalizerNode", "localizer.yaml"),
+    ("cleanbot_dirt.nodes.path_follower", "PathFollowerNode", "path_follower.yaml"),
     ("cleanbot_slam.nodes.graph_backend", "GraphBackendNode", "graph_backend.yaml"),
     ("cleanbot_coverage.nodes.tour_solver", "TourSolverNode", "tour_solver.yaml"),
     ("cleanbot_coverage.nodes.coverage_planner", "CoveragePlannerNode", "coverage_planner.yaml"),
@@ -22,7 +22,8 @@ NODES = [
     ("cleanbot_slam.nodes.bag_player", "BagPlayerNode", "bag_player.yaml"),
 ]
 # Parameters without a usable default get a value here; their config entry is checked for presence only.
-REQUIRED = {"bag_player.yaml": {"source": str(ROOT / "bags" / "sim_apartment" / "sim_apartment.bag")}}
+REQUIRED = {"bag_player.yaml": {"source": str(ROOT / "bags" / "sim_apartment" / "sim_apartment.bag")},
+            "path_follower.yaml": {"waypoints": [1.0, 1.0]}}
 
 
 @pytest.mark.parametrize("module,cls,config", NODES, ids=[n[2] for n in NODES])

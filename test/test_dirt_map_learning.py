@@ -177,7 +177,7 @@ def test_an_unwritable_export_is_refused_and_an_unwritable_map_file_falls_back(r
 
 
 def _main_graph(tmp_path, name: str, seed: int) -> str:
-    """The main graph's shape on a short route: sim (lock-step, world carried over) + dirt_map + drive_path."""
+    """The main graph's shape on a short route: sim (lock-step, world carried over) + dirt_map + path_follower."""
     graph = tmp_path / f"{name}.yaml"
     graph.write_text(f"""
 nodes:
@@ -192,10 +192,10 @@ nodes:
     executable: dirt_map
     parameters: [{CONFIG / 'dirt_map.yaml'}, {{use_sim_time: true, map_file: {tmp_path / name}_map.npz}}]
     remappings: {{pose: /ground_truth/pose}}
-  - name: drive_path
-    package: cleanbot_sim
-    executable: drive_path
-    parameters: [{CONFIG / 'drive_path.yaml'}, {{use_sim_time: true, lock_step: true, control_rate_hz: 20.0,
+  - name: path_follower
+    package: cleanbot_dirt
+    executable: path_follower
+    parameters: [{CONFIG / 'path_follower.yaml'}, {{use_sim_time: true, lock_step: true, control_rate_hz: 20.0,
                  waypoints: [4.0, 1.0, 4.0, 1.45, 6.5, 1.45, 6.5, 1.9, 5.6, 1.9]}}]
     remappings: {{pose: /ground_truth/pose}}
 """)
@@ -232,3 +232,58 @@ def test_runs_with_one_seed_are_identical_and_runs_on_one_file_accumulate(ros_gr
     living = again.rate_per_s()[sampled & (xs < 4.9)] * 3600.0
     assert kitchen.size > 30 and 10.0 < np.median(kitchen) < 30.0
     assert np.median(living) < 2.0
+
+
+def test_a_restarted_dirt_map_goes_on_from_its_file_with_the_same_estimates(ros_graph, tmp_path):
+    from rclpy.qos import DurabilityPolicy
+
+    from cleanbot_msgs.msg import DirtMap
+
+    map_file = tmp_path / "map.npz"
+    _prior_map(map_file)
+    first = _start_dirt_map(ros_graph, map_file=str(map_file))
+    feed = Feed(ros_graph, "restart_feed")
+    poses, readings = _stream(seed=5)
+    for p in poses:
+        feed.pose(*p)
+    for r in readings:
+        feed.reading(*r)
+    feed.wait_until_handled(len(readings))
+    assert feed.end_traversal().success
+    assert first.stop() == 0
+    saved = PoissonDirtMap.load(map_file)
+    assert saved.sample_count.sum() > 150
+
+    second = _start_dirt_map(ros_graph, map_file=str(map_file))
+    second.wait_for_output(f"loaded dirt map from {map_file}: {saved.observed_cells()} cells learned from "
+                           f"{saved.sample_count.sum()} samples", 20)
+    maps = []
+    feed.node.create_subscription(DirtMap, "/dirt_map", maps.append, QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE))
+    assert feed.export(tmp_path / "restarted.npz").success
+    restarted = PoissonDirtMap.load(tmp_path / "restarted.npz")
+    for field in ("dirt_sum", "exposure_s", "last_cleaned_s", "sample_count"):
+        assert np.array_equal(getattr(saved, field), getattr(restarted, field), equal_nan=True), field
+    assert restarted.time_s == saved.time_s and np.array_equal(restarted.rate_per_s(), saved.rate_per_s())
+    # What it publishes (once it has a pose) holds the same rates, and a stop without new input leaves the file so.
+    feed.pose(poses[-1][0] + 1.0, *poses[-1][1:])
+    wait_for(lambda: maps, 20, "the restarted node's dirt map")
+    assert np.array_equal(np.asarray(maps[-1].rate_per_s), saved.rate_per_s().astype(np.float32).ravel())
+    assert second.stop() == 0
+    again = PoissonDirtMap.load(map_file)
+    for field in ("dirt_sum", "exposure_s", "last_cleaned_s", "sample_count"):
+        assert np.array_equal(getattr(saved, field), getattr(again, field), equal_nan=True), field
+
+
+def test_a_corrupt_map_file_is_reported_and_not_overwritten(ros_graph, tmp_path):
+    map_file = tmp_path / "map.npz"
+    _prior_map(map_file)
+    for content, why in ((b"not a dirt map", "it is not a .npz archive"),
+                         (map_file.read_bytes()[:400], "cannot be read")):      # cut off mid-write by another tool
+        map_file.write_bytes(content)
+        process = _start_dirt_map(ros_graph, map_file=str(map_file))
+        wait_for(lambda p=process: not p.is_running(), 30, "dirt_map to refuse its map file", process.output)
+        assert process.stop() == 2, process.output()
+        assert f"dirt map file '{map_file}' cannot be read" in process.output() and why in process.output()
+        assert "Traceback" not in process.output()
+        assert map_file.read_bytes() == content

@@ -39,7 +39,7 @@ nodes:
 
 
 def test_the_shipped_main_graph_loads():
-    assert [n.name for n in load_graph(CONFIG / "graphs" / "main.yaml").nodes] == ["sim", "dirt_map", "drive_path"]
+    assert [n.name for n in load_graph(CONFIG / "graphs" / "main.yaml").nodes] == ["sim", "dirt_map", "path_follower"]
 
 
 def test_a_node_entry_sets_its_own_stop_timeout(tmp_path):

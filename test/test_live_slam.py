@@ -1,6 +1,6 @@
 """Live SLAM on the simulator (issue 13 item 1), the nodes of config/graphs/live_slam.yaml: sim (apartment,
 camera on, best-effort camera topics) -> rgbd_frontend (visual edges, and odometry edges from /odom with the camera
-extrinsics from /tf_static) -> graph_backend (online, iSAM2) -> map_builder, while drive_path drives the robot
+extrinsics from /tf_static) -> graph_backend (online, iSAM2) -> map_builder, while path_follower drives the robot
 along a route (started once the frontend has its first vertex). The trajectory of
 the camera is scored against the simulator's ground truth (/ground_truth/pose with the same extrinsics) with
 the TUM ATE, and map_builder's occupancy grid (exported, then on map/grid) must show free floor and the walls
@@ -78,8 +78,8 @@ def test_live_slam_on_the_simulator_tracks_the_camera_and_maps_the_walls(ros_gra
     # publishes best effort; reliable subscriptions got nothing, issue 13).
     ros_graph.wait_for(lambda: updates, 60, "the frontend's first vertex from the simulator's camera")
     begin = time.monotonic()
-    drive = start("drive_path")
-    ros_graph.wait_for(lambda: not drive.is_running(), 120, "drive_path to reach the last waypoint")
+    drive = start("path_follower")
+    ros_graph.wait_for(lambda: not drive.is_running(), 120, "path_follower to reach the last waypoint")
     assert drive.stop() == 0, drive.output()   # it ended by itself: stopped, not dead, for the waits below
     end_s = stamp_to_s(clocks[-1].clock)
     # Online: the trajectory follows every frame; wait until it has caught up with the end of the drive.

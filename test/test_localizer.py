@@ -1,7 +1,7 @@
 """The localizer on the simulator (issue 14, item 1): sim (apartment, odometry noise on, laser on) -> localizer ->
-pose; drive_path drives a 12 m route. The estimate stays within a few centimetres of the ground truth, map -> odom
-goes out on /tf, and after the robot is carried back to its start (the simulator's reset: a kidnapping) an
-initialpose there re-initialises the filter, which then tracks again."""
+pose; path_follower drives a 12 m route on the ground truth. The estimate stays within a few centimetres of the
+ground truth, map -> odom goes out on /tf, and after the robot is carried back to its start (the simulator's reset:
+a kidnapping) an initialpose there re-initialises the filter, which then tracks again."""
 import math
 
 import numpy as np
@@ -33,8 +33,8 @@ def _errors(estimates, truths) -> np.ndarray:
 
 
 def _drive(ros_graph, waypoints, name):
-    drive = ros_graph.start_node("cleanbot_sim", "drive_path", "-r", "pose:=/ground_truth/pose", name=name,
-                                 params_file=CONFIG / "drive_path.yaml",
+    drive = ros_graph.start_node("cleanbot_dirt", "path_follower", "-r", "pose:=/ground_truth/pose", name=name,
+                                 params_file=CONFIG / "path_follower.yaml",
                                  params={"use_sim_time": True, "waypoints": waypoints})
     ros_graph.wait_for(lambda: not drive.is_running(), 180, f"{name} to reach its last waypoint")
     assert drive.stop() == 0, drive.output()   # it ended by itself: marked stopped, not dead, for later waits

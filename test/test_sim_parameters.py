@@ -31,12 +31,12 @@ def _clock_rate(clocks, wall_s: float) -> float:
 def test_a_read_only_parameter_is_refused_with_the_reason(ros_graph, config_dir):
     ros_graph.start_node("cleanbot_sim", "sim", params_file=config_dir / "sim.yaml", params={"scan_rate_hz": 0.0})
     node = ros_graph.context.node("param_probe")
-    (result,) = _set(ros_graph, node, p_clean=0.1)
-    assert not result.successful and "read-only" in result.reason and "p_clean" in result.reason
+    (result,) = _set(ros_graph, node, rate_hz=10.0)
+    assert not result.successful and "read-only" in result.reason and "rate_hz" in result.reason
     (result,) = _set(ros_graph, node, max_linear_m_s=50.0)          # dynamic, but outside its range
     assert not result.successful and "max_linear_m_s" in result.reason
     described = ros_graph.context.call(node, DescribeParameters, "/sim/describe_parameters",
-                                       DescribeParameters.Request(names=["p_clean", "max_linear_m_s"])).descriptors
+                                       DescribeParameters.Request(names=["rate_hz", "max_linear_m_s"])).descriptors
     assert described[0].read_only and "restart the node" in described[0].additional_constraints
     assert not described[1].read_only
 

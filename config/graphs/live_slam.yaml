@@ -2,7 +2,7 @@ description: >-
   Live RGB-D SLAM on the simulator (thesis ch. 3 on a robot, Sec. 3.2.4): the vacuum robot drives the sample bag's
   route through the apartment's living room while rgbd_frontend matches the simulator's camera frames (best
   effort, as a camera driver publishes them) and adds odometry edges from /odom and /tf_static, graph_backend
-  optimises online (iSAM2) and map_builder keeps the frames for the maps. When drive_path reaches the last
+  optimises online (iSAM2) and map_builder keeps the frames for the maps. When path_follower reaches the last
   waypoint the graph stops; map_builder writes the point cloud, OctoMap, TSDF mesh and occupancy grid to
   results/live_slam_maps and graph_backend the trajectory to results/live_slam_trajectory.txt.
   test/test_live_slam.py starts these nodes from this file and scores the trajectory against /ground_truth/pose.
@@ -35,8 +35,8 @@ nodes:
     package: cleanbot_slam
     executable: rgbd_frontend
     parameters: [../rgbd_frontend.yaml, {use_sim_time: true}]
-  - name: drive_path
-    package: cleanbot_sim
-    executable: drive_path
-    parameters: [../drive_path.yaml, {use_sim_time: true, waypoints: [2.2, 1.0, 2.6, 1.6], linear_speed_m_s: 0.3}]
+  - name: path_follower
+    package: cleanbot_dirt
+    executable: path_follower
+    parameters: [../path_follower.yaml, {use_sim_time: true, waypoints: [2.2, 1.0, 2.6, 1.6], linear_speed_m_s: 0.3}]
     remappings: {pose: /ground_truth/pose}

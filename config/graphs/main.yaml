@@ -4,9 +4,9 @@ description: >-
   carries its world over to the next run (results/main/sim_world.npz, two simulated hours later) and the dirt map
   its learned sums and clocks (results/main/dirt_map.npz), so every further run of the main job adds a sample of
   Eq. 6.6 to each cell it cleans. Nothing localises here, so the simulator publishes map -> odom from its ground
-  truth (RViz shows the robot on /map). The simulator starts its clock once dirt_map and drive_path listen and
-  then runs in lock-step with drive_path, and dirt_map pairs every reading with its poses: every reading counts,
-  and a run is the same for the same seed and the same files, however loaded the machine.
+  truth (RViz shows the robot on /map). The simulator starts its clock once dirt_map and path_follower listen
+  and then runs in lock-step with path_follower, and dirt_map pairs every reading with its poses: every reading
+  counts, and a run is the same for the same seed and the same files, however loaded the machine.
 environment: {}
 nodes:
   - name: sim
@@ -22,11 +22,11 @@ nodes:
     executable: dirt_map
     parameters: [../dirt_map.yaml, {use_sim_time: true, map_file: results/main/dirt_map.npz}]
     remappings: {pose: /ground_truth/pose}
-  - name: drive_path
-    package: cleanbot_sim
-    executable: drive_path
+  - name: path_follower
+    package: cleanbot_dirt
+    executable: path_follower
     parameters:
-      - ../drive_path.yaml
+      - ../path_follower.yaml
       - use_sim_time: true
         lock_step: true           # one command per 0.05 s pose, which the simulator waits for
         control_rate_hz: 20.0

@@ -25,6 +25,7 @@ boxes:
   - {name: kitchen_cabinets, center: [6.6, 0.35], size: [2.6, 0.6, 0.9]}
   - {name: wardrobe, center: [7.7, 5.0], size: [0.5, 1.2, 2.0]}
 robot: {start: [1.0, 1.0, 0.0]}
+dock: [0.3, 1.0, 0.0]         # against the west wall behind the start, facing into the room
 dirt:
   cell_size_m: 0.10
   base_rate_per_h: 0.5
@@ -32,6 +33,7 @@ dirt:
     - {name: kitchen, min: [5.05, 0.65], max: [8.0, 2.95], rate_per_h: 20.0}
     - {name: entrance, min: [5.05, 3.05], max: [7.4, 6.0], rate_per_h: 30.0}
   initial_pollution_h: 2.0
+  p_clean: 0.8                # the simulator's p_clean parameter, when given, wins (config/sim.yaml: -1, this one)
 appearance:
   # Feature-rich: posters on the walls, textured furniture, tiled floor.
   floor: {texture: tiles, color: [180, 170, 150]}

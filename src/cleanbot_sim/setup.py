@@ -18,7 +18,6 @@ setup(
     entry_points={
         "console_scripts": [
             "sim = cleanbot_sim.nodes.sim:main",
-            "drive_path = cleanbot_sim.nodes.drive_path:main",
             "record_tum_bag = cleanbot_sim.record:main",
             "scan_object = cleanbot_sim.object_scanner:main",
         ],

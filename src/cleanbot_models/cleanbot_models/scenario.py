@@ -11,6 +11,7 @@ planner its collision scene, and find_scenario is the one lookup by name.
       - {name: cabinet, center: [x, y], size: [sx, sy, sz], yaw: 0.0}
     robot: {start: [x, y, yaw]}                     # the vacuum robot; or, for the PR2:
     robot: {type: pr2, base: [x, y, yaw], torso_m: 0.2, head_pan_tilt: [0.0, 0.7], arm_start: [7 joint values]}
+    dock: [x, y, yaw]                               # vacuum robot: its dock, on free floor (default: robot start)
     table: {center: [x, y], size: [sx, sy], height_m: 0.6, cell_size_m: 0.02, cloth_colors: [[r, g, b], ...],
             paint_color: [r, g, b], paint_spots: 6, spot_radius_m: 0.05, p_remove_paint: 0.93, seed: 0}
     objects:                                        # solid parts of objects to cover (boxes, upright cylinders)
@@ -21,6 +22,7 @@ planner its collision scene, and find_scenario is the one lookup by name.
       base_rate_per_h: 2.0                          # polluting events per cell and hour everywhere
       regions: [{name: kitchen, min: [x, y], max: [x, y], rate_per_h: 40.0}]
       initial_pollution_h: 1.0                      # hours of pollution spread at start
+      p_clean: 0.8                                  # chance the unit removes a speck it passes (Eq. 7.4; 0.8)
     appearance:                                     # what the RGB camera sees (see textures.py)
       floor: {texture: tiles, color: [180, 170, 150]}
       walls: {texture: posters, color: [210, 205, 195]}
@@ -46,6 +48,8 @@ SCENARIO_OBJECTS = {"chair": ("chair_seat", "chair_back", "chair_leg_1", "chair_
                     "toy_car": ("car_body", "car_cabin", "wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")}
 # Scenario name the arm planner and its benchmarks use when none is given.
 DEFAULT_PR2_SCENARIO = "objects"
+# The probability that the vacuum's unit removes a speck it passes (Eq. 7.4) where a scenario gives none.
+DEFAULT_P_CLEAN = 0.8
 
 
 @dataclass(frozen=True)
@@ -138,20 +142,26 @@ class Scenario:
     objects: tuple[ObjectPart, ...] = ()
     pr2: Pr2Setup | None = None
     table: TableSetup | None = None
+    dock: tuple[float, float, float] | None = None     # vacuum robot (None for the PR2): x, y, yaw in the map
+    dirt_p_clean: float = DEFAULT_P_CLEAN
 
 
 def obstacle_boxes(scenario: Scenario) -> list[tuple[tuple[float, float], tuple[float, float, float], float]]:
     """(centre xy, size xyz, yaw) of every wall and piece of furniture: the one description of the solid scene."""
-    boxes = []
-    for wall in scenario.walls:
+    return _solid_boxes(scenario.walls, scenario.boxes)
+
+
+def _solid_boxes(walls, boxes) -> list[tuple[tuple[float, float], tuple[float, float, float], float]]:
+    solids = []
+    for wall in walls:
         (x0, y0), (x1, y1) = wall.start, wall.end
         # Walls overlap by half their thickness at each end, so corners are closed.
         length = float(np.hypot(x1 - x0, y1 - y0)) + wall.thickness_m
-        boxes.append((((x0 + x1) / 2, (y0 + y1) / 2), (length, wall.thickness_m, wall.height_m),
-                      float(np.arctan2(y1 - y0, x1 - x0))))
-    for box in scenario.boxes:
-        boxes.append((box.center, box.size, box.yaw))
-    return boxes
+        solids.append((((x0 + x1) / 2, (y0 + y1) / 2), (length, wall.thickness_m, wall.height_m),
+                       float(np.arctan2(y1 - y0, x1 - x0))))
+    for box in boxes:
+        solids.append((box.center, box.size, box.yaw))
+    return solids
 
 
 def object_parts(scenario: Scenario, object_name: str) -> list[ObjectPart]:
@@ -274,6 +284,42 @@ def _pair(value, what: str) -> tuple[float, float]:
     return x, y
 
 
+def _dock(value, start, floor_min, floor_max, walls, boxes) -> tuple[float, float, float]:
+    """The vacuum robot's dock: [x, y, yaw], finite, on the floor and in no wall or piece of furniture (its centre:
+    the simulator warns when the robot's body there touches one). None: the start pose, as given."""
+    if value is None:
+        return start
+    try:
+        dock = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"dock must be [x, y, yaw], got {value!r}") from None
+    if len(dock) != 3 or not all(np.isfinite(dock)):
+        raise ValueError(f"dock must be [x, y, yaw] of finite numbers, got {value!r}")
+    x, y, _ = dock
+    if not (floor_min[0] <= x <= floor_max[0] and floor_min[1] <= y <= floor_max[1]):
+        raise ValueError(f"dock ({x:g}, {y:g}) is outside the floor [{floor_min[0]:g}, {floor_max[0]:g}] x "
+                         f"[{floor_min[1]:g}, {floor_max[1]:g}]")
+    for index, (centre, size, yaw) in enumerate(_solid_boxes(walls, boxes)):
+        # The dock in the box's own frame: inside when within half its size on both axes.
+        dx, dy = x - centre[0], y - centre[1]
+        u, v = np.cos(yaw) * dx + np.sin(yaw) * dy, -np.sin(yaw) * dx + np.cos(yaw) * dy
+        if abs(u) <= size[0] / 2 and abs(v) <= size[1] / 2:
+            if index < len(walls):
+                (x0, y0), (x1, y1) = walls[index].start, walls[index].end
+                what = f"wall {index + 1} (from ({x0:g}, {y0:g}) to ({x1:g}, {y1:g}))"
+            else:
+                what = f"box '{boxes[index - len(walls)].name}'"
+            raise ValueError(f"dock ({x:g}, {y:g}) is inside {what}")
+    return dock
+
+
+def _p_clean(value) -> float:
+    p_clean = float(value)
+    if not 0.0 <= p_clean <= 1.0:   # also refuses NaN
+        raise ValueError(f"dirt p_clean must be a probability in [0, 1], got {value!r}")
+    return p_clean
+
+
 def _parse(name: str, data: dict) -> Scenario:
     floor = data["floor"]
     walls = tuple(Wall(_pair(w["from"], "wall from"), _pair(w["to"], "wall to"), float(w.get("thickness_m", 0.1)),
@@ -295,14 +341,19 @@ def _parse(name: str, data: dict) -> Scenario:
     cell = float(dirt.get("cell_size_m", 0.10))
     if cell <= 0:
         raise ValueError("dirt cell_size_m must be positive")
-    return Scenario(name=name, description=str(data.get("description", "")), floor_min=_pair(floor["min"], "floor min"),
-                    floor_max=_pair(floor["max"], "floor max"), walls=walls, boxes=boxes, robot_start=start,
+    floor_min, floor_max = _pair(floor["min"], "floor min"), _pair(floor["max"], "floor max")
+    pr2 = _pr2(robot) if robot.get("type", "vacuum") == "pr2" else None
+    if pr2 is not None and data.get("dock") is not None:
+        raise ValueError("dock is for the vacuum robot; this scenario's robot is the PR2")
+    dock = None if pr2 is not None else _dock(data.get("dock"), start, floor_min, floor_max, walls, boxes)
+    return Scenario(name=name, description=str(data.get("description", "")), floor_min=floor_min,
+                    floor_max=floor_max, walls=walls, boxes=boxes, robot_start=start,
                     dirt_cell_size_m=cell, dirt_base_rate_per_h=float(dirt.get("base_rate_per_h", 0.0)),
                     dirt_regions=regions, initial_pollution_h=float(dirt.get("initial_pollution_h", 0.0)),
                     appearance=_appearance(data.get("appearance") or {}),
                     objects=tuple(_object_part(o, i) for i, o in enumerate(data.get("objects") or ())),
-                    pr2=_pr2(robot) if robot.get("type", "vacuum") == "pr2" else None,
-                    table=_table(data["table"]) if data.get("table") else None)
+                    pr2=pr2, table=_table(data["table"]) if data.get("table") else None, dock=dock,
+                    dirt_p_clean=_p_clean(dirt.get("p_clean", DEFAULT_P_CLEAN)))
 
 
 def _object_part(data: dict, index: int) -> ObjectPart:

@@ -28,7 +28,7 @@ class VacuumConfig:
     odometry_noise: OdometryMotionModel = NOISE_FREE
     cmd_timeout_s: float = 0.5
     cleaning_unit: CleaningUnit = CleaningUnit()
-    p_clean: float = 0.8
+    p_clean: float | None = None              # None: the scenario's (dirt.p_clean)
     frames: RobotFrames = RobotFrames()
     scan: ScanGeometry = ScanGeometry()
     camera: CameraIntrinsics | None = None    # None: no camera (and no visual shapes to build)
@@ -44,6 +44,8 @@ class VacuumSimulation:
 
     def __post_init__(self):
         self.world = BulletWorld(self.scenario, visuals=self.config.camera is not None)
+        self.dock = tuple(self.scenario.dock if self.scenario.dock is not None else self.scenario.robot_start)
+        self.dock_collides = self.world.collides(self.dock)   # before reset() puts the robot at its start
         self.time_s = 0.0
         self.distance_m = 0.0
         self.bumps = 0
@@ -53,12 +55,18 @@ class VacuumSimulation:
     def dt(self) -> float:
         return 1.0 / self.config.rate_hz
 
+    @property
+    def p_clean(self) -> float:
+        """The p_clean the next reset gives the dirt: the configuration's, else the scenario's."""
+        return self.config.p_clean if self.config.p_clean is not None else self.scenario.dirt_p_clean
+
     def reset(self, seed: int | None = None) -> None:
-        """Robot at the scenario's start, odometry at zero, dirt as at start (for the seed); time goes on."""
+        """Robot at the scenario's start, odometry at zero, dirt as at start (for the seed) with the p_clean of now
+        (a changed config.p_clean takes effect here); time goes on."""
         if seed is not None:
             self.seed = seed
         self.rng = np.random.default_rng(self.seed)
-        self.dirt = DirtWorld.from_scenario(self.scenario, self.config.p_clean, self.rng)
+        self.dirt = DirtWorld.from_scenario(self.scenario, self.p_clean, self.rng)
         self.dirt.pollute(self.scenario.initial_pollution_h * 3600.0)
         self.pose = tuple(self.scenario.robot_start)
         self.start_collides = self.world.collides(self.pose)
@@ -125,7 +133,9 @@ class VacuumSimulation:
         return rgb, depth
 
     def spread_dirt(self, advance_time_s: float, xs, ys, amounts) -> int:
-        """Pollution over advance_time_s under the intensity map (Eq. 6.1), then explicit amounts at points."""
+        """advance_time_s of simulated time passing at once (the clock jumps; the robot stands, its command
+        dropped) with the pollution of that time under the intensity map (Eq. 6.1), then explicit amounts at
+        points: the time between two traversals (thesis Sec. 6.3, 7.3)."""
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)
         amounts = np.asarray(amounts, np.int64)
         if not math.isfinite(advance_time_s) or advance_time_s < 0:
@@ -147,7 +157,11 @@ class VacuumSimulation:
             raise ValueError(f"point ({xs[i]}, {ys[i]}) is outside the dirt map "
                              f"[{grid.origin_x_m}, {grid.origin_x_m + grid.width * grid.resolution_m}] x "
                              f"[{grid.origin_y_m}, {grid.origin_y_m + grid.height * grid.resolution_m}]")
-        added = self.dirt.pollute(advance_time_s) if advance_time_s > 0 else 0
+        added = 0
+        if advance_time_s > 0:
+            added = self.dirt.pollute(advance_time_s)
+            self.time_s += advance_time_s
+            self.velocity, self.command, self.command_time_s = (0.0, 0.0), (0.0, 0.0), -math.inf
         if len(rows):
             self.dirt.add(rows, cols, amounts)
         return added + int(amounts.sum())

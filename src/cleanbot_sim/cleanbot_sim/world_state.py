@@ -6,7 +6,7 @@ over samples whose intervals reach back to the previous cleaning, thesis Sec. 6.
 simulator. So a run can end by saving its world (simulated time, the dirt on every cell, when each cell was last
 cleaned, the random generator's state) and the next run can resume it: its clock goes on from the saved time plus
 the time between the runs, during which the floor gets dirty by Eq. 6.1; the robot starts again at the scenario's
-start pose (its dock), odometry at zero. A chain of runs from the same seed is deterministic.
+start pose (not its dock), odometry at zero. A chain of runs from the same seed is deterministic.
 """
 from __future__ import annotations
 

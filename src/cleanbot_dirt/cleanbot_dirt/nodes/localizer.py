@@ -90,7 +90,8 @@ class LocalizerNode(GuardedNode):
         self._sensor_offset: tuple[float, float, float] | None = None
         self._static: dict[str, np.ndarray] = {}
         self._updates = 0
-        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, "pose", 10)
+        # Latched, as nav2_amcl's: a node that starts later (a path follower) gets the estimate at once.
+        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, "pose", LATCHED)
         self._particles_pub = self.create_publisher(PoseArray, "particles", 10)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", 10)
         self.create_subscription(OccupancyGrid, "map", self._on_map, LATCHED)

@@ -2,15 +2,18 @@
 
 The scenario decides the robot. Vacuum robot (apartment scenarios): /clock, odom, /tf (odom -> base_link),
 /tf_static, ground_truth/pose, bumper, dirt_sensor, scan, the RGB-D camera (camera/rgb/image_color rgb8,
-camera/depth/image 32FC1 metres, camera/rgb/camera_info, camera/depth/camera_info), /map (latched); cmd_vel in;
+camera/depth/image 32FC1 metres, camera/rgb/camera_info, camera/depth/camera_info), /map and dock_pose (the
+scenario's dock, PoseStamped in map; both latched); cmd_vel in;
 services ~/reset, ~/set_seed, ~/spread_dirt, ground_truth/dirt (for evaluation only). PR2 (table, objects):
 /clock, /joint_states, the head camera on the same camera topics, the action arm_controller/execute_trajectory
 and the topic arm_controller/command. The world advances 1/rate_hz simulated seconds per step, at
 real_time_factor times wall speed (0: as fast as possible); every other node runs with use_sim_time.
 
 Parameters are read once at start (read-only), except those the node applies at run time: real_time_factor, and
-for the vacuum robot its speed and acceleration limits. publish_map_to_odom puts map -> odom from the ground truth
-on /tf, for the simulator alone (without localisation or SLAM, which publish map -> odom themselves).
+for the vacuum robot its speed and acceleration limits and p_clean (from the next ~/reset on). p_clean -1 (the
+default) takes the scenario's dirt.p_clean (0.8 where it gives none); a value in [0, 1] overrides it.
+publish_map_to_odom puts map -> odom from the ground truth on /tf, for the simulator alone (without localisation
+or SLAM, which publish map -> odom themselves).
 world_state_file carries the vacuum robot's world from one run to the next (world_state.py): loaded at start when
 it exists, saved at exit, so that a dirt map can learn across runs.
 """
@@ -45,6 +48,17 @@ from cleanbot_tools.stamps import s_to_stamp
 
 # The vacuum robot's limits that a SetParameters request may change while it drives (DiffDriveLimits fields).
 _LIMITS = ("max_linear_m_s", "max_angular_rad_s", "max_linear_accel_m_s2", "max_angular_accel_rad_s2")
+# p_clean's value for "the scenario's".
+SCENARIO_P_CLEAN = -1.0
+
+
+def _p_clean(value) -> float | None:
+    """The p_clean parameter as VacuumConfig takes it (None: the scenario's); a ValueError says what is wrong."""
+    if value == SCENARIO_P_CLEAN:
+        return None
+    if not 0.0 <= value <= 1.0:   # NaN too
+        raise ValueError(f"p_clean = {value} is not a probability in [0, 1] (or -1: the scenario's dirt.p_clean)")
+    return float(value)
 
 
 def _subscriber_counts(text: str) -> list[tuple[str, int]]:
@@ -91,7 +105,7 @@ class SimNode(GuardedNode):
         resume_after_s = p("resume_after_s", 7200.0, "vacuum robot: simulated seconds between the saved world and "
                            "the resumed one; the floor gets dirty meanwhile (Eq. 6.1)", (0.0, 1e9))
         lock_step_period_s = p("lock_step_period_s", 0.0, "vacuum robot: stop at the start and at each multiple of "
-                               "this many simulated seconds until a command arrives on cmd_vel (drive_path with "
+                               "this many simulated seconds until a command arrives on cmd_vel (path_follower with "
                                "lock_step: true and control_rate_hz = 1 / this); 0: off", (0.0, 10.0))
         lock_step_timeout_s = p("lock_step_timeout_s", 10.0, "vacuum robot: after the first command, a lock-step "
                                 "wait longer than this (wall seconds) is logged and the simulation goes on",
@@ -132,7 +146,8 @@ class SimNode(GuardedNode):
                                           self._map_resolution, publish_map_to_odom=map_to_odom,
                                           lock_step_period_s=lock_step_period_s,
                                           lock_step_timeout_s=lock_step_timeout_s)
-            on_parameters_set(self, {name: self._limit_setter(name) for name in _LIMITS})
+            on_parameters_set(self, {**{name: self._limit_setter(name) for name in _LIMITS},
+                                     "p_clean": self._set_p_clean}, check={"p_clean": _p_clean})
         self._sim = sim
         self._wall_start = time.monotonic()
         # The simulator is the clock source: its own loop runs on the steady wall clock, never on /clock.
@@ -158,6 +173,12 @@ class SimNode(GuardedNode):
                 self._sim.config = config
             return "applied from the next simulation step"
         return apply
+
+    def _set_p_clean(self, value) -> str:
+        with self.lock:
+            self._sim.config = replace(self._sim.config, p_clean=_p_clean(value))
+            p_clean = self._sim.p_clean
+        return f"p_clean {p_clean:g} from the next ~/reset on"
 
     def _declare_vacuum(self, rate_hz, camera, near, far, dynamic: bool) -> tuple[VacuumConfig, dict]:
         """The vacuum robot's parameters (declared in every scenario, so one config/sim.yaml serves all); the
@@ -187,7 +208,10 @@ class SimNode(GuardedNode):
                 p("cleaning_depth_m", 0.05, "depth of the cleaning unit", (0.001, 2.0)),
                 p("cleaning_offset_m", 0.0, "unit centre ahead of the robot centre", (-1.0, 1.0)),
             ),
-            p_clean=p("p_clean", 0.8, "probability that the unit removes a speck it passes (Eq. 7.4)", (0.0, 1.0)),
+            p_clean=self._checked_p_clean(d("p_clean", SCENARIO_P_CLEAN, "probability that the unit removes a speck "
+                                            "it passes (Eq. 7.4); -1: the scenario's dirt.p_clean (0.8 where it "
+                                            "gives none); may be set at run time, taking effect at the next "
+                                            "~/reset")),
             frames=RobotFrames(
                 odom=p("odom_frame", "odom", "odometry frame"),
                 base=p("base_frame", "base_link", "robot frame"),
@@ -208,6 +232,13 @@ class SimNode(GuardedNode):
             camera_far_m=far,
         )
         return config, periods
+
+    @staticmethod
+    def _checked_p_clean(value) -> float | None:
+        try:
+            return _p_clean(value)
+        except ValueError as exc:
+            raise UserError(f"parameter {exc}") from None
 
     def send(self, publisher, message) -> None:
         """Publish and count (the node reports what it published when it stops)."""

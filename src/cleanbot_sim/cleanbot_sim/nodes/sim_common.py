@@ -1,6 +1,7 @@
 """Pieces the sim node's robot interfaces share: latched QoS, sensor schedules, the RGB-D camera publisher."""
 from __future__ import annotations
 
+import math
 import time
 
 from rclpy.qos import qos_profile_sensor_data
@@ -21,6 +22,9 @@ class Periodic:
         if period is None or now_s + 1e-9 < self._next[name]:
             return False
         self._next[name] += period
+        if now_s + 1e-9 >= self._next[name]:
+            # The clock jumped (spread_dirt's advance_time_s): one reading now, then on the period's grid, no catch-up.
+            self._next[name] += period * math.floor((now_s + 1e-9 - self._next[name]) / period + 1.0)
         return True
 
 

@@ -2,11 +2,15 @@
 
 Lock-step with the controller (lock_step_period_s > 0), as the bag player locks to the SLAM frontend: the
 simulation stops at its start and at the first step at or after each multiple of the period, and goes on only
-when a command has arrived on cmd_vel after that step's pose was published (drive_path with lock_step: true sends
-exactly one per such pose). So every command acts from the same simulation step whatever the machine's load or
-the real-time factor, and a run is the same for the same seed. Until the first command, the simulator publishes
-the start pose and /clock again every half second (a controller that came up late gets them); after it, a wait
-longer than lock_step_timeout_s is logged and the simulation goes on.
+when a command has arrived on cmd_vel after that step's pose was published (cleanbot_dirt's path_follower with
+lock_step: true sends exactly one per such pose). So every command acts from the same simulation step whatever the
+machine's load or the real-time factor, and a run is the same for the same seed. Until the first command, the
+simulator publishes the start pose and /clock again every half second (a controller that came up late gets them);
+after it, a wait longer than lock_step_timeout_s is logged and the simulation goes on.
+
+Between traversals (thesis Sec. 6.3, 7.3): ~/spread_dirt with advance_time_s lets that much simulated time pass at
+once (the clock jumps, the floor gets dirty by Eq. 6.1, the robot stands); ~/reset puts the robot back at its start
+with the scenario's dirt and the p_clean in force then (a run-time change of the p_clean parameter applies here).
 """
 from __future__ import annotations
 
@@ -44,7 +48,7 @@ REPUBLISH_WHILE_LOCKED_S = 0.5
 
 def lock_step_tick(stamp_s: float, period_s: float) -> int:
     """The multiple of the lock-step period a stamp has reached; 1 us of slack for sums of dt and ns stamps (the
-    same rule as drive_path's, so both stop at the same poses)."""
+    same rule as path_follower's, so both stop at the same poses)."""
     return math.floor((stamp_s + 1e-6) / period_s)
 
 
@@ -84,13 +88,22 @@ class VacuumInterface:
         send(node.create_publisher(OccupancyGrid, "/map", LATCHED), self._occupancy_msg(map_resolution_m))
         send(node.create_publisher(TFMessage, "/tf_static", LATCHED),
              TFMessage(transforms=sim.config.frames.static_transforms(s_to_stamp(0.0))))
+        # Where a planner sends the robot home to; on a real robot it would be a parameter of the planner.
+        send(node.create_publisher(PoseStamped, "dock_pose", LATCHED),
+             convert.pose_stamped(sim.dock, sim.time_s, "map"))
+        if sim.dock_collides:
+            node.get_logger().warning(f"the dock {sim.dock} of scenario '{sim.scenario.name}': the robot there "
+                                      "touches an obstacle")
         self._warn_if_start_collides()
 
     def describe(self) -> str:
         scenario, dirt, k = self.sim.scenario, self.sim.dirt, self.sim.config.camera
         camera = f"camera {k.width}x{k.height} at {1 / self._periodic.periods['camera']:g} Hz" if k else "camera off"
+        source = "scenario's" if self.sim.config.p_clean is None else "parameter"
+        dock = ", ".join(f"{v:.2f}" for v in self.sim.dock)
         return (f"scenario '{scenario.name}' (vacuum robot): {len(scenario.walls)} walls, {len(scenario.boxes)} boxes, "
-                f"{int(dirt.dirt.sum())} dirt specks on a {dirt.grid.width}x{dirt.grid.height} grid; {camera}")
+                f"{int(dirt.dirt.sum())} dirt specks on a {dirt.grid.width}x{dirt.grid.height} grid, p_clean "
+                f"{dirt.p_clean:g} ({source}), dock at ({dock}); {camera}")
 
     def _warn_if_start_collides(self) -> None:
         if self.sim.start_collides:
@@ -154,7 +167,8 @@ class VacuumInterface:
             self.sim.reset()
         self._warn_if_start_collides()
         response.success = True
-        response.message = f"reset scenario '{self.sim.scenario.name}' with seed {self.sim.seed}"
+        response.message = (f"reset scenario '{self.sim.scenario.name}' with seed {self.sim.seed}, p_clean "
+                            f"{self.sim.dirt.p_clean:g}")
         self.node.get_logger().info(response.message)
         return response
 
@@ -178,6 +192,8 @@ class VacuumInterface:
             return response
         response.success = True
         response.message = f"added {response.specks_added} specks; {int(self.sim.dirt.dirt.sum())} on the floor"
+        if request.advance_time_s > 0:
+            response.message += f"; the clock jumped {request.advance_time_s:g} s to {self.sim.time_s:.1f} s"
         return response
 
     def _on_ground_truth_dirt(self, _request, response):

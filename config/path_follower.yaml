@@ -1,7 +1,7 @@
-# Defaults of the drive_path node (cleanbot_sim).
+# Defaults of the path_follower node (cleanbot_dirt). No waypoints: the node waits for a path on `path`.
 /**:
   ros__parameters:
-    waypoints: [1.0, 1.0]
+    waypoints: []
     linear_speed_m_s: 0.3
     angular_gain: 2.5
     max_angular_rad_s: 1.5
@@ -10,3 +10,5 @@
     timeout_s: 300.0
     control_rate_hz: 20.0
     lock_step: false
+    exit_at_end: true
+    pose_type: pose_stamped

@@ -1,4 +1,9 @@
-"""Following a list of waypoints with a differential-drive robot: turn towards the next one, then drive."""
+"""The steering law of the differential-drive robot: turn towards a waypoint, then drive (no ROS here).
+
+One law for every driver of the vacuum robot: cleanbot_dirt's path follower (on a robot's estimate) and the
+simulator's own tools (record_tum_bag, benchmarks/sim_speed.py, benchmarks/robot_slam.py), which may import no
+algorithm package.
+"""
 from __future__ import annotations
 
 import math
@@ -13,7 +18,7 @@ class FollowerGains:
     angular_gain: float = 2.5
     max_angular_rad_s: float = 1.5
     turn_in_place_rad: float = 0.5   # heading error above which the robot turns without driving
-    tolerance_m: float = 0.05
+    tolerance_m: float = 0.05        # distance at which a pose of the path counts as reached
 
 
 def follow_command(pose, waypoint, gains: FollowerGains) -> tuple[float, float, bool]:
