@@ -8,7 +8,7 @@
     dock_x: 0.3
     dock_y: 1.0
     speed_m_s: 0.3
-    reach_m: 0.15
+    reach_m: 0.08
     cleaning_width_m: 0.30
     lane_overlap_m: 0.025
     max_trials: 10

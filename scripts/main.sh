@@ -9,8 +9,9 @@ mkdir -p results/main
 # A ROS domain of its own, so the main job neither hears nor disturbs other ROS 2 nodes on this host.
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42}
 export ROS_LOG_DIR=${ROS_LOG_DIR:-$ROOT/results/main/ros_log}
-# 1. the simulator: the vacuum robot drives through the apartment while dirt_map learns from its dirt sensor
-"$ROOT/cleanbot" launch "$ROOT/config/graphs/main.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"
+# 1. thesis ch. 6 on the simulator: the vacuum robot, localised by the localizer, learns the dirt map of the kitchen
+#    over three simulated days, then runs one bounded-dirt cleaning (results/main/cleaning_days.{json,png})
+"$ROOT/cleanbot" launch "$ROOT/config/graphs/main_cleaning.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-600}"
 # 2. SLAM on the sample bag, scored against its ground truth; map_builder writes its maps while stopping (the
 #    graph file gives it stop_timeout_s: 300)
 "$ROOT/cleanbot" launch "$ROOT/config/graphs/main_slam.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"

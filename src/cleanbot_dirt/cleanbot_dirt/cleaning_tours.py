@@ -1,8 +1,10 @@
 """Cleaning runs of Sec. 6.2 on the floor: tours from the dock through dirt-map cells and back.
 
 A cell (row, col) of the dirt map is visited at its centre, or, where the inflated map keeps the robot's centre
-away from it (along a wall), at the nearest free place within `reach_m` (default the cleaning unit's half width:
-the unit still passes over the cell from there). The legs cost their shortest collision-free lengths on the
+away from it (along a wall), at the nearest free place within `reach_m`. The default, 0.08 m, is the cleaning
+unit's half width (0.15 m) less half a 0.10 m cell's diagonal: turning there, the unit sweeps the whole cell; cells
+farther from every free place are reported unreachable (a wider reach cleaned only part of such cells: in the main
+job one kept 10 particles of its 25). The legs cost their shortest collision-free lengths on the
 roadmap (floor_paths), the order is the solver layer's (cleanbot_coverage.tsp, the one TSP layer), and the run
 takes length / speed: rotation is ignored, as in the thesis.
 """
@@ -35,7 +37,7 @@ class CleaningTourPlanner:
     (the bounded-time policy solves one tour per added cell, each a small change of the last)."""
 
     def __init__(self, roadmap: FloorRoadmap, dirt_grid: GridGeometry, dock_xy, speed_m_s: float,
-                 reach_m: float = 0.15, solver_time_limit_s: float | None = None, max_trials: int = 10,
+                 reach_m: float = 0.08, solver_time_limit_s: float | None = None, max_trials: int = 10,
                  search_trials: int = 3, seed: int = 0):
         if not (math.isfinite(speed_m_s) and speed_m_s > 0):
             raise ValueError(f"the speed must be a positive number of m/s, got {speed_m_s}")
@@ -44,7 +46,9 @@ class CleaningTourPlanner:
         # LKH's trials per tour, and per tour of the bounded-time search (each warm-started from the last).
         self.max_trials, self.search_trials = int(max_trials), int(search_trials)
         try:
-            self.dock_node = roadmap.node_at(float(dock_xy[0]), float(dock_xy[1]))
+            # Within a roadmap cell: a dock given to the centimetre may fall in the next (inflated) cell.
+            self.dock_node = roadmap.node_at(float(dock_xy[0]), float(dock_xy[1]),
+                                             snap_m=roadmap.geometry.resolution_m)
         except UnreachableError as exc:
             raise UnreachableError(f"the dock is not a place the robot can stand: {exc}") from None
         self._rows: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # node -> (lengths, predecessors) from it

@@ -64,8 +64,8 @@ class CleaningPlannerNode(GuardedNode):
         self._unknown_is_free = p("unknown_is_free", False, "may the robot drive through unknown cells")
         self._dock = [p("dock_x", 0.3, "dock x in the map frame (m)"), p("dock_y", 1.0, "dock y in the map frame (m)")]
         self._speed = p("speed_m_s", 0.3, "driving speed that turns the tour's length into tau", (0.01, 5.0))
-        self._reach = p("reach_m", 0.15, "a cell is cleaned from a free place this close to its centre (the "
-                        "cleaning unit's half width)", (0.0, 2.0))
+        self._reach = p("reach_m", 0.08, "a cell is cleaned from a free place this close to its centre (the "
+                        "cleaning unit's half width less half a cell's diagonal: it sweeps the whole cell)", (0.0, 2.0))
         self._cleaning_width = p("cleaning_width_m", 0.30, "width of the cleaning unit (full coverage)", (0.01, 2.0))
         self._lane_overlap = p("lane_overlap_m", 0.025, "overlap of neighbouring full-coverage lanes", (0.0, 1.0))
         if self._lane_overlap >= self._cleaning_width:
@@ -195,8 +195,8 @@ class CleaningPlannerNode(GuardedNode):
 
 
 def main(args=None):
-    run_node(CleaningPlannerNode, args)
+    return run_node(CleaningPlannerNode, args)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

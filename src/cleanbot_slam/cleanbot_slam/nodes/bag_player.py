@@ -69,8 +69,8 @@ class BagPlayerNode(GuardedNode):
         self._max_frames = p("max_frames", 0, "stop after this many colour frames (0: all)", (0, 10**9))
         self._wait_for = p("wait_for_subscribers", 1,
                            "subscribers of colour, depth and camera_info each to wait for before starting", (0, 100))
-        self._start_delay_s = p(
-            "start_delay_s", 0.5, "wait this long after the subscribers are matched before the first frame", (0.0, 60.0))
+        self._start_delay_s = p("start_delay_s", 0.5,
+                                "wait this long after the subscribers are matched before the first frame", (0.0, 60.0))
         camera = p("camera", "", "folders: freiburg1/2/3 intrinsics ('' = from the folder's name)")
         cameras_file = p("cameras_file", "", "camera intrinsics file ('' = the installed config/tum_cameras.yaml)")
         self._frame_id = p("frame_id", "openni_rgb_optical_frame", "folders: frame of the published images")

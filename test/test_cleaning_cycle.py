@@ -1,0 +1,34 @@
+"""The ch. 6 cycle end to end with the real executables (issue 14): sim + localizer + dirt_map (on the particles) +
+cleaning_planner + path_follower (on the localiser's estimate) + cleaning_days. The robot learns the kitchen's dirt
+map over two simulated days, then a bounded-dirt plan is executed, and afterwards every chosen cell's ground-truth
+dirt is below d_max (p_clean 1.0: the cleaner removes what it passes, as the ch. 6 experiments assume)."""
+from __future__ import annotations
+
+import json
+
+from cleanbot_tools.testing import wait_for
+from helpers import CLEANBOT, CONFIG
+
+D_MAX = 9.0
+
+
+def test_a_bounded_dirt_plan_learned_on_the_localiser_leaves_every_chosen_cell_below_d_max(ros_graph, tmp_path):
+    graph = tmp_path / "cycle.yaml"
+    graph.write_text((CONFIG / "graphs" / "main_cleaning.yaml").read_text()
+                     .replace("../", f"{CONFIG}/")
+                     .replace("learning_days: 3", "learning_days: 2")
+                     .replace("coverage_regions: [3.6, 0.3, 7.9, 2.95]", "coverage_regions: [5.2, 0.7, 7.9, 2.0]")
+                     .replace("output_dir: results/main", f"output_dir: {tmp_path}"))
+    launcher = ros_graph.start_command("launch", [str(CLEANBOT), "launch", str(graph), "--timeout", "420"])
+    wait_for(lambda: not launcher.is_running(), 460, "the cleaning cycle to finish", launcher.output)
+    output = launcher.output()
+    assert launcher.process.returncode == 0, output
+    summary = json.loads((tmp_path / "cleaning_days.json").read_text())
+    assert (tmp_path / "cleaning_days.png").stat().st_size > 10_000
+    assert len(summary["learning_days"]) == 2 and "got a new dirt sample" in summary["learning_days"][1]["dirt_map"]
+    # the kitchen gets 20 particles an hour per cell: after 20 minutes its cells are due, the living room's are not
+    assert summary["cells_cleaned"] > 20, summary
+    assert summary["cells_above_d_max_after"] == 0, summary
+    assert summary["true_dirt_before_max"] > D_MAX and summary["true_dirt_after_max"] < D_MAX
+    assert summary["drive_s"] < 3 * summary["planned_duration_s"] + 60   # the drive is about what was planned
+    assert "Traceback" not in output
