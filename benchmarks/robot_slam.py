@@ -39,8 +39,8 @@ def record_sequence(scenario_name: str, waypoints, frames: int, camera_rate: flo
     """[(stamp, rgb, depth, base pose in odom 4x4, true camera pose 4x4)], the camera intrinsics, the extrinsics."""
     from cleanbot_models.odometry_motion_model import OdometryMotionModel
     from cleanbot_models.scenario import find_scenario
-    from cleanbot_sim.camera import CameraIntrinsics
     from cleanbot_models.steering import FollowerGains
+    from cleanbot_sim.camera import CameraIntrinsics
     from cleanbot_sim.record import drive_along, planar_pose
     from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
 

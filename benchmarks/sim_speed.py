@@ -20,8 +20,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from common import machine, versions, write_result  # noqa: E402
 
 from cleanbot_models.scenario import find_scenario
-from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_models.steering import FollowerGains, follow_command
+from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
 from cleanbot_tools.ament import ensure_ament_prefix
 from cleanbot_tools.images import image_to_msg

@@ -11,6 +11,6 @@
     drive_timeout_s: 3600.0
     output_dir: results/cleaning_days
     plan_service: /cleaning_planner/plan
-    end_traversal_service: /dirt_map/end_traversal
+    end_traversal_services: [/dirt_map/end_traversal]
     spread_dirt_service: /sim/spread_dirt
     ground_truth_service: /ground_truth/dirt

@@ -35,7 +35,7 @@ def _dirt_msg(expected: np.ndarray) -> DirtMap:
 
 
 def _call(ros_graph, node, request) -> PlanCleaning.Response:
-    return _call(ros_graph, node, request)
+    return ros_graph.context.call(node, PlanCleaning, SERVICE, request)
 
 
 def _request(policy, **fields) -> PlanCleaning.Request:

@@ -15,6 +15,8 @@ NODES = [
     ("cleanbot_dirt.nodes.dirt_map", "DirtMapNode", "dirt_map.yaml"),
     ("cleanbot_dirt.nodes.localizer", "LocalizerNode", "localizer.yaml"),
     ("cleanbot_dirt.nodes.path_follower", "PathFollowerNode", "path_follower.yaml"),
+    ("cleanbot_dirt.nodes.cleaning_planner", "CleaningPlannerNode", "cleaning_planner.yaml"),
+    ("cleanbot_dirt.nodes.cleaning_days", "CleaningDaysNode", "cleaning_days.yaml"),
     ("cleanbot_slam.nodes.graph_backend", "GraphBackendNode", "graph_backend.yaml"),
     ("cleanbot_coverage.nodes.tour_solver", "TourSolverNode", "tour_solver.yaml"),
     ("cleanbot_coverage.nodes.coverage_planner", "CoveragePlannerNode", "coverage_planner.yaml"),

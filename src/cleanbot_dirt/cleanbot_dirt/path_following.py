@@ -11,7 +11,6 @@ the tolerance of its position (a replanned path usually starts where the robot i
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from cleanbot_models.steering import FollowerGains, follow_command
 

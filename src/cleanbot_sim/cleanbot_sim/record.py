@@ -19,8 +19,8 @@ from tqdm import tqdm
 
 from cleanbot_models.odometry_motion_model import OdometryMotionModel
 from cleanbot_models.scenario import find_scenario
-from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_models.steering import FollowerGains, follow_command
+from cleanbot_sim.camera import CameraIntrinsics
 from cleanbot_sim.tum_bag import Transform, TumBagWriter
 from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
 from cleanbot_tools.errors import UserError

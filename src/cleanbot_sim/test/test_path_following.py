@@ -1,7 +1,7 @@
 import math
 
-from cleanbot_sim.diff_drive import integrate
 from cleanbot_models.steering import FollowerGains, follow_command
+from cleanbot_sim.diff_drive import integrate
 
 
 def test_follower_reaches_waypoints_behind_and_beside_the_robot():

@@ -9,8 +9,8 @@ bounded_time at tau_max) on the learned map, drives it, and prints what it clean
 ground-truth service (the simulator's) also the true dirt left in the cleaned cells. It writes `output_dir`/
 cleaning_days.json and cleaning_days.png (the learned map with the run), then exits 0 (1 when a step failed).
 
-Clients: cleaning_planner/plan, dirt_map/end_traversal, sim/spread_dirt, ground_truth/dirt (names are
-parameters). Publishes path (nav_msgs/Path, latched) for the path follower and listens to its
+Clients: cleaning_planner/plan, dirt_map/end_traversal (one or more dirt maps), sim/spread_dirt, ground_truth/dirt
+(names are parameters). Publishes path (nav_msgs/Path, latched) for the path follower and listens to its
 path_follower/status (std_msgs/String, latched: "<state> <paths heard>").
 """
 from __future__ import annotations
@@ -69,13 +69,17 @@ class CleaningDaysNode(GuardedNode):
         self._output_dir = Path(p("output_dir", "results/cleaning_days", "where the JSON and the PNG go"))
         names = {key: p(f"{key}_service", default, f"the {what} service ('' = none)") for key, default, what in (
             ("plan", "/cleaning_planner/plan", "cleaning planner's"),
-            ("end_traversal", "/dirt_map/end_traversal", "dirt map's"),
             ("spread_dirt", "/sim/spread_dirt", "simulator's time advance"),
             ("ground_truth", "/ground_truth/dirt", "simulator's ground-truth dirt"))}
         self._service_clients = {key: self.create_client(kind, name) for (key, name), kind in zip(
-            names.items(), (PlanCleaning, Trigger, SpreadDirt, GetDirtMap)) if name}
-        if "plan" not in self._service_clients or "end_traversal" not in self._service_clients:
-            raise UserError("the plan and end_traversal services are needed")
+            names.items(), (PlanCleaning, SpreadDirt, GetDirtMap)) if name}
+        # Every dirt map that learns (one on the particles, one on the ground truth for a comparison, ...).
+        ends = p("end_traversal_services", ["/dirt_map/end_traversal"], "the dirt maps' end-of-traversal services")
+        for k, name in enumerate(ends):
+            self._service_clients[f"end_traversal {k}"] = self.create_client(Trigger, name)
+        if "plan" not in self._service_clients or not ends:
+            raise UserError("the plan service and at least one end_traversal service are needed")
+        self._ends = [f"end_traversal {k}" for k in range(len(ends))]
         self._path_pub = self.create_publisher(PathMsg, "path", LATCHED)
         self._status = ""
         self._dirt_msg: DirtMap | None = None
@@ -86,6 +90,11 @@ class CleaningDaysNode(GuardedNode):
         self.finished = Future()
         self.exit_code = 0
         self._paths_sent = 0
+        # The cycle starts once the node spins (its service answers come through the executor).
+        self._starter = self.create_timer(0.1, self._start)
+
+    def _start(self) -> None:
+        self._starter.cancel()
         threading.Thread(target=self._run, daemon=True).start()
 
     def _on_status(self, msg: String) -> None:
@@ -123,11 +132,11 @@ class CleaningDaysNode(GuardedNode):
             coverage = self._plan(PlanCleaning.Request(policy="full_coverage", regions=self._regions))
             began = self._now()
             self._drive(coverage.path)
-            ended = self._call("end_traversal", Trigger.Request())
+            ended = [self._call(key, Trigger.Request()).message for key in self._ends]
             days.append({"day": day, "length_m": coverage.length_m, "drive_s": self._now() - began,
-                         "dirt_map": ended.message})
+                         "dirt_map": "; ".join(ended)})
             log.info(f"day {day}: {coverage.length_m:.1f} m of full coverage in {self._now() - began:.0f} s; "
-                     f"{ended.message}")
+                     f"{'; '.join(ended)}")
         self._advance()
         # The planner plans on the dirt map it last heard: wait for one stamped after the time advance.
         now = self._now()
