@@ -7,11 +7,11 @@
 The planner core as the cleaning_planner node runs it with its defaults (config/cleaning_planner.yaml): the
 apartment's occupancy grid at 0.05 m (cleanbot_sim.occupancy, what the simulator publishes) coarsened to the 0.10 m
 roadmap (floor_paths.coarsened_occupancy), inflated by the robot radius 0.17 m; CleaningTourPlanner at 0.3 m/s,
-reach 0.15 m, 10 LKH trials per plan and 3 per search tour, seed 0; plan_cleaning with CleaningRequest
+reach 0.08 m, 10 LKH trials per plan and 3 per search tour, seed 0; plan_cleaning with CleaningRequest
 (confidence 0.95, bounded-time search 'bisection'). The dock is the scenario's (config/scenarios/apartment.yaml,
-(0.3, 1.0)); on this roadmap that point lies in inflated space (its cell is 0.15 m from the wall's cells, less
-than the radius), so it is snapped to the nearest free place within 0.15 m, as a robot parked there would be
-(the node, which takes the point as given, refuses to plan from it: see docs/results.md).
+(0.3, 1.0)); on this roadmap that point falls in an inflated cell (0.3 / 0.1 rounds down to the cell 0.15 m
+from the wall's cells, less than the radius), so it is snapped to the nearest free place within one roadmap cell,
+as the cleaning_planner node does.
 
 The dirt map: --dirt-map FILE, a PoissonDirtMap .npz as the dirt_map node saves it ("learned in the simulator
 from FILE"); or, without one, a map learned by the estimator core from sampled counts: --traversals full
@@ -57,7 +57,7 @@ OUT = Path(__file__).resolve().parents[1] / "results" / "benchmarks" / "cleaning
 SCENARIO = "apartment"
 MAP_RESOLUTION_M = 0.05                 # config/sim.yaml map_resolution_m
 # config/cleaning_planner.yaml
-PLANNER = dict(robot_radius_m=0.17, roadmap_resolution_m=0.10, speed_m_s=0.3, reach_m=0.15, max_trials=10,
+PLANNER = dict(robot_radius_m=0.17, roadmap_resolution_m=0.10, speed_m_s=0.3, reach_m=0.08, max_trials=10,
                search_trials=3, seed=0, bounded_time_search="bisection", cleaning_width_m=0.30, lane_overlap_m=0.025)
 CONFIDENCE = 0.95
 TARGET_S = 2.0
@@ -295,7 +295,8 @@ def main() -> int:
     roadmap = FloorRoadmap(*coarsened_occupancy(occupancy, occupancy_geometry, factor), PLANNER["robot_radius_m"])
     roadmap_s = time.perf_counter() - begin
     dock_given = tuple(scenario.dock[:2])
-    dock = tuple(roadmap.node_xy([roadmap.node_at(*dock_given, snap_m=PLANNER["reach_m"])])[0].tolist())
+    # the planner snaps the dock to the roadmap within one cell, as the node does
+    dock = tuple(roadmap.node_xy([roadmap.node_at(*dock_given, snap_m=roadmap.geometry.resolution_m)])[0].tolist())
     # LKH's first call loads the library: not part of any panel's time.
     begin = time.perf_counter()
     solve_tsp(np.random.default_rng(0).uniform(1, 10, (30, 30)), closed=True, start=0, max_trials=1)

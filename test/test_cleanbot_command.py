@@ -6,6 +6,8 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
+
 from rosgraph_msgs.msg import Clock
 
 from cleanbot_tools.testing import wait_for
@@ -49,6 +51,21 @@ def test_a_camera_node_given_an_unknown_sensor_reliability_exits_with_a_one_line
                           env={"ROS_DOMAIN_ID": str(ros_domain_id), "ROS_LOG_DIR": str(tmp_path)})
     line = _one_line_error(result)
     assert "sensor_reliability" in line and "sometimes" in line and "best_effort, reliable" in line
+
+
+@pytest.mark.parametrize("executable, parameter, value, expected", [
+    ("cleaning_planner", "bounded_time_search", "greedy", "incremental, bisection"),
+    ("cleaning_planner", "lane_overlap_m", "0.5", "must be less than cleaning_width_m"),
+    ("cleaning_days", "policy", "mop", "bounded_dirt or bounded_time"),
+    ("cleaning_days", "coverage_regions", "[1.0, 2.0, 3.0]", "groups of four"),
+    ("path_follower", "pose_type", "odometry", "pose_stamped, pose_with_covariance"),
+])
+def test_the_ch6_nodes_given_a_bad_parameter_value_exit_with_a_one_line_error(ros_domain_id, tmp_path, executable,
+                                                                               parameter, value, expected):
+    result = run_cleanbot("run", "cleanbot_dirt", executable, "--ros-args", "-p", f"{parameter}:={value}",
+                          env={"ROS_DOMAIN_ID": str(ros_domain_id), "ROS_LOG_DIR": str(tmp_path)})
+    line = _one_line_error(result)
+    assert parameter in line and expected in line, line
 
 
 def test_unknown_scenario_is_a_one_line_error(ros_domain_id, tmp_path):
