@@ -7,7 +7,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from rosgraph_msgs.msg import Clock
 
 from cleanbot_tools.testing import wait_for
