@@ -5,6 +5,7 @@
     robot_radius_m: 0.17
     roadmap_resolution_m: 0.10
     unknown_is_free: false
+    safety_margin_m: 0.05
     dock_x: 0.3
     dock_y: 1.0
     speed_m_s: 0.3

@@ -29,8 +29,7 @@ nodes:
     package: cleanbot_dirt
     executable: path_follower
     parameters: [../path_follower.yaml, {use_sim_time: true, pose_type: pose_with_covariance, exit_at_end: false,
-                                          linear_speed_m_s: 0.4, angular_gain: 5.0, max_angular_rad_s: 3.0,
-                                          timeout_s: 1800.0}]
+                                          linear_speed_m_s: 0.4, timeout_s: 1800.0}]
   - name: cleaning_planner
     package: cleanbot_dirt
     executable: cleaning_planner

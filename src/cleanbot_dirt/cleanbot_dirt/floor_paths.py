@@ -1,8 +1,10 @@
 """Where the vacuum robot can drive, and how: the one roadmap of shortest collision-free floor paths of cleanbot.
 
-The occupancy grid (nav_msgs/OccupancyGrid values) is inflated by the robot's radius: a cell is free for the robot's
-centre when the nearest obstacle cell is farther than the radius plus half a cell (the obstacle cell's own
-extent). Free cells form an 8-connected graph whose edges are the moves between cell centres (a diagonal only when
+The occupancy grid (nav_msgs/OccupancyGrid values) is inflated by the robot's radius and a safety margin: a cell is
+free for the robot's centre when the nearest obstacle cell's centre is farther than radius + margin + half a cell's
+diagonal (the farthest the obstacle cell's corner can reach towards it). The margin is for what the robot does not
+know exactly: its pose estimate (1-2 cm on the simulator) and how closely it follows a path (the follower counts a
+pose reached within 5 cm). Free cells form an 8-connected graph whose edges are the moves between cell centres (a diagonal only when
 both cells beside it are free, so no path cuts an obstacle's corner); shortest paths are Dijkstra's on it
 (scipy.sparse.csgraph). The cleaning tours of Sec. 6.2 cost their legs by these lengths, and the full-coverage
 plan (boustrophedon lanes, `coverage_lanes`) joins its lanes with these paths.
@@ -40,12 +42,14 @@ class FloorRoadmap:
     """The free cells of an inflated occupancy grid and the shortest paths between them (a node = a free cell)."""
 
     def __init__(self, occupancy: np.ndarray, geometry: GridGeometry, robot_radius_m: float,
-                 unknown_is_free: bool = False):
+                 unknown_is_free: bool = False, margin_m: float = 0.0):
         occupancy = np.asarray(occupancy)
         if occupancy.shape != geometry.shape:
             raise ValueError(f"the occupancy array is {occupancy.shape}, the grid {geometry.shape}")
         if not (math.isfinite(robot_radius_m) and robot_radius_m >= 0):
             raise ValueError(f"the robot radius must be a non-negative number of metres, got {robot_radius_m}")
+        if not (math.isfinite(margin_m) and margin_m >= 0):
+            raise ValueError(f"the safety margin must be a non-negative number of metres, got {margin_m}")
         obstacle = occupancy >= OCCUPIED_AT
         if not unknown_is_free:
             obstacle |= occupancy == UNKNOWN
@@ -54,8 +58,8 @@ class FloorRoadmap:
         self.geometry = geometry
         self.robot_radius_m = float(robot_radius_m)
         res = geometry.resolution_m
-        clearance_m = ndimage.distance_transform_edt(~obstacle) * res - 0.5 * res
-        self.free = (~obstacle) & (clearance_m > robot_radius_m)
+        clearance_m = ndimage.distance_transform_edt(~obstacle) * res - 0.5 * math.sqrt(2.0) * res
+        self.free = (~obstacle) & (clearance_m > robot_radius_m + margin_m)
         if not self.free.any():
             raise ValueError(f"no cell of the map is free for a robot of radius {robot_radius_m:g} m")
         self._node_of_cell = np.full(geometry.shape, -1, dtype=np.int64)

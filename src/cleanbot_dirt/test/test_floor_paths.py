@@ -51,6 +51,10 @@ def test_inflation_keeps_the_robot_centre_a_radius_from_every_wall():
     gap = np.minimum.reduce([xs - RES, 3.0 - RES - xs, ys - RES, 2.0 - RES - ys])
     assert not roadmap.free[gap <= 0.17].any()
     assert roadmap.free[gap > 0.17 + RES].all()
+    careful = FloorRoadmap(cells, geometry, robot_radius_m=0.17, margin_m=0.05)
+    assert not careful.free[gap <= 0.22].any() and careful.free[gap > 0.22 + RES].all()
+    with pytest.raises(ValueError, match="safety margin"):
+        FloorRoadmap(cells, geometry, robot_radius_m=0.17, margin_m=-0.1)
 
 
 def test_shortest_paths_on_an_open_floor_are_octile_distances():

@@ -62,6 +62,8 @@ class CleaningPlannerNode(GuardedNode):
         self._roadmap_resolution = p("roadmap_resolution_m", 0.10, "plan on cells of about this size (a multiple "
                                      "of the map's resolution; coarser plans faster)", (0.001, 1.0))
         self._unknown_is_free = p("unknown_is_free", False, "may the robot drive through unknown cells")
+        self._margin = p("safety_margin_m", 0.05, "kept from obstacles beyond the radius (pose error, path following)",
+                         (0.0, 1.0))
         self._dock = [p("dock_x", 0.3, "dock x in the map frame (m)"), p("dock_y", 1.0, "dock y in the map frame (m)")]
         self._speed = p("speed_m_s", 0.3, "driving speed that turns the tour's length into tau", (0.01, 5.0))
         self._reach = p("reach_m", 0.08, "a cell is cleaned from a free place this close to its centre (the "
@@ -100,7 +102,7 @@ class CleaningPlannerNode(GuardedNode):
             occupancy, geometry = occupancy_from_msg(msg)
             factor = max(1, round(self._roadmap_resolution / geometry.resolution_m))
             roadmap = FloorRoadmap(*coarsened_occupancy(occupancy, geometry, factor), self._radius,
-                                   self._unknown_is_free)
+                                   self._unknown_is_free, self._margin)
         except ValueError as exc:
             self.get_logger().error(f"ignored the map: {exc}")
             return
