@@ -4,10 +4,10 @@ The occupancy grid (nav_msgs/OccupancyGrid values) is inflated by the robot's ra
 free for the robot's centre when the nearest obstacle cell's centre is farther than radius + margin + half a cell's
 diagonal (the farthest the obstacle cell's corner can reach towards it). The margin is for what the robot does not
 know exactly: its pose estimate (1-2 cm on the simulator) and how closely it follows a path (the follower counts a
-pose reached within 5 cm). Free cells form an 8-connected graph whose edges are the moves between cell centres (a diagonal only when
-both cells beside it are free, so no path cuts an obstacle's corner); shortest paths are Dijkstra's on it
-(scipy.sparse.csgraph). The cleaning tours of Sec. 6.2 cost their legs by these lengths, and the full-coverage
-plan (boustrophedon lanes, `coverage_lanes`) joins its lanes with these paths.
+pose reached within 5 cm). Free cells form an 8-connected graph whose edges are the moves between cell centres
+(a diagonal only when both cells beside it are free, so no path cuts an obstacle's corner); shortest paths are
+Dijkstra's on it (scipy.sparse.csgraph). The cleaning tours of Sec. 6.2 cost their legs by these lengths, and the
+full-coverage plan (boustrophedon lanes, `coverage_lanes`) joins its lanes with these paths.
 """
 from __future__ import annotations
 
