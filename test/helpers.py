@@ -74,3 +74,20 @@ def plan_coverage_goal(graph, client, goal, timeout_s: float, feedback: list | N
     result = handle.get_result_async()
     graph.wait_for(result.done, timeout_s, "the plan_coverage result")
     return result.result().result
+
+
+APARTMENT_START = (1.0, 1.0, 0.0)   # the apartment's start pose
+
+
+def start_sim_and_localizer(graph, seed: int = 4, **sim_params):
+    """The simulator in the apartment with odometry noise (alpha 0.02), and the localizer told the start pose
+    closely (variances 0.01); returns the localizer's process once it has the map."""
+    graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
+                     params={"scenario": "apartment", "seed": seed, "real_time_factor": 2.0, "odom_alpha1": 0.02,
+                             "odom_alpha2": 0.02, "odom_alpha3": 0.02, "odom_alpha4": 0.02, **sim_params})
+    localizer = graph.start_node("cleanbot_dirt", "localizer", params_file=CONFIG / "localizer.yaml",
+                                 params={"use_sim_time": True, "initial_pose_x": APARTMENT_START[0],
+                                         "initial_pose_y": APARTMENT_START[1], "initial_cov_xx": 0.01,
+                                         "initial_cov_yy": 0.01, "initial_cov_aa": 0.01})
+    localizer.wait_for_output("map of", 30)
+    return localizer

@@ -6,12 +6,15 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from cleanbot_tools.testing import wait_for
 from helpers import CLEANBOT, CONFIG
 
 D_MAX = 9.0
 
 
+@pytest.mark.timeout(600)   # two learning days and a cleaning run: 3-4 minutes, more on a loaded machine
 def test_a_bounded_dirt_plan_learned_on_the_localiser_leaves_every_chosen_cell_below_d_max(ros_graph, tmp_path):
     graph = tmp_path / "cycle.yaml"
     graph.write_text((CONFIG / "graphs" / "main_cleaning.yaml").read_text()

@@ -18,7 +18,7 @@ from cleanbot_msgs.srv import ExportMap
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import s_to_stamp
 from cleanbot_tools.testing import wait_for
-from helpers import CONFIG
+from helpers import CONFIG, start_sim_and_localizer
 
 DEEP = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 GRID = GridGeometry(0.10, 80, 60)
@@ -38,13 +38,7 @@ def test_learning_on_the_localizers_particles_matches_learning_on_the_true_pose(
     truth pose, both on the same readings of one drive: the two maps agree."""
     for name in ("particles", "truth"):
         _prior_map(tmp_path / f"{name}.npz")
-    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
-                         params={"scenario": "apartment", "seed": 4, "real_time_factor": 2.0,
-                                 "odom_alpha1": 0.02, "odom_alpha2": 0.02, "odom_alpha3": 0.02, "odom_alpha4": 0.02})
-    localizer = ros_graph.start_node("cleanbot_dirt", "localizer", params_file=CONFIG / "localizer.yaml",
-                                     params={"use_sim_time": True, "initial_pose_x": START[0],
-                                             "initial_pose_y": START[1], "initial_cov_xx": 0.01,
-                                             "initial_cov_yy": 0.01, "initial_cov_aa": 0.01})
+    localizer = start_sim_and_localizer(ros_graph)
     learners = {
         "particles": ros_graph.start_node("cleanbot_dirt", "dirt_map", name="dirt_map",
                                           params_file=CONFIG / "dirt_map.yaml",

@@ -11,7 +11,7 @@ from tf2_msgs.msg import TFMessage
 
 from cleanbot_models.planar import pose_to_xy_yaw, quaternion_of_yaw
 from cleanbot_tools.stamps import stamp_to_s
-from helpers import CONFIG
+from helpers import CONFIG, start_sim_and_localizer
 
 # nav2's system test accepts 0.25 m; the issue asks for five times better over a 10 m drive.
 MEAN_ERROR_BOUND_M = 0.05
@@ -49,14 +49,7 @@ def test_the_localizer_tracks_a_12_m_drive_and_recovers_from_a_kidnapping(ros_gr
     node.create_subscription(TFMessage, "/tf", lambda m: transforms.extend(
         t for t in m.transforms if t.child_frame_id == "odom"), 100)
     initial = node.create_publisher(PoseWithCovarianceStamped, "/initialpose", 10)
-    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
-                         params={"scenario": "apartment", "seed": 4, "real_time_factor": 2.0,
-                                 "odom_alpha1": 0.02, "odom_alpha2": 0.02, "odom_alpha3": 0.02, "odom_alpha4": 0.02})
-    localizer = ros_graph.start_node("cleanbot_dirt", "localizer", params_file=CONFIG / "localizer.yaml",
-                                     params={"use_sim_time": True, "initial_pose_x": START[0],
-                                             "initial_pose_y": START[1], "initial_cov_xx": 0.01,
-                                             "initial_cov_yy": 0.01, "initial_cov_aa": 0.01})
-    localizer.wait_for_output("map of", 30)
+    localizer = start_sim_and_localizer(ros_graph)
     _drive(ros_graph, ROUTE, "drive_route")
     ros_graph.wait_for(lambda: len(estimates) > 50, 10, "the localizer's estimates")
     travelled = sum(math.dist(a, b) for a, b in zip([START[:2]] + list(zip(ROUTE[::2], ROUTE[1::2])),

@@ -37,7 +37,9 @@ def joint_displacement(a: np.ndarray, b: np.ndarray, continuous: np.ndarray | No
     return np.where(np.asarray(continuous, bool), wrapped, difference)
 
 
-@njit(cache=True)
+# No cache=True here: two test processes compiling these at once wrote a numba cache whose gufunc segfaulted when a
+# later process loaded it (fresh clone, 2026-12-18); compiling them at import costs well under a second.
+@njit
 def _displacement(a: float, b: float, wraps: bool) -> float:
     """Eq. 4.1 for one joint, as joint_displacement."""
     difference = abs(b - a)
@@ -47,7 +49,7 @@ def _displacement(a: float, b: float, wraps: bool) -> float:
     return min(turned, 2 * math.pi - turned)
 
 
-@guvectorize(["void(float64[:], float64[:], boolean[:], float64[:])"], "(n),(n),(n)->()", cache=True)
+@guvectorize(["void(float64[:], float64[:], boolean[:], float64[:])"], "(n),(n),(n)->()")
 def _effort(a, b, continuous, out):
     total = 0.0
     for joint in range(a.shape[0]):
@@ -55,8 +57,7 @@ def _effort(a, b, continuous, out):
     out[0] = total
 
 
-@guvectorize(["void(float64[:], float64[:], float64[:], boolean[:], float64[:])"], "(n),(n),(n),(n)->()",
-             cache=True)
+@guvectorize(["void(float64[:], float64[:], float64[:], boolean[:], float64[:])"], "(n),(n),(n),(n)->()")
 def _task_time(a, b, velocity, continuous, out):
     slowest = 0.0
     for joint in range(a.shape[0]):
