@@ -41,8 +41,9 @@ from cleanbot_tools.qos import LATCHED, SENSOR_DATA_SUBSCRIPTION, TF_STATIC_SUBS
 from cleanbot_tools.stamps import s_to_stamp, stamp_to_s
 from cleanbot_tools.transforms import matrix_transform, planar_matrix, transform_to_matrix
 
-# Odometry poses kept to find the one at a scan's stamp (2 s at the simulator's 50 Hz).
-ODOMETRY_BUFFER = 100
+# Odometry poses kept to find the one at a scan's stamp: 30 s at the simulator's 50 Hz. With 2 s, a localiser that
+# fell behind on a loaded machine took the oldest odometry for a late scan and diverged (fresh-clone test run).
+ODOMETRY_BUFFER = 1500
 
 
 class LocalizerNode(GuardedNode):
