@@ -28,9 +28,9 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
+from cleanbot_dirt.convert import occupancy_from_msg
 from cleanbot_dirt.likelihood_field import LikelihoodField, RangeModel
 from cleanbot_dirt.particle_filter import DEFAULT_PARTICLES, DEFAULT_RESAMPLE_BELOW, ParticleSet
-from cleanbot_models.grid import GridGeometry
 from cleanbot_models.odometry_motion_model import OdometryMotionModel
 from cleanbot_models.planar import pose_to_xy_yaw, quaternion_of_yaw, wrap_angle
 from cleanbot_tools.errors import UserError
@@ -106,12 +106,12 @@ class LocalizerNode(GuardedNode):
     # --- inputs --------------------------------------------------------------------------------
     def _on_map(self, msg: OccupancyGrid) -> None:
         info = msg.info
-        if info.width == 0 or info.height == 0 or len(msg.data) != info.width * info.height:
-            self.get_logger().error(f"ignored a map of {info.width}x{info.height} cells with {len(msg.data)} values")
+        try:
+            occupancy, geometry = occupancy_from_msg(msg)
+        except ValueError as exc:
+            self.get_logger().error(f"ignored a map of {info.width}x{info.height} cells with {len(msg.data)} values: "
+                                    f"{exc}")
             return
-        geometry = GridGeometry(info.resolution, info.width, info.height, info.origin.position.x,
-                                info.origin.position.y)
-        occupancy = np.asarray(msg.data, np.int8).reshape(info.height, info.width)
         self._field = LikelihoodField(occupancy, geometry, self._range)
         self.get_logger().info(f"map of {info.width}x{info.height} cells at {info.resolution:g} m")
 
