@@ -19,6 +19,7 @@
     global_frame_id: map
     odom_frame_id: odom
     base_frame_id: base_link
+    max_odom_speed_m_s: 5.0
     transform_tolerance: 0.1
     initial_pose_x: 0.0
     initial_pose_y: 0.0

@@ -6,11 +6,14 @@ import math
 
 import numpy as np
 from geometry_msgs.msg import PoseArray, PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
 from cleanbot_models.planar import pose_to_xy_yaw, quaternion_of_yaw
-from cleanbot_tools.stamps import stamp_to_s
+from cleanbot_tools.qos import LATCHED
+from cleanbot_tools.stamps import s_to_stamp, stamp_to_s
 from helpers import CONFIG, start_sim_and_localizer
 
 # nav2's system test accepts 0.25 m; the issue asks for five times better over a 10 m drive.
@@ -87,14 +90,11 @@ def test_the_localizer_tracks_a_12_m_drive_and_recovers_from_a_kidnapping(ros_gr
 
 
 def test_bad_input_is_refused_with_its_reason_and_the_filter_goes_on(ros_graph):
-    from nav_msgs.msg import OccupancyGrid, Odometry
-    from sensor_msgs.msg import LaserScan
-
-    from cleanbot_tools.qos import LATCHED
 
     node = ros_graph.context.node("localizer_probe")
-    estimates = []
+    estimates, odometry = [], []
     node.create_subscription(PoseWithCovarianceStamped, "/pose", estimates.append, 100)
+    node.create_subscription(Odometry, "/odom", lambda m: odometry.append(stamp_to_s(m.header.stamp)), 100)
     publishers = {"initialpose": node.create_publisher(PoseWithCovarianceStamped, "/initialpose", 10),
                   "odom": node.create_publisher(Odometry, "/odom", 10),
                   "scan": node.create_publisher(LaserScan, "/scan", 10),
@@ -122,17 +122,48 @@ def test_bad_input_is_refused_with_its_reason_and_the_filter_goes_on(ros_graph):
     short_scan = LaserScan(angle_min=-1.0, angle_max=1.0, angle_increment=0.1, ranges=[1.0] * 5, range_max=6.0)
     short_scan.header.frame_id = "base_link"
     empty_map = OccupancyGrid()
+    unknown_map = OccupancyGrid()
+    unknown_map.header.frame_id = "map"
+    unknown_map.info.width, unknown_map.info.height, unknown_map.info.resolution = 20, 10, 0.05
+    unknown_map.info.origin.orientation.w = 1.0
+    unknown_map.data = [-1] * 200
     cases = [
         ("initialpose", wrong_frame, "ignored an initialpose in frame 'odom'"),
         ("initialpose", not_psd, "ignored an initialpose: the initial covariance must be symmetric positive"),
         ("odom", nan_odometry, "ignored odometry with a non-finite pose"),
         ("scan", short_scan, "ignored a scan of 5 ranges whose angles say 21"),
         ("map", empty_map, "ignored a map of 0x0 cells"),
+        ("map", unknown_map, "ignored a map of 20x10 cells with 200 values: it has no occupied cell"),
     ]
     for topic, message, reason in cases:
         publishers[topic].publish(message)
         localizer.wait_for_output(reason, 10)
         assert localizer.is_running()
+    # A scan with no return at all (NaN and infinite ranges) at the time of the latest estimate: an update that
+    # weighs nothing. The estimate that answers it is the one before, bar the motion noise of a still robot.
+    blind = LaserScan(angle_min=-1.0, angle_max=1.0, angle_increment=0.1, range_max=6.0,
+                      ranges=[math.nan, math.inf] * 10 + [math.nan])
+    blind.header.frame_id, blind.header.stamp = "base_link", estimates[-1].header.stamp
+    publishers["scan"].publish(blind)
+    ros_graph.wait_for(lambda: sum(e.header.stamp == blind.header.stamp for e in estimates) >= 2, 10,
+                       "the estimate of the blind scan")
+    # An odometry teleport half a second ahead of the simulator's (its own odometry until then comes late and
+    # is ignored), then the simulator's back where it was: two breaks; neither moves the particles.
+    teleport = Odometry()
+    teleport.header.frame_id, teleport.child_frame_id = "odom", "base_link"
+    teleport.header.stamp = s_to_stamp(odometry[-1] + 0.5)
+    teleport.pose.pose.position.x, teleport.pose.pose.orientation.w = 50.0, 1.0
+    publishers["odom"].publish(teleport)
+    localizer.wait_for_output("odometry broke off (the odometry jumped", 10)
+    ros_graph.wait_for(lambda: localizer.output().count("odometry broke off") >= 2, 20, "the second odometry break")
+    # The clock going back (a bag played again): one more break.
+    back = Odometry()
+    back.header.frame_id, back.child_frame_id = "odom", "base_link"
+    back.header.stamp = s_to_stamp(max(odometry[-1] - 5.0, 0.0))
+    back.pose.pose.orientation.w = 1.0
+    publishers["odom"].publish(back)
+    localizer.wait_for_output("the clock went back", 10)
+    assert localizer.is_running()
     # The filter still has the simulator's map and the robot where it stands (within twice the drive's bound: a
     # filter updated on every scan of a still robot grows overconfident, which update_min_d is there to avoid).
     count = len(estimates)

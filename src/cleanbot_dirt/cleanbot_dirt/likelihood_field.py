@@ -33,7 +33,7 @@ class RangeModel:
     z_hit: float = 0.95
     z_rand: float = 0.05
     sigma_hit: float = 0.2
-    laser_max_range: float = 5.0
+    laser_max_range: float = 6.0     # the simulator's laser (config/sim.yaml)
     laser_likelihood_max_dist: float = 2.0
     max_beams: int = 60
 

@@ -13,14 +13,19 @@ the two scans' odometry poses (the odometry motion model, alpha1..alpha4 as the 
 by the likelihood field and resampled when the effective sample size falls below resample_below x particles.
 Where it differs from nav2_amcl: a fixed particle count (no KLD adaptation), resampling by the effective sample
 size instead of resample_interval, the beams' likelihoods multiplied (likelihood_field), no recovery particles.
+A scan's odometry pose is the odometry interpolated at its stamp (cleanbot_models.odometry_history): a scan that
+arrives before the odometry of its time waits for it (the newest such scan; an older one waiting is dropped, as a
+localiser that falls behind on a loaded machine must drop scans, not mix their times), a scan older than the kept
+odometry is dropped. A break in the odometry (a jump faster than max_odom_speed_m_s, or its clock going back by
+more than a second: a driver that reset its odometry, a bag played again) moves no particle: the next update
+weighs the particles where they are and goes on from the new odometry.
 Bad input (a scan of another size than its angles say, non-finite odometry, an initialpose in another frame or
-with a covariance that is not positive semi-definite, a map with no cells) is refused with its reason and changes
-nothing.
+with a covariance that is not positive semi-definite, a map with no cells or no occupied cell) is refused with its
+reason and changes nothing. Ranges that are NaN, infinite, not positive or beyond the range carry no return.
 """
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import Pose, PoseArray, PoseWithCovarianceStamped
@@ -29,8 +34,9 @@ from sensor_msgs.msg import LaserScan
 from tf2_msgs.msg import TFMessage
 
 from cleanbot_dirt.convert import occupancy_from_msg
-from cleanbot_dirt.likelihood_field import LikelihoodField, RangeModel
+from cleanbot_dirt.likelihood_field import OCCUPIED_AT, LikelihoodField, RangeModel
 from cleanbot_dirt.particle_filter import DEFAULT_PARTICLES, DEFAULT_RESAMPLE_BELOW, ParticleSet
+from cleanbot_models.odometry_history import OdometryHistory, OutOfOrder
 from cleanbot_models.odometry_motion_model import OdometryMotionModel
 from cleanbot_models.planar import pose_to_xy_yaw, quaternion_of_yaw, wrap_angle
 from cleanbot_tools.errors import UserError
@@ -41,9 +47,9 @@ from cleanbot_tools.qos import LATCHED, SENSOR_DATA_SUBSCRIPTION, TF_STATIC_SUBS
 from cleanbot_tools.stamps import s_to_stamp, stamp_to_s
 from cleanbot_tools.transforms import matrix_transform, planar_matrix, transform_to_matrix
 
-# Odometry poses kept to find the one at a scan's stamp: 30 s at the simulator's 50 Hz. With 2 s, a localiser that
-# fell behind on a loaded machine took the oldest odometry for a late scan and diverged (fresh-clone test run).
-ODOMETRY_BUFFER = 1500
+# Odometry kept to find the pose at a scan's stamp (s). With 2 s and the nearest pose taken, a localiser that fell
+# behind on a loaded machine took the oldest odometry for late scans and diverged (fresh-clone test run).
+ODOMETRY_SPAN_S = 30.0
 
 
 class LocalizerNode(GuardedNode):
@@ -63,8 +69,8 @@ class LocalizerNode(GuardedNode):
                 z_hit=p("z_hit", 0.95, "weight of the Gaussian around the nearest obstacle", (0.0, 1.0)),
                 z_rand=p("z_rand", 0.05, "weight of random measurements (z_hit + z_rand = 1)", (0.0, 1.0)),
                 sigma_hit=p("sigma_hit", 0.2, "deviation of the Gaussian (m)", (1e-6, 10.0)),
-                laser_max_range=p("laser_max_range", 6.0, "beams at or beyond this range carry no return (m)",
-                                  (0.01, 1000.0)),
+                laser_max_range=p("laser_max_range", RangeModel.laser_max_range, "beams at or beyond this range "
+                                  "carry no return (m)", (0.01, 1000.0)),
                 laser_likelihood_max_dist=p("laser_likelihood_max_dist", 2.0, "distances to obstacles are capped "
                                             "here (m)", (0.01, 100.0)),
                 max_beams=p("max_beams", 60, "beams of a scan used, evenly spread", (1, 100000)))
@@ -77,6 +83,8 @@ class LocalizerNode(GuardedNode):
         self._map_frame = p("global_frame_id", "map", "frame of the map and of the pose")
         self._odom_frame = p("odom_frame_id", "odom", "frame of the odometry")
         self._base_frame = p("base_frame_id", "base_link", "frame of the robot's base")
+        max_speed = p("max_odom_speed_m_s", 5.0, "odometry moving faster than this between two messages is a "
+                      "break (a reset), not motion", (0.01, 1000.0))
         self._tolerance_s = p("transform_tolerance", 0.1, "map -> odom is stamped this far past the scan (s)",
                               (0.0, 10.0))
         initial = [p(f"initial_pose_{axis}", 0.0, f"initial pose {axis} in the map frame") for axis in ("x", "y", "a")]
@@ -86,7 +94,9 @@ class LocalizerNode(GuardedNode):
         self._rng = np.random.default_rng(p("seed", 0, "seed of the particles' noise", (0, 2**31 - 1)))
         self._field: LikelihoodField | None = None
         self._particles = ParticleSet.gaussian(initial, np.diag(spread), self._count, self._rng)
-        self._odometry: deque[tuple[float, tuple[float, float, float]]] = deque(maxlen=ODOMETRY_BUFFER)
+        self._odometry = OdometryHistory(ODOMETRY_SPAN_S, max_speed)
+        self._waiting_scan: LaserScan | None = None   # a scan newer than the newest odometry
+        self._ignored: dict[str, int] = {}
         self._last_update_odom: tuple[float, float, float] | None = None
         self._sensor_offset: tuple[float, float, float] | None = None
         self._static: dict[str, np.ndarray] = {}
@@ -96,7 +106,8 @@ class LocalizerNode(GuardedNode):
         self._particles_pub = self.create_publisher(PoseArray, "particles", 10)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", 10)
         self.create_subscription(OccupancyGrid, "map", self._on_map, LATCHED)
-        self.create_subscription(Odometry, "odom", self._on_odom, 100)
+        # Deep: odometry lost while the callbacks fall behind would leave only interpolation across the gap.
+        self.create_subscription(Odometry, "odom", self._on_odom, 500)
         self.create_subscription(TFMessage, "/tf_static", self._on_tf_static, TF_STATIC_SUBSCRIPTION)
         self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initial_pose, 10)
         self.create_subscription(LaserScan, "scan", self._on_scan, SENSOR_DATA_SUBSCRIPTION)
@@ -108,6 +119,8 @@ class LocalizerNode(GuardedNode):
         info = msg.info
         try:
             occupancy, geometry = occupancy_from_msg(msg)
+            if not (occupancy >= OCCUPIED_AT).any():
+                raise ValueError("it has no occupied cell, nothing for the laser to match; the map before stays")
         except ValueError as exc:
             self.get_logger().error(f"ignored a map of {info.width}x{info.height} cells with {len(msg.data)} values: "
                                     f"{exc}")
@@ -120,7 +133,20 @@ class LocalizerNode(GuardedNode):
         if not all(math.isfinite(v) for v in pose):
             self.get_logger().error("ignored odometry with a non-finite pose")
             return
-        self._odometry.append((stamp_to_s(msg.header.stamp), pose))
+        try:
+            broken = self._odometry.add(stamp_to_s(msg.header.stamp), pose)
+        except OutOfOrder as exc:
+            self._count_ignored("odometry older than the newest", str(exc))
+            return
+        except ValueError as exc:
+            self.get_logger().error(f"ignored odometry: {exc}")
+            return
+        if broken is not None:
+            self._last_update_odom = None    # no motion across the break: the next update only weighs
+            self.get_logger().warning(f"odometry broke off ({broken}): the particles stay where they are and follow "
+                                      "the odometry from here")
+        if self._waiting_scan is not None:
+            self._update(self._waiting_scan)
 
     def _on_tf_static(self, msg: TFMessage) -> None:
         for t in msg.transforms:
@@ -146,10 +172,7 @@ class LocalizerNode(GuardedNode):
         self.get_logger().info(f"re-initialised at ({mean[0]:.2f}, {mean[1]:.2f}, {mean[2]:.2f})")
 
     def _on_scan(self, msg: LaserScan) -> None:
-        if self._field is None or not self._odometry:
-            return
-        offset = self._laser_offset(msg.header.frame_id)
-        if offset is None:
+        if self._field is None or not len(self._odometry):
             return
         count = len(msg.ranges)
         expected = int(round((msg.angle_max - msg.angle_min) / msg.angle_increment)) + 1 \
@@ -157,11 +180,29 @@ class LocalizerNode(GuardedNode):
         if count == 0 or abs(expected - count) > 1:
             self.get_logger().error(f"ignored a scan of {count} ranges whose angles say {expected}")
             return
-        odom = self._odometry_at(stamp_to_s(msg.header.stamp))
+        if self._waiting_scan is not None:
+            self._count_ignored("scans: a newer one came while it waited for its odometry")
+        self._waiting_scan = msg
+        self._update(msg)
+
+    def _update(self, msg: LaserScan) -> None:
+        """One filter update on the scan once the odometry at its stamp is known (module docstring)."""
+        stamp_s = stamp_to_s(msg.header.stamp)
+        odom = self._odometry.at(stamp_s)
+        if odom is None:
+            if stamp_s < self._odometry.oldest_s:
+                self._waiting_scan = None
+                self._count_ignored("scans older than the odometry kept")
+            return          # else: its odometry has not come yet
+        self._waiting_scan = None
+        offset = self._laser_offset(msg.header.frame_id)
+        if offset is None:
+            return
         if self._last_update_odom is not None and not self._moved_enough(self._last_update_odom, odom):
             return
         if self._last_update_odom is not None:
             self._particles.predict(self._last_update_odom, odom, self._motion, self._rng)
+        count = len(msg.ranges)
         angles = msg.angle_min + msg.angle_increment * np.arange(count)
         max_range = min(float(msg.range_max), self._range.laser_max_range) if msg.range_max > 0 else None
         ranges = np.asarray(msg.ranges, float)
@@ -173,6 +214,13 @@ class LocalizerNode(GuardedNode):
         self._updates += 1
         self._publish(msg.header.stamp, odom)
 
+    def _count_ignored(self, what: str, detail: str = "") -> None:
+        """Input that comes late on a loaded machine: logged the first time, counted, reported at exit."""
+        self._ignored[what] = self._ignored.get(what, 0) + 1
+        if self._ignored[what] == 1:
+            self.get_logger().warning(f"ignored {what}{': ' + detail if detail else ''} (further ones are counted, "
+                                      "reported at exit)")
+
     # --- helpers -------------------------------------------------------------------------------
     def _laser_offset(self, frame: str) -> tuple[float, float, float] | None:
         if frame in ("", self._base_frame):
@@ -181,10 +229,6 @@ class LocalizerNode(GuardedNode):
         if matrix is None:
             return None
         return (float(matrix[0, 3]), float(matrix[1, 3]), math.atan2(matrix[1, 0], matrix[0, 0]))
-
-    def _odometry_at(self, stamp_s: float) -> tuple[float, float, float]:
-        """The odometry pose nearest the scan's stamp."""
-        return min(self._odometry, key=lambda entry: abs(entry[0] - stamp_s))[1]
 
     def _moved_enough(self, before, after) -> bool:
         return (math.hypot(after[0] - before[0], after[1] - before[1]) >= self._min_d
@@ -211,7 +255,9 @@ class LocalizerNode(GuardedNode):
                                                                     self._odom_frame)]))
 
     def destroy_node(self):
-        self.get_logger().info(f"{self._updates} filter updates")
+        dropped = "".join(f", ignored {n} {what}" for what, n in self._ignored.items())
+        breaks = f", {self._odometry.breaks} odometry breaks" if self._odometry.breaks else ""
+        self.get_logger().info(f"{self._updates} filter updates{dropped}{breaks}")
         super().destroy_node()
 
 
