@@ -12,3 +12,7 @@
     lock_step: false
     exit_at_end: true
     pose_type: pose_stamped
+    dead_reckoning: false
+    bumper_backoff_s: 1.0
+    backoff_speed_m_s: 0.1
+    bumps_before_skip: 3

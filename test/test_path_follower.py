@@ -1,7 +1,9 @@
 """path_follower (cleanbot_dirt) on the simulator: it follows a published nav_msgs/Path to its end, a path sent
 mid-drive replaces the route and is followed to its own end, bad paths and poses leave the node alive with the old
 route in force, and it drives on the localizer's estimate (PoseWithCovarianceStamped) to within 0.1 m of the goal
-in truth. The route logic itself (cleanbot_dirt.path_following) is tested first, without ROS."""
+in truth, steering on it moved by the odometry between two estimates; a bumper contact makes it back off, and a
+pose it keeps bumping on the way to is given up. The route logic itself (cleanbot_dirt.path_following) is tested
+first, without ROS."""
 from __future__ import annotations
 
 import math
@@ -10,7 +12,7 @@ import pytest
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Path
 
-from cleanbot_dirt.path_following import FollowerGains, Route, follow_command, path_points
+from cleanbot_dirt.path_following import BumpRecovery, FollowerGains, Route, follow_command, path_points
 from cleanbot_models.planar import pose_to_xy_yaw
 from cleanbot_tools.qos import LATCHED
 from helpers import CONFIG, next_log_line, run_cleanbot
@@ -58,6 +60,39 @@ def test_a_path_with_a_non_finite_position_is_refused_with_its_index():
     assert path_points([(0, 0), (1, 2)]) == ((0.0, 0.0), (1.0, 2.0))
     with pytest.raises(ValueError, match=r"path pose 1 of 3 is not finite: \(nan, 1.0\)"):
         path_points([(0.0, 0.0), (math.nan, 1.0), (2.0, 2.0)])
+
+
+def test_a_contact_backs_the_robot_off_for_a_while_then_it_steers_on():
+    recovery, route = BumpRecovery(1.0, 0.1, 3), Route([(1.0, 0.0), (2.0, 0.0)])
+    assert recovery.command(0.0) is None
+    assert recovery.bumped(5.0, route) is None
+    assert recovery.command(5.5) == (-0.1, 0.0)
+    assert recovery.bumped(5.6, route) is None and recovery.contacts == 1   # still backing off: the same contact
+    assert recovery.command(6.0) is None
+    assert route.steer((0.0, 0.0, 0.0), FollowerGains())[0] > 0
+
+
+def test_a_pose_the_robot_keeps_bumping_on_the_way_to_is_given_up():
+    recovery, route = BumpRecovery(1.0, 0.1, 3), Route([(1.0, 0.0), (2.0, 0.0)])
+    assert recovery.bumped(0.0, route) is None and recovery.bumped(2.0, route) is None
+    assert "gave up pose 1 of 2 (1.00, 0.00) after 3 contacts" == recovery.bumped(4.0, route)
+    assert route.next == 1 and recovery.skipped == 1
+    # the count starts again for the next pose, and a new route forgets it
+    assert recovery.bumped(6.0, route) is None
+    recovery.reset()
+    assert recovery.command(6.5) is None
+
+
+def test_without_a_backoff_time_a_contact_does_nothing():
+    recovery, route = BumpRecovery(0.0, 0.1, 1), Route([(1.0, 0.0)])
+    assert recovery.bumped(0.0, route) is None and recovery.command(0.1) is None and route.next == 0
+
+
+@pytest.mark.parametrize("points", [[], [(0.0, 0.0)]])
+def test_a_finished_route_takes_no_contact(points):
+    route = Route(points)
+    route.steer((0.0, 0.0, 0.0), FollowerGains())
+    assert BumpRecovery(1.0, 0.1, 1).bumped(0.0, route) is None
 
 
 # --- the node on the simulator -------------------------------------------------------------------------------------
@@ -205,6 +240,18 @@ def test_bad_paths_and_poses_leave_the_node_alive_and_the_old_route_in_force(ros
     assert late.stop() == 1 and "timed out after 1 s at pose 1 of 1" in late.output(), late.output()
 
 
+def test_a_robot_that_bumps_backs_off_and_gives_a_pose_behind_a_wall_up(ros_graph):
+    _start_sim(ros_graph, scan_rate_hz=0.0)
+    drive = _Drive(ros_graph, "follower", "/ground_truth/pose", exit_at_end=False)
+    ros_graph.wait_for(lambda: drive.truths, 30, "ground truth")
+    drive.send([(1.0, -0.5), (1.5, 1.0)])                       # the first pose is behind the south wall (y = 0)
+    assert "bumper contact at" in drive.log("backing off")
+    line = drive.log("gave up pose 1 of 2 (1.00, -0.50) after 3 contacts")
+    line = drive.log("reached the end of the route", 90)
+    assert "2 of 2 poses" in line and "3 bumper contacts so far, 1 poses given up" in line, line
+    assert math.dist(drive.stop_position(), (1.5, 1.0)) <= TOLERANCE_M + BRAKING_M
+
+
 def test_a_bad_pose_type_is_a_one_line_error(ros_domain_id, tmp_path):
     result = run_cleanbot("run", "cleanbot_dirt", "path_follower", "--ros-args", "-p", "pose_type:=odometry",
                           env={"ROS_DOMAIN_ID": str(ros_domain_id), "ROS_LOG_DIR": str(tmp_path)})
@@ -222,7 +269,7 @@ def test_the_follower_drives_on_the_localizer_estimate_to_within_a_decimetre_of_
     localizer.wait_for_output("map of", 30)
     estimates: list[PoseWithCovarianceStamped] = []
     # The follower listens to the localizer's pose (/pose), nothing else: the robot drives on its estimate.
-    drive = _Drive(ros_graph, "follower", "/pose", pose_type="pose_with_covariance")
+    drive = _Drive(ros_graph, "follower", "/pose", pose_type="pose_with_covariance", dead_reckoning=True)
     drive.node.create_subscription(PoseWithCovarianceStamped, "/pose", estimates.append, 1000)
     goal = (2.0, 2.5)
     # The localizer's estimate is latched: the follower, started after the localizer's first update, has it at once

@@ -28,8 +28,9 @@ nodes:
   - name: path_follower
     package: cleanbot_dirt
     executable: path_follower
-    parameters: [../path_follower.yaml, {use_sim_time: true, pose_type: pose_with_covariance, exit_at_end: false,
-                                          linear_speed_m_s: 0.4, timeout_s: 1800.0}]
+    # dead_reckoning: between two estimates the follower steers on the last one moved by the odometry
+    parameters: [../path_follower.yaml, {use_sim_time: true, pose_type: pose_with_covariance, dead_reckoning: true,
+                                          exit_at_end: false, linear_speed_m_s: 0.4, timeout_s: 1800.0}]
   - name: cleaning_planner
     package: cleanbot_dirt
     executable: cleaning_planner

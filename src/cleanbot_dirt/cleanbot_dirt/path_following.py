@@ -50,3 +50,48 @@ class Route:
                 return v, w
             self.next += 1
         return 0.0, 0.0
+
+
+class BumpRecovery:
+    """What the robot does when its bumper hits something on a route: back off straight for backoff_s at
+    backoff_speed_m_s, then steer on towards the same pose; after bumps_before_skip contacts on the way to one pose
+    that pose is given up and the route goes on with the next one (a lane end the robot cannot reach where its
+    pose estimate puts it). Without this a robot pressed against a wall stays there: the wall stops every command
+    that drives forward, and a localiser whose odometry no longer moves publishes no new estimate."""
+
+    def __init__(self, backoff_s: float, backoff_speed_m_s: float, bumps_before_skip: int):
+        self.backoff_s, self.backoff_speed_m_s, self.bumps_before_skip = backoff_s, backoff_speed_m_s, bumps_before_skip
+        self._until_s: float | None = None
+        self._bumps_at: tuple[int, int] | None = None    # (pose index, contacts on the way to it)
+        self.contacts = 0
+        self.skipped = 0
+
+    def reset(self) -> None:
+        """A new route: nothing carried over."""
+        self._until_s, self._bumps_at = None, None
+
+    def bumped(self, now_s: float, route: Route) -> str | None:
+        """A contact at now_s while driving route: start backing off (a contact while backing off changes nothing).
+        Returns what was given up when this contact skipped a pose, else None."""
+        if self.backoff_s <= 0 or route.done or self.backing_off(now_s):
+            return None
+        self.contacts += 1
+        self._until_s = now_s + self.backoff_s
+        index, count = self._bumps_at if self._bumps_at and self._bumps_at[0] == route.next else (route.next, 0)
+        count += 1
+        if count < self.bumps_before_skip:
+            self._bumps_at = (index, count)
+            return None
+        self._bumps_at = None
+        self.skipped += 1
+        skipped = route.points[route.next]
+        route.next += 1
+        return (f"gave up pose {index + 1} of {len(route.points)} ({skipped[0]:.2f}, {skipped[1]:.2f}) after {count} "
+                "contacts")
+
+    def backing_off(self, now_s: float) -> bool:
+        return self._until_s is not None and now_s < self._until_s
+
+    def command(self, now_s: float) -> tuple[float, float] | None:
+        """(v, w) while backing off, else None (steer as usual)."""
+        return (-self.backoff_speed_m_s, 0.0) if self.backing_off(now_s) else None

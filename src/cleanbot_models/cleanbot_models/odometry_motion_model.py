@@ -103,6 +103,14 @@ def sample_odometry_motion(poses: np.ndarray, odom_from, odom_to, model: Odometr
     return _apply_noisy_motion(poses, rot1, translation, rot2, noise)
 
 
+def move_by_odometry(pose, odom_from, odom_to) -> tuple[float, float, float]:
+    """pose (x, y, yaw) moved by the odometry's motion odom_from -> odom_to without noise: a pose estimate carried
+    forward by dead reckoning until the next estimate comes (the path follower between two localiser updates)."""
+    rot1, translation, rot2 = decompose_planar_motion(odom_from, odom_to)
+    x, y, theta = _apply_noisy_motion(np.asarray(pose, float)[None, :], rot1, translation, rot2, np.zeros((1, 3)))[0]
+    return float(x), float(y), float(theta)
+
+
 def _apply_noisy_motion(poses: np.ndarray, rot1: float, translation: float, rot2: float,
                         noise: np.ndarray) -> np.ndarray:
     """poses (N, 3) moved by (rot1, trans, rot2) less the noise (N, 3) of each part: the one place the model's

@@ -4,6 +4,12 @@ Subscribes: pose (geometry_msgs/PoseStamped with pose_type: pose_stamped, or Pos
 pose_type: pose_with_covariance, as the localizer publishes it; on a robot its estimate, in a test the
 simulator's /ground_truth/pose) and path (nav_msgs/Path, reliable and transient local: publish it latched, so that
 a plan sent before the follower came up is heard; a volatile publisher does not match).
+With dead_reckoning it also subscribes odom (nav_msgs/Odometry) and steers on the last pose moved by the
+odometry since that pose's stamp: a localiser's estimate comes only after the robot moved a few centimetres, and
+late on a loaded machine, and a robot steered on a stale estimate overshoots (cleanbot_models.odometry_history
+looks the odometry up at the estimate's stamp). It subscribes bumper (std_msgs/Bool, true while the bumper is in
+contact): a contact on a route makes the robot back off for bumper_backoff_s, then steer on; after
+bumps_before_skip contacts on the way to one pose that pose is given up (path_following.BumpRecovery).
 Publishes: cmd_vel (geometry_msgs/Twist) and ~/status (std_msgs/String, latched): "<state> <n>", state one of
 idle, driving, reached, timed_out, stopped, refused, and n the number of paths heard on `path` so far (a client that
 sent its n-th path waits for "reached n").
@@ -30,12 +36,14 @@ from __future__ import annotations
 import math
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, Twist
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from rclpy.parameter import Parameter
 from rclpy.task import Future
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String
 
-from cleanbot_dirt.path_following import FollowerGains, Route, path_points
+from cleanbot_dirt.path_following import BumpRecovery, FollowerGains, Route, path_points
+from cleanbot_models.odometry_history import OdometryHistory, OutOfOrder
+from cleanbot_models.odometry_motion_model import move_by_odometry
 from cleanbot_models.planar import pose_to_xy_yaw
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.guarded_node import GuardedNode
@@ -70,6 +78,14 @@ class PathFollowerNode(GuardedNode):
                             "simulator in lock-step (its lock_step_period_s = 1 / control_rate_hz), instead of a timer")
         self._exit_at_end = p("exit_at_end", True, "exit at the end of the route (status 0; 1 when it timed out); "
                               "false: stop there and wait for the next path")
+        self._odometry = OdometryHistory() if p(
+            "dead_reckoning", False, "between two poses, steer on the last one moved by the odometry (topic odom) "
+            "since its stamp; for a localiser's estimate") else None
+        self._bumps = BumpRecovery(
+            p("bumper_backoff_s", 1.0, "on a bumper contact, back off this long (simulated s; 0: no reaction)",
+              (0.0, 10.0)),
+            p("backoff_speed_m_s", 0.1, "speed of backing off", (0.01, 1.0)),
+            p("bumps_before_skip", 3, "contacts on the way to one pose before it is given up", (1, 1000)))
         pose_type = p("pose_type", "pose_stamped", "message type on pose: pose_stamped (geometry_msgs/PoseStamped) "
                       "or pose_with_covariance (geometry_msgs/PoseWithCovarianceStamped, the localizer's)")
         if pose_type not in POSE_TYPES:
@@ -81,6 +97,9 @@ class PathFollowerNode(GuardedNode):
         self.create_subscription(POSE_TYPES[pose_type], "pose", self._on_pose,
                                  LATCHED if pose_type == "pose_with_covariance" else 10)
         self.create_subscription(Path, "path", self._on_path_msg, LATCHED)
+        self.create_subscription(Bool, "bumper", self._on_bumper, 10)
+        if self._odometry is not None:
+            self.create_subscription(Odometry, "odom", self._on_odom, 100)
         self._status_pub = self.create_publisher(String, "~/status", LATCHED)
         self._paths_heard = 0
         if not self._lock_step:
@@ -90,8 +109,10 @@ class PathFollowerNode(GuardedNode):
         self.finished = Future()
         self.exit_code = 0
         self._pose: tuple[float, float, float] | None = None
+        self._pose_s = 0.0                         # the pose's stamp
         self._pose_frame: str | None = None
         self._bad_poses = 0
+        self._late_odometry = 0
         self._pending: Path | None = None          # a path heard before the first pose
         points = [(flat[i], flat[i + 1]) for i in range(0, len(flat), 2)]
         self._route: Route | None = Route(points) if points else None
@@ -112,12 +133,44 @@ class PathFollowerNode(GuardedNode):
             return
         if self._pose is not None and self._route is not None:
             self._route_distance_m += math.hypot(pose[0] - self._pose[0], pose[1] - self._pose[1])
-        self._pose, self._pose_frame = pose, msg.header.frame_id
+        self._pose, self._pose_frame, self._pose_s = pose, msg.header.frame_id, stamp_to_s(msg.header.stamp)
         if self._pending is not None:
             pending, self._pending = self._pending, None
             self._on_path(pending)
         if self._lock_step:
             self._answer_pose(stamp_to_s(msg.header.stamp))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        try:
+            broken = self._odometry.add(stamp_to_s(msg.header.stamp), pose_to_xy_yaw(msg.pose.pose))
+        except OutOfOrder:
+            self._late_odometry += 1     # late on a loaded machine: the newer one is already in
+            return
+        except ValueError as exc:
+            self.get_logger().error(f"ignored odometry: {exc}")
+            return
+        if broken is not None:
+            self.get_logger().warning(f"odometry broke off ({broken}): steering on the last pose as it is until "
+                                      "the next one")
+
+    def _on_bumper(self, msg: Bool) -> None:
+        if not msg.data or self._route is None or self._pose is None:
+            return
+        now_s = self._now_s()
+        fresh = not self._bumps.backing_off(now_s)
+        skipped = self._bumps.bumped(now_s, self._route)
+        if fresh and self._bumps.backing_off(now_s):
+            self.get_logger().warning(f"bumper contact at ({self._pose[0]:.2f}, {self._pose[1]:.2f}) on the way to "
+                                      f"pose {self._route.next + 1} of {len(self._route.points)}: backing off")
+        if skipped:
+            self.get_logger().warning(skipped)
+
+    def _steering_pose(self) -> tuple[float, float, float]:
+        """The last pose, moved by the odometry since its stamp with dead_reckoning (module docstring)."""
+        if self._odometry is None or self._odometry.latest is None:
+            return self._pose
+        then = self._odometry.at(self._pose_s)
+        return self._pose if then is None else move_by_odometry(self._pose, then, self._odometry.latest[1])
 
     def _status(self, state: str) -> None:
         self._status_pub.publish(String(data=f"{state} {self._paths_heard}"))
@@ -159,6 +212,7 @@ class PathFollowerNode(GuardedNode):
         replaced = self._route is not None
         self._route, self._route_what = Route(points), f"a path of {len(points)} poses"
         self._route_start_s, self._route_distance_m = None, 0.0
+        self._bumps.reset()
         goal = points[-1]
         self.get_logger().info(f"{'replaced the route by' if replaced else 'following'} {self._route_what} to "
                                f"({goal[0]:.2f}, {goal[1]:.2f}) from ({self._pose[0]:.2f}, {self._pose[1]:.2f})")
@@ -195,7 +249,8 @@ class PathFollowerNode(GuardedNode):
             self._end_route(False, f"timed out after {self._timeout_s:g} s at pose {self._route.next + 1} of "
                                    f"{len(self._route.points)}", now_s)
             return
-        v, w = self._route.steer(self._pose, self._gains)
+        backing_off = self._bumps.command(now_s)
+        v, w = backing_off if backing_off is not None else self._route.steer(self._steering_pose(), self._gains)
         if self._route.done:
             self._end_route(True, "reached the end of the route", now_s)
             return
@@ -217,8 +272,10 @@ class PathFollowerNode(GuardedNode):
         elapsed = now_s - (self._route_start_s if self._route_start_s is not None else now_s)
         goal = route.goal
         error = math.hypot(self._pose[0] - goal[0], self._pose[1] - goal[1])
+        contacts = f", {self._bumps.contacts} bumper contacts so far, {self._bumps.skipped} poses given up" \
+            if self._bumps.contacts else ""
         summary = (f"{why}: drove {self._route_distance_m:.2f} m in {elapsed:.1f} s (simulated), "
-                   f"{route.next} of {len(route.points)} poses, final position error {error * 100:.1f} cm")
+                   f"{route.next} of {len(route.points)} poses, final position error {error * 100:.1f} cm{contacts}")
         if reached:
             self.get_logger().info(summary)
         else:
@@ -233,6 +290,8 @@ class PathFollowerNode(GuardedNode):
     def destroy_node(self):
         if self._bad_poses:
             self.get_logger().info(f"ignored {self._bad_poses} poses with NaN or infinite values")
+        if self._late_odometry:
+            self.get_logger().info(f"ignored {self._late_odometry} odometry messages older than the newest")
         super().destroy_node()
 
 
