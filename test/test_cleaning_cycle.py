@@ -17,11 +17,13 @@ D_MAX = 9.0
 @pytest.mark.timeout(600)   # two learning days and a cleaning run: 3-4 minutes, more on a loaded machine
 def test_a_bounded_dirt_plan_learned_on_the_localiser_leaves_every_chosen_cell_below_d_max(ros_graph, tmp_path):
     graph = tmp_path / "cycle.yaml"
-    graph.write_text((CONFIG / "graphs" / "main_cleaning.yaml").read_text()
-                     .replace("../", f"{CONFIG}/")
-                     .replace("learning_days: 3", "learning_days: 2")
-                     .replace("coverage_regions: [3.6, 0.3, 7.9, 2.95]", "coverage_regions: [5.2, 0.7, 7.9, 2.0]")
-                     .replace("output_dir: results/main", f"output_dir: {tmp_path}"))
+    text = (CONFIG / "graphs" / "main_cleaning.yaml").read_text()
+    for old, new in (("../", f"{CONFIG}/"), ("learning_days: 3", "learning_days: 2"),
+                     ("coverage_regions: [4.3, 0.3, 7.9, 2.95]", "coverage_regions: [5.2, 0.7, 7.9, 2.0]"),
+                     ("output_dir: results/main", f"output_dir: {tmp_path}")):
+        assert old in text, f"the main graph has no '{old}' any more: the test's graph would be the main job's"
+        text = text.replace(old, new)
+    graph.write_text(text)
     launcher = ros_graph.start_command("launch", [str(CLEANBOT), "launch", str(graph), "--timeout", "420"])
     wait_for(lambda: not launcher.is_running(), 460, "the cleaning cycle to finish", launcher.output)
     output = launcher.output()

@@ -68,7 +68,13 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     arm = Pr2RightArm(scenario.pr2.base_xy_yaw, scenario.pr2.torso_m)
     names, _, planned_q = trajectory_arrays(result.joint_trajectory)
     assert names == list(arm.joint_names)
-    recorded = np.array([[s.position[list(s.name).index(n)] for n in names] for s in states])
+
+    def arm_positions(state):
+        return [state.position[list(state.name).index(n)] for n in names]
+    # The result can come before this probe has heard the last states (a loaded machine): wait for the arm's end.
+    ros_graph.wait_for(lambda: np.abs(wrapped_difference(arm_positions(states[-1]), planned_q[-1])).max() < 1e-3, 60,
+                       "the probe to hear the arm at the plan's last configuration (the arm did not finish the plan)")
+    recorded = np.array([arm_positions(s) for s in states])
     arrived = np.flatnonzero(np.abs(wrapped_difference(recorded, planned_q[0])).max(axis=1) < 0.05)
     assert len(arrived), "the arm never reached the plan's first configuration"
     executed = recorded[arrived[0]:]
