@@ -13,6 +13,7 @@ who cannot accept LKH's terms.
 """
 from __future__ import annotations
 
+import io
 import os
 import tempfile
 
@@ -52,12 +53,14 @@ def lkh_tour(costs: np.ndarray, *, runs: int = 1, max_trials: int | None = None,
         out.write("\n".join(str(int(v) + 1) for v in initial_order))
         out.write("\n-1\nEOF\n")
     lines.append(f"INITIAL_TOUR_FILE = {tour_file}")
-    problem = [f"TYPE : {'TSP' if symmetric else 'ATSP'}", f"DIMENSION : {n}", "EDGE_WEIGHT_TYPE : EXPLICIT",
-               "EDGE_WEIGHT_FORMAT : FULL_MATRIX", "EDGE_WEIGHT_SECTION"]
-    problem.extend(" ".join(map(str, row)) for row in costs.tolist())
-    problem.append("EOF")
+    header = [f"TYPE : {'TSP' if symmetric else 'ATSP'}", f"DIMENSION : {n}", "EDGE_WEIGHT_TYPE : EXPLICIT",
+              "EDGE_WEIGHT_FORMAT : FULL_MATRIX", "EDGE_WEIGHT_SECTION"]
+    # elkai's reader takes FULL_MATRIX only; numpy writes its text about twice as fast as a join over the rows.
+    matrix = io.StringIO()
+    np.savetxt(matrix, np.asarray(costs, np.int64), fmt="%d")
+    problem = "\n".join(header) + "\n" + matrix.getvalue() + "EOF\n"
     try:
-        order = lkh_native.solve_problem("\n".join(lines) + "\n", "\n".join(problem) + "\n")
+        order = lkh_native.solve_problem("\n".join(lines) + "\n", problem)
     finally:
         os.unlink(tour_file)
     return [int(v) - 1 for v in order]

@@ -22,6 +22,7 @@ dock and back (the solver layer over shortest collision-free paths, at constant 
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -125,31 +126,47 @@ def bounded_time_cells(expected: np.ndarray, tau_max_s: float, tour_duration_s: 
 
 def _longest_prefix_under(candidates: Cells, tau_max_s: float, tour_duration_s: TourDuration,
                           empty_duration: float) -> tuple[int, float]:
-    """The largest k with tour_duration_s(candidates[:k]) < tau_max_s, for durations that grow with k: doubling
-    until a prefix is too long, then bisection between the last good and the first bad one."""
-    good, good_duration, bad = 0, empty_duration, None
+    """The largest k with tour_duration_s(candidates[:k]) < tau_max_s, for durations that grow with k.
+
+    First a bracket: k doubles from 1 (small tours are cheap), but once two prefixes are known to fit, the next k
+    is at most 1.25 times where the line through them reaches tau_max, so that the first prefix too long is not
+    twice the answer (a tour through a thousand cells costs as much as the rest of the search). Then the bracket
+    narrows by interpolating tau_max between its ends (durations grow about smoothly with k), halving instead
+    whenever two interpolated steps in a row moved the same end (the interpolation then stalls)."""
+    n = len(candidates)
+    good, good_duration, bad, bad_duration = 0, empty_duration, None, math.inf
+    before: tuple[int, float] | None = None
     k = 1
-    while k <= len(candidates):
+    while bad is None:
         value = float(tour_duration_s(candidates[:k]))
         if value >= tau_max_s:
-            bad = k
+            bad, bad_duration = k, value
             break
-        good, good_duration = k, value
-        k *= 2
-    if bad is None:
-        if good == len(candidates):
-            return good, good_duration
-        value = float(tour_duration_s(candidates))
-        if value < tau_max_s:
-            return len(candidates), value
-        bad = len(candidates)
+        if k == n:
+            return n, value
+        if before is not None and value > before[1]:
+            crossing = k + (tau_max_s - value) * (k - before[0]) / (value - before[1])
+            step = min(2 * k, max(k + 1, math.ceil(1.25 * crossing)))
+        else:
+            step = 2 * k
+        before, good, good_duration = (k, value), k, value
+        k = min(n, step)
+    same_end, last_end = 0, None
     while bad - good > 1:
-        middle = (good + bad) // 2
+        if same_end >= 2 or not math.isfinite(bad_duration) or bad_duration <= good_duration:
+            middle = (good + bad) // 2
+            same_end = 0
+        else:
+            share = (tau_max_s - good_duration) / (bad_duration - good_duration)
+            middle = min(bad - 1, max(good + 1, good + round(share * (bad - good))))
         value = float(tour_duration_s(candidates[:middle]))
-        if value < tau_max_s:
+        end = "good" if value < tau_max_s else "bad"
+        same_end = same_end + 1 if end == last_end else 1
+        last_end = end
+        if end == "good":
             good, good_duration = middle, value
         else:
-            bad = middle
+            bad, bad_duration = middle, value
     return good, good_duration
 
 

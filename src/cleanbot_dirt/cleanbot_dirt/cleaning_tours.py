@@ -101,19 +101,26 @@ class CleaningTourPlanner:
         if not cells:
             dock = self.roadmap.node_xy([self.dock_node])
             return CleaningTour((), 0.0, 0.0, np.vstack([dock, dock]))
-        self._prepare(nodes)
-        costs = np.stack([self._rows[a][0] for a in nodes])[:, nodes]
+        # Cells visited at one roadmap node are one stop (1139 cells are 968 nodes on the apartment): the tour is
+        # solved over the distinct nodes, the dock's first, and each stop takes its cells in the order given.
+        stops = list(dict.fromkeys(nodes))
+        stop_of = {node: k for k, node in enumerate(stops)}
+        self._prepare(stops)
+        costs = np.stack([self._rows[a][0] for a in stops])[:, stops]
         costs = np.minimum(costs, costs.T)   # Dijkstra's lengths are symmetric up to rounding
-        position = {cell: k + 1 for k, cell in enumerate(cells)}
-        warm = [0] + [position[c] for c in self._last_order if c in position]
+        node_of = dict(zip(cells, nodes[1:]))
+        warm = list(dict.fromkeys([0] + [stop_of[node_of[c]] for c in self._last_order if c in node_of]))
         # LKH's subgradient ascent costs seconds on a thousand cells for tours a few tenths of a percent shorter.
         solved = solve_tsp(costs, closed=True, start=0, initial_tour=warm, max_trials=max_trials or self.max_trials,
                            time_limit_s=self.solver_time_limit_s, seed=self.seed,
-                           subgradient=len(nodes) <= SUBGRADIENT_MAX_NODES)
-        order = [k for k in solved.order if k != 0]
-        self._last_order = [cells[k - 1] for k in order]
+                           subgradient=len(stops) <= SUBGRADIENT_MAX_NODES)
+        cells_at: dict[int, list[Cell]] = {}
+        for cell, node in node_of.items():
+            cells_at.setdefault(stop_of[node], []).append(cell)
+        order = [0, *(k for k in solved.order if k != 0)]
+        self._last_order = [cell for k in order for cell in cells_at.get(k, [])]
         return CleaningTour(tuple(self._last_order), float(solved.cost), float(solved.cost) / self.speed_m_s,
-                            self._route([nodes[k] for k in [0, *order, 0]]))
+                            self._route([stops[k] for k in [*order, 0]]))
 
     def full_coverage(self, lane_spacing_m: float, area: np.ndarray | None = None) -> tuple[CleaningTour, int]:
         """The boustrophedon run from the dock over every free place (of `area`, a mask of the roadmap's grid) and

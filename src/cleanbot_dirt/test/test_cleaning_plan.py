@@ -63,6 +63,20 @@ def test_a_tour_visits_every_cell_once_from_the_dock_and_back():
     assert route[:, 1].max() > 1.8
 
 
+def test_cells_visited_at_one_place_are_one_stop_of_the_tour():
+    # Dirt cells of 0.025 m on the 0.05 m roadmap: two neighbours are visited at one roadmap node, and the tour
+    # through both is the tour through one of them.
+    fine = GridGeometry(0.025, 160, 120)
+    planner, other = (CleaningTourPlanner(_apartment(), fine, DOCK, SPEED) for _ in range(2))
+    pair, far = [(40, 40), (40, 41)], (100, 140)
+    assert planner.node_of_cell(pair[0]) == planner.node_of_cell(pair[1]) is not None
+    both, one = planner.tour(pair + [far]), other.tour([pair[0], far])
+    assert sorted(both.cells) == sorted(pair + [far])
+    assert both.length_m == pytest.approx(one.length_m)
+    at_dock = [(20, 20), (20, 21)]      # (0.5125, 0.5125) and (0.5375, 0.5125): the dock's own place
+    assert planner.tour(at_dock).length_m == 0.0 and sorted(planner.tour(at_dock).cells) == at_dock
+
+
 def test_an_empty_tour_stays_at_the_dock():
     tour = _planner().tour([])
     assert tour.cells == () and tour.length_m == 0.0 and tour.duration_s == 0.0

@@ -96,6 +96,25 @@ def test_bisection_finds_the_cells_the_incremental_search_finds_when_tours_grow_
         assert calls["bisection"] < calls["incremental"]
 
 
+def test_the_search_spends_few_tours_on_many_cells_and_none_far_beyond_the_answer():
+    # A thousand-cell floor whose tours grow as tours through random points do (about sqrt(k) plus a per-cell
+    # part): the large tours dominate the planning time, so few may be solved, and none of twice the answer.
+    expected = np.random.default_rng(2).exponential(3.0, (40, 30))
+    sizes = []
+
+    def tour(cells):
+        sizes.append(len(cells))
+        return 20.0 + 6.0 * math.sqrt(len(cells)) + 0.3 * len(cells)
+
+    for tau_max in (150.0, 240.0, 400.0):
+        sizes.clear()
+        cells, duration, _ = bounded_time_cells(expected, tau_max, tour, search="bisection")
+        answer = max(k for k in range(1201) if 20.0 + 6.0 * math.sqrt(k) + 0.3 * k < tau_max)
+        assert len(cells) == answer and duration < tau_max
+        assert max(sizes) <= 1.5 * answer, sizes
+        assert sum(k > 0.5 * answer for k in sizes) <= 6, sizes
+
+
 def test_bad_policy_inputs_are_refused():
     with pytest.raises(ValueError, match="confidence"):
         poisson_quantile(1.0, 1.0)
