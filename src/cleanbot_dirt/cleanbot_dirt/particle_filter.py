@@ -91,15 +91,18 @@ class ParticleSet:
         """1 / sum(w^2): K for equal weights, 1 when one particle holds all the weight."""
         return float(1.0 / np.sum(self.weights ** 2))
 
-    def resample(self, rng: np.random.Generator) -> None:
+    def resample(self, rng: np.random.Generator) -> np.ndarray:
         """Low-variance (systematic) resampling: one random offset, K evenly spaced pointers into the cumulative
-        weights; afterwards every particle weighs 1/K."""
+        weights; afterwards every particle weighs 1/K. Returns each new particle's ancestor (an index into the old
+        set), for state carried beside the poses (the joint filter's dirt)."""
         count = len(self.poses)
         pointers = (rng.uniform(0.0, 1.0 / count) + np.arange(count) / count)
         cumulative = np.cumsum(self.weights)
         cumulative[-1] = 1.0   # rounding must not leave a pointer beyond the last particle
-        self.poses = self.poses[np.searchsorted(cumulative, pointers, side="right")].copy()
+        ancestors = np.searchsorted(cumulative, pointers, side="right")
+        self.poses = self.poses[ancestors].copy()
         self.log_weights = np.full(count, -math.log(count))
+        return ancestors
 
     def resample_if_degenerate(self, rng: np.random.Generator, below: float = DEFAULT_RESAMPLE_BELOW) -> bool:
         """Resample when the effective sample size is under `below` x K; True when it did."""

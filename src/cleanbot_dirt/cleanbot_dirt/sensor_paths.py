@@ -241,10 +241,17 @@ def particle_offsets(particles) -> tuple[np.ndarray, np.ndarray]:
     motion (x, y, yaw) that carries the mean onto the particle, (K, 3). A ValueError names what is wrong."""
     particles = np.asarray(particles, float).reshape(-1, 3)
     mean = ParticleSet(particles).mean_and_covariance()[0]    # ValueError for no particles or non-finite ones
-    turn = wrap_angles(particles[:, 2] - mean[2])
+    return mean, rigid_offsets(mean, particles)
+
+
+def rigid_offsets(reference, poses) -> np.ndarray:
+    """(K, 3) the rigid motions (x, y, yaw) that carry the pose `reference` onto each of poses (K, 3): the offsets
+    swept_samples carries a path by."""
+    poses = np.asarray(poses, float).reshape(-1, 3)
+    turn = wrap_angles(poses[:, 2] - reference[2])
     c, s = np.cos(turn), np.sin(turn)
-    shift = particles[:, :2] - np.stack([c * mean[0] - s * mean[1], s * mean[0] + c * mean[1]], axis=1)
-    return mean, np.column_stack([shift, turn])
+    shift = poses[:, :2] - np.stack([c * reference[0] - s * reference[1], s * reference[0] + c * reference[1]], axis=1)
+    return np.column_stack([shift, turn])
 
 
 @dataclass(frozen=True)
@@ -264,29 +271,14 @@ def swept_share(grid: GridGeometry, unit: CleaningUnit, poses, particles: np.nda
                 samples_per_axis: int = SAMPLES_PER_AXIS) -> SweptShare:
     """Sec. 6.3.1 under localisation uncertainty: a reading's count split evenly over K particles, each particle's
     share over the cells in proportion to the area its unit newly swept along `poses` (N >= 2, x y yaw) carried
-    by the particle's offset (particle_offsets; None: one particle, the path itself).
-
-    The floor the path newly swept is area-sampled once, at the centres of cells samples_per_axis times finer than
-    the grid and aligned with it (so one particle without offset samples the points covered_fraction samples on
-    the grid, up to rounding), and each particle's footprint is those points moved by its offset, all particles at
-    once.
+    by the particle's offset (particle_offsets; None: one particle, the path itself), sampled by swept_samples
+    (one particle without offset samples the points covered_fraction samples on the grid, up to rounding).
     A particle whose footprint lies off the grid gives its share to the others; NOTHING_SWEPT when all do.
     """
     offsets = np.zeros((1, 3)) if particles is None else np.asarray(particles, float).reshape(-1, 3)
-    points = _newly_swept_points(grid, unit, np.asarray(poses, float).reshape(-1, 3), samples_per_axis)
-    if len(points) == 0:
+    cells, counts = swept_samples(grid, unit, poses, offsets, samples_per_axis)
+    if len(cells) == 0:
         return NOTHING_SWEPT
-    c, s = np.cos(offsets[:, 2:3]), np.sin(offsets[:, 2:3])
-    x = c * points[:, 0] - s * points[:, 1] + offsets[:, 0:1]          # (K, P)
-    y = s * points[:, 0] + c * points[:, 1] + offsets[:, 1:2]
-    rows, cols = grid.cell_of(x, y)
-    inside = grid.contains(rows, cols)
-    if not inside.any():
-        return NOTHING_SWEPT
-    cells, local = np.unique((rows * grid.width + cols)[inside], return_inverse=True)
-    particle = np.broadcast_to(np.arange(len(offsets))[:, None], inside.shape)[inside]
-    counts = np.bincount(particle * len(cells) + local, minlength=len(offsets) * len(cells))
-    counts = counts.reshape(len(offsets), len(cells))          # samples of particle k in cell j
     per_particle = counts.sum(axis=1)
     on_grid = per_particle > 0
     share = (counts[on_grid] / per_particle[on_grid, None]).sum(axis=0) / on_grid.sum()
@@ -297,7 +289,34 @@ def swept_share(grid: GridGeometry, unit: CleaningUnit, poses, particles: np.nda
     return SweptShare(rows, cols, coverage, share)
 
 
-def _newly_swept_points(grid: GridGeometry, unit: CleaningUnit, poses: np.ndarray, samples_per_axis: int):
+def swept_samples(grid: GridGeometry, unit: CleaningUnit, poses, offsets: np.ndarray,
+                  samples_per_axis: int = SAMPLES_PER_AXIS, newly: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The area samples of the floor the unit newly swept along `poses` (N >= 2, x y yaw), carried by each rigid
+    offset (K, 3: the motion x y yaw that carries the path onto a particle's), counted per grid cell: (cells (n,)
+    as row-major indices, counts (K, n): samples of particle k in cell j; samples_per_axis^2 cover a cell).
+    The floor is area-sampled once, at the centres of cells samples_per_axis times finer than the grid and aligned
+    with it, and each particle's footprint is those points moved by its offset, all particles at once (swept_share
+    and the ch. 7 joint filter's dirt actuator share this). Samples off the grid are dropped. newly=False: all of
+    the floor under the unit along poses (with poses [p, p]: under the unit standing at p)."""
+    offsets = np.asarray(offsets, float).reshape(-1, 3)
+    points = _newly_swept_points(grid, unit, np.asarray(poses, float).reshape(-1, 3), samples_per_axis, newly)
+    if len(points) == 0:
+        return np.empty(0, int), np.zeros((len(offsets), 0), int)
+    c, s = np.cos(offsets[:, 2:3]), np.sin(offsets[:, 2:3])
+    x = c * points[:, 0] - s * points[:, 1] + offsets[:, 0:1]          # (K, P)
+    y = s * points[:, 0] + c * points[:, 1] + offsets[:, 1:2]
+    rows, cols = grid.cell_of(x, y)
+    inside = grid.contains(rows, cols)
+    if not inside.any():
+        return np.empty(0, int), np.zeros((len(offsets), 0), int)
+    cells, local = np.unique((rows * grid.width + cols)[inside], return_inverse=True)
+    particle = np.broadcast_to(np.arange(len(offsets))[:, None], inside.shape)[inside]
+    counts = np.bincount(particle * len(cells) + local, minlength=len(offsets) * len(cells))
+    return cells, counts.reshape(len(offsets), len(cells))
+
+
+def _newly_swept_points(grid: GridGeometry, unit: CleaningUnit, poses: np.ndarray, samples_per_axis: int,
+                        newly: bool = True):
     """(P, 2) the area samples of the floor the unit newly passed over along poses: covered_fraction on a local
     grid samples_per_axis times finer than `grid` and aligned with its cells, one sample per fine cell."""
     reach = abs(unit.offset_m) + 0.5 * math.hypot(unit.width_m, unit.depth_m)
@@ -306,5 +325,5 @@ def _newly_swept_points(grid: GridGeometry, unit: CleaningUnit, poses: np.ndarra
     fine = grid.resolution_m / samples_per_axis
     local = GridGeometry(fine, int(c1 - c0 + 1) * samples_per_axis, int(r1 - r0 + 1) * samples_per_axis,
                          grid.origin_x_m + int(c0) * grid.resolution_m, grid.origin_y_m + int(r0) * grid.resolution_m)
-    rows, cols, _ = covered_fraction(local, unit, poses, samples_per_axis=1, newly_covered=True)
+    rows, cols, _ = covered_fraction(local, unit, poses, samples_per_axis=1, newly_covered=newly)
     return np.column_stack([local.origin_x_m + (cols + 0.5) * fine, local.origin_y_m + (rows + 0.5) * fine])

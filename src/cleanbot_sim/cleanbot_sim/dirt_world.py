@@ -4,15 +4,15 @@ Pollution arrives in each cell as a Poisson process with the cell's own intensit
 unit removes each speck it passes with probability p_clean, binomially on the covered part of each cell
 (Eq. 7.4), and the dirt sensor reports a Poisson count whose mean is the dirt removed (Eq. 7.5, 7.6).
 
-Eq. 7.4 holds per pass of the unit over a cell: a simulation step covers only a sliver of a cell, and a speck
-the unit has already passed in this pass must not be offered again a few millimetres later. So each cell
-remembers the fraction passed and the specks left behind in this pass, until the unit has left the cell.
+Eq. 7.4 holds per pass of the unit over a cell (cleanbot_models.dirt_actuator, which the ch. 7 filter shares):
+each cell remembers the fraction passed and the specks left behind in this pass, until the unit has left it.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_models.dirt_actuator import pass_over
 from cleanbot_models.grid import GridGeometry
 from cleanbot_models.scenario import Scenario
 
@@ -62,14 +62,9 @@ class DirtWorld:
         rows, cols, fraction = covered_fraction(self.grid, unit, poses, newly_covered=True)
         removed_total = 0
         if rows.size:
-            remaining_area = np.clip(1.0 - self._passed_fraction[rows, cols], 1e-9, None)
-            unpassed = self.dirt[rows, cols] - self._passed_specks[rows, cols]
-            # The specks in the newly covered part: the not-yet-passed ones, in proportion of the area left.
-            exposed = self.rng.binomial(unpassed, np.clip(fraction / remaining_area, 0.0, 1.0))
-            removed = self.rng.binomial(exposed, self.p_clean)
-            self.dirt[rows, cols] -= removed
-            self._passed_specks[rows, cols] += exposed - removed
-            self._passed_fraction[rows, cols] = np.clip(self._passed_fraction[rows, cols] + fraction, 0.0, 1.0)
+            removed, self.dirt[rows, cols], self._passed_specks[rows, cols], self._passed_fraction[rows, cols] = \
+                pass_over(self.dirt[rows, cols], self._passed_specks[rows, cols], self._passed_fraction[rows, cols],
+                          fraction, self.p_clean, self.rng)
             self.last_cleaned_s[rows, cols] = stamp_s
             removed_total = int(removed.sum())
         # Cells the unit has left: the pass is over, and their dirt may be offered again on the next one.
