@@ -38,11 +38,12 @@ class CleaningTourPlanner:
 
     def __init__(self, roadmap: FloorRoadmap, dirt_grid: GridGeometry, dock_xy, speed_m_s: float,
                  reach_m: float = 0.08, solver_time_limit_s: float | None = None, max_trials: int = 10,
-                 search_trials: int = 3, seed: int = 0):
+                 search_trials: int = 3, seed: int = 0, start_snap_m: float = 0.3):
         if not (math.isfinite(speed_m_s) and speed_m_s > 0):
             raise ValueError(f"the speed must be a positive number of m/s, got {speed_m_s}")
         self.roadmap, self.dirt_grid, self.speed_m_s = roadmap, dirt_grid, float(speed_m_s)
         self.reach_m, self.solver_time_limit_s, self.seed = float(reach_m), solver_time_limit_s, seed
+        self.start_snap_m = float(start_snap_m)
         # LKH's trials per tour, and per tour of the bounded-time search (each warm-started from the last).
         self.max_trials, self.search_trials = int(max_trials), int(search_trials)
         try:
@@ -88,39 +89,66 @@ class CleaningTourPlanner:
                 self._rows[node] = (paths.lengths_m[k], paths.predecessors[k])
 
     # --- tours --------------------------------------------------------------------------------
-    def tour(self, cells, max_trials: int | None = None) -> CleaningTour:
+    def tour(self, cells, max_trials: int | None = None, start_xy=None) -> CleaningTour:
         """The short tour from the dock through every cell (all reachable: see `reachable`) and back, with
-        max_trials LKH trials (default: the planner's)."""
+        max_trials LKH trials (default: the planner's). With start_xy (a replanned run, thesis Sec. 7.2.2: the
+        robot's position, snapped to the nearest free place within start_snap_m) the run starts there instead and
+        ends at the dock."""
         cells = [tuple(int(v) for v in c) for c in cells]
-        nodes = [self.dock_node]
+        first = self.dock_node if start_xy is None else self.start_node(start_xy)
+        nodes = [first]
         for cell in cells:
             node = self.node_of_cell(cell)
             if node is None:
                 raise UnreachableError(f"cell {cell} cannot be reached from the dock")
             nodes.append(node)
-        if not cells:
-            dock = self.roadmap.node_xy([self.dock_node])
-            return CleaningTour((), 0.0, 0.0, np.vstack([dock, dock]))
         # Cells visited at one roadmap node are one stop (1139 cells are 968 nodes on the apartment): the tour is
-        # solved over the distinct nodes, the dock's first, and each stop takes its cells in the order given.
-        stops = list(dict.fromkeys(nodes))
+        # solved over the distinct nodes, the first one's first, and each stop takes its cells in the order given.
+        stops = list(dict.fromkeys(nodes + [self.dock_node]))
+        if len(stops) == 1:
+            here = self.roadmap.node_xy([first])
+            return CleaningTour(tuple(cells), 0.0, 0.0, np.vstack([here, here]))
         stop_of = {node: k for k, node in enumerate(stops)}
+        dock = stop_of[self.dock_node]
         self._prepare(stops)
-        costs = np.stack([self._rows[a][0] for a in stops])[:, stops]
-        costs = np.minimum(costs, costs.T)   # Dijkstra's lengths are symmetric up to rounding
+        lengths = np.stack([self._rows[a][0] for a in stops])[:, stops]
+        lengths = np.minimum(lengths, lengths.T)   # Dijkstra's lengths are symmetric up to rounding
+        costs = lengths.copy()
+        if dock != 0:
+            # A path from the start to the dock is the closed tour that must use the edge dock - start: every
+            # other edge at either end costs a penalty larger than any tour, that one nothing.
+            penalty = 2.0 * float(lengths.sum()) + 1.0
+            costs[[0, dock], :] += penalty
+            costs[:, [0, dock]] += penalty
+            costs[0, dock] = costs[dock, 0] = 0.0
         node_of = dict(zip(cells, nodes[1:]))
         warm = list(dict.fromkeys([0] + [stop_of[node_of[c]] for c in self._last_order if c in node_of]))
         # LKH's subgradient ascent costs seconds on a thousand cells for tours a few tenths of a percent shorter.
         solved = solve_tsp(costs, closed=True, start=0, initial_tour=warm, max_trials=max_trials or self.max_trials,
                            time_limit_s=self.solver_time_limit_s, seed=self.seed,
                            subgradient=len(stops) <= SUBGRADIENT_MAX_NODES)
+        order = [0, *(k for k in solved.order if k != 0)]
+        if dock != 0:
+            if order[1] == dock:                  # the tour set out along the forced edge: drive it the other way
+                order = [0, *order[:0:-1]]
+            path = order                           # ... -> dock; the forced edge back to the start is not driven
+        else:
+            path = [*order, 0]
+        length = float(sum(lengths[a, b] for a, b in zip(path[:-1], path[1:])))
         cells_at: dict[int, list[Cell]] = {}
         for cell, node in node_of.items():
             cells_at.setdefault(stop_of[node], []).append(cell)
-        order = [0, *(k for k in solved.order if k != 0)]
         self._last_order = [cell for k in order for cell in cells_at.get(k, [])]
-        return CleaningTour(tuple(self._last_order), float(solved.cost), float(solved.cost) / self.speed_m_s,
-                            self._route([stops[k] for k in [*order, 0]]))
+        return CleaningTour(tuple(self._last_order), length, length / self.speed_m_s,
+                            self._route([stops[k] for k in path]))
+
+    def start_node(self, xy) -> int:
+        """The roadmap node a replanned run starts at: the free place at the robot's position, or the nearest one
+        within start_snap_m (a position estimate beside a wall falls in the inflated band)."""
+        try:
+            return self.roadmap.node_at(float(xy[0]), float(xy[1]), snap_m=self.start_snap_m)
+        except UnreachableError as exc:
+            raise UnreachableError(f"the robot's position is not a place it can drive from: {exc}") from None
 
     def full_coverage(self, lane_spacing_m: float, area: np.ndarray | None = None) -> tuple[CleaningTour, int]:
         """The boustrophedon run from the dock over every free place (of `area`, a mask of the roadmap's grid) and

@@ -1,9 +1,13 @@
 """Cleaning runs on the floor: tours from the dock through dirt-map cells, and the policies of Sec. 6.2 planned on
-them (bounded dirt, bounded time, the user's weights), with the requests a planner must refuse."""
+them (bounded dirt, bounded time, the user's weights), with the requests a planner must refuse; the replanning of
+Sec. 7.2.2 on the same floor (the replanner names exactly the cells of the quantile rule among those no particle
+holds, changes the route only when the policy names a cell the route no longer visits, and a replanned route runs
+from the robot to the dock)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from cleanbot_dirt.cleaning_plan import (
     CleaningRequest,
@@ -14,6 +18,7 @@ from cleanbot_dirt.cleaning_plan import (
 )
 from cleanbot_dirt.cleaning_tours import CleaningTourPlanner
 from cleanbot_dirt.floor_paths import FloorRoadmap, UnreachableError
+from cleanbot_dirt.replanning import Replanner
 from cleanbot_models.grid import GridGeometry
 
 RES = 0.05
@@ -182,3 +187,69 @@ def test_requests_that_cannot_be_planned_are_refused_with_their_reason():
         plan_cleaning(CleaningRequest("bounded_time", tau_max_s=60.0), np.zeros(DIRT.shape), rate, planner)
     with pytest.raises(PlanningError, match="max > min"):
         weights_from_regions(DIRT, [WeightedRegion(2.0, 0.0, 1.0, 1.0, 3.0)])
+
+
+# --- replanning (Sec. 7.2.2) on the same floor ----------------------------------------------------------------
+REPLAN_D_MAX, REPLAN_CONFIDENCE = 5.0, 0.99
+
+
+def _belief(dirty=((5, 30, 12.0), (20, 35, 9.0), (25, 10, 15.0))):
+    belief = np.full(DIRT.shape, 0.5)
+    for row, col, value in dirty:
+        belief[row, col] = value
+    return belief
+
+
+def test_the_policy_is_the_quantile_rule_over_the_cells_no_particle_holds():
+    replanner = Replanner(_planner(), REPLAN_D_MAX, REPLAN_CONFIDENCE)
+    rng = np.random.default_rng(0)
+    belief = rng.exponential(1.5, DIRT.shape)
+    held = np.zeros(DIRT.shape, bool)
+    held[10:14, 5:9] = True
+    cells, unreachable = replanner.policy(belief, held)
+    above = stats.poisson.ppf(REPLAN_CONFIDENCE, belief) > REPLAN_D_MAX
+    expected = {(int(r), int(c)) for r, c in zip(*np.nonzero(above & ~held))}
+    assert set(cells) | set(unreachable) == expected and len(expected) > 10
+    assert all(replanner.tours.node_of_cell(c) is None for c in unreachable)
+    # held cells given as row-major indices: the same policy
+    assert replanner.policy(belief, np.flatnonzero(held))[0] == cells
+
+
+def test_a_route_changes_only_when_the_policy_names_a_cell_the_route_no_longer_visits():
+    replanner = Replanner(_planner(), REPLAN_D_MAX, REPLAN_CONFIDENCE)
+    first = replanner.start(_belief())
+    assert first.changed and set(first.policy) == {(5, 30), (20, 35), (25, 10)}
+    none_held = np.zeros(DIRT.shape, bool)
+    # the same dirt a little later: no change, nothing counted
+    again = replanner.replan(_belief(), none_held, DOCK)
+    assert not again.changed and again.tour is None and replanner.path_changes == 0
+    # the robot passed (25, 10) but the filter believes it still dirty: the route must come back to it
+    replanner.passed([(25, 10)])
+    robot = (1.0, 2.2)
+    back = replanner.replan(_belief(), none_held, robot)
+    assert back.changed and replanner.path_changes == 1 and set(back.tour.cells) == set(back.policy)
+    route = back.tour.route_xy
+    assert np.linalg.norm(route[0] - robot) < 0.1 and np.linalg.norm(route[-1] - DOCK) < 0.1
+    assert np.linalg.norm(np.diff(route, axis=0), axis=1).sum() == pytest.approx(back.tour.length_m, rel=1e-6)
+    # a cleaned belief: the policy is empty, the run is over
+    done = replanner.replan(np.zeros(DIRT.shape), none_held, robot)
+    assert done.finished and not done.changed
+
+
+def test_a_cell_being_cleaned_waits_for_the_particles_to_leave_it():
+    replanner = Replanner(_planner(), REPLAN_D_MAX, REPLAN_CONFIDENCE)
+    replanner.start(_belief())
+    replanner.passed([(5, 30), (20, 35), (25, 10)])
+    held = np.zeros(DIRT.shape, bool)
+    held[25, 10] = True
+    waiting = replanner.replan(_belief(((25, 10, 15.0),)), held, (1.0, 2.2))
+    assert waiting.finished and not waiting.changed        # nothing outside the held cell needs the robot
+    left = replanner.replan(_belief(((25, 10, 15.0),)), np.zeros(DIRT.shape, bool), (1.0, 2.2))
+    assert left.changed and left.policy == ((25, 10),)
+
+
+def test_bad_replanner_parameters_are_refused():
+    with pytest.raises(ValueError, match="d_max"):
+        Replanner(_planner(), -1.0, REPLAN_CONFIDENCE)
+    with pytest.raises(ValueError, match="confidence"):
+        Replanner(_planner(), REPLAN_D_MAX, 1.0)

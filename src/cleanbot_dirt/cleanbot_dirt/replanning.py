@@ -1,0 +1,87 @@
+"""Localisation-based replanning of the cleaning path (thesis Sec. 7.2.2; no ROS here).
+
+The run starts as the bounded-dirt plan of ch. 6 on the prior d_0. At fixed intervals the policy is computed again
+on the joint filter's belief (joint_filter.JointFilter.belief): the cells whose (1 - delta) Poisson quantile of the
+expected dirt exceeds d_max, among the cells no particle holds (a cell being cleaned is left out: its state is
+changing). When that policy names a cell the route no longer visits, the tour is solved again from the robot's
+position through the whole policy to the dock, warm-started from the previous order (the solver layer through
+cleaning_tours), and the new route replaces the old one; otherwise the route stays (a replan that changes nothing is
+not counted). The run is over when a replan finds the policy empty.
+
+Which cells the route still visits: those of the last tour that the robot's unit has not passed over since; the
+caller reports passed cells (the cells the filter released, joint_filter.JointFilter.held_cells before and after a
+step). Cells still held when the policy comes out empty are not part of the guarantee yet: the robot has to drive
+off them, when the filter collapses them and a later replan judges them; a run is over only when a replan finds
+the policy empty and no cell held.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cleanbot_dirt.cleaning_policies import bounded_dirt_cells
+from cleanbot_dirt.cleaning_tours import Cell, CleaningTour, CleaningTourPlanner
+
+
+@dataclass(frozen=True)
+class Replan:
+    """What one replan decided: the policy's cells, whether the route changed (then `tour` is the new route from
+    the robot to the dock), and the cells the policy names that the robot cannot reach (left out)."""
+    policy: tuple[Cell, ...]
+    changed: bool
+    tour: CleaningTour | None
+    unreachable: tuple[Cell, ...]
+
+    @property
+    def finished(self) -> bool:
+        """The policy is empty: every cell no particle holds is below d_max with confidence 1 - delta."""
+        return not self.policy
+
+
+class Replanner:
+    def __init__(self, tours: CleaningTourPlanner, d_max: float, confidence: float):
+        if not (np.isfinite(d_max) and d_max >= 0):
+            raise ValueError(f"d_max must be a non-negative number, got {d_max}")
+        if not 0.0 < confidence < 1.0:
+            raise ValueError(f"the confidence 1 - delta must lie in (0, 1), got {confidence}")
+        self.tours, self.d_max, self.confidence = tours, float(d_max), float(confidence)
+        self._route_cells: set[Cell] = set()     # cells the current route still visits
+        self.path_changes = 0
+
+    def policy(self, belief: np.ndarray, held: np.ndarray) -> tuple[list[Cell], list[Cell]]:
+        """(reachable cells of the quantile rule among those not held, unreachable ones); held: a boolean mask of
+        the cells particles hold, or row-major indices of them."""
+        belief = np.asarray(belief, float)
+        mask = np.zeros(belief.shape, bool)
+        held = np.asarray(held)
+        if held.dtype == bool:
+            mask |= held.reshape(belief.shape)
+        else:
+            mask.flat[held.astype(np.int64)] = True
+        cells = [c for c in bounded_dirt_cells(belief, self.d_max, self.confidence) if not mask[c]]
+        return self.tours.reachable(cells)
+
+    def start(self, prior: np.ndarray) -> Replan:
+        """The run's first route: the bounded-dirt plan on the prior, from the dock and back (ch. 6)."""
+        cells, unreachable = self.policy(prior, np.zeros(np.shape(prior), bool))
+        tour = self.tours.tour(cells)
+        self._route_cells = set(cells)
+        return Replan(tuple(cells), True, tour, tuple(unreachable))
+
+    def passed(self, cells) -> None:
+        """Cells the robot's unit has passed over (released by the filter): the route no longer visits them."""
+        self._route_cells.difference_update(tuple(int(v) for v in c) for c in cells)
+
+    def replan(self, belief: np.ndarray, held, robot_xy) -> Replan:
+        """Sec. 7.2.2's step: the policy on the belief; a new route from robot_xy when it names a cell the route
+        no longer visits."""
+        cells, unreachable = self.policy(belief, held)
+        if not cells or set(cells) <= self._route_cells:
+            if not cells:
+                self._route_cells = set()
+            return Replan(tuple(cells), False, None, tuple(unreachable))
+        tour = self.tours.tour(cells, start_xy=robot_xy)
+        self._route_cells = set(cells)
+        self.path_changes += 1
+        return Replan(tuple(cells), True, tour, tuple(unreachable))
