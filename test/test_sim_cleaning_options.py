@@ -105,14 +105,16 @@ def test_p_clean_comes_from_the_scenario_and_a_new_one_applies_at_the_next_reset
         return before, dirt()
 
     before, after = sweep_the_strip()
-    assert before[STRIP].min() >= 100 and after[STRIP].sum() == 0      # p_clean 1: the swept cells are clean
+    # p_clean 1: the swept cells are clean, bar what fell on them since the pass (0.5 specks an hour a cell)
+    assert before[STRIP].min() >= 100 and after[STRIP].max() <= 1 and after[STRIP].sum() <= 3
 
     # Between traversals: an hour passes at once (the clock jumps, the floor gets dirty by Eq. 6.1).
     clock_before = stamp_to_s(clocks[-1].clock)
     response = ctx.call(node, SpreadDirt, "/sim/spread_dirt", SpreadDirt.Request(advance_time_s=3600.0))
     assert response.success and response.specks_added > 0 and "the clock jumped 3600 s" in response.message
     wait_for(lambda: stamp_to_s(clocks[-1].clock) > clock_before + 3600.0, 10, "the clock an hour on")
-    assert after.sum() + response.specks_added == dirt().sum()
+    # what arrived by the advance, plus what fell while the probe asked (the floor gets about 8 specks a second)
+    assert 0 <= dirt().sum() - (after.sum() + response.specks_added) < 200
 
     # A new p_clean is taken at the next reset (the reset request has no field for it): 0 removes nothing.
     request = SetParameters.Request(parameters=[Parameter("p_clean", value=0.0).to_parameter_msg()])
@@ -126,7 +128,8 @@ def test_p_clean_comes_from_the_scenario_and_a_new_one_applies_at_the_next_reset
     assert reset.success and "p_clean 0" in reset.message, reset.message
     wait_for(lambda: truths[-1].pose.position.x < 1.5, 10, "the robot back at its start")
     before, after = sweep_the_strip()
-    assert after[STRIP].sum() == before[STRIP].sum() and np.array_equal(after, before)   # nothing removed
+    # nothing removed: every cell keeps its dirt, the strip gains at most what fell on it meanwhile
+    assert (after >= before).all() and after[STRIP].sum() - before[STRIP].sum() <= 3
     assert "unexpected error" not in sim.output()
 
 

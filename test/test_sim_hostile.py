@@ -38,8 +38,18 @@ def test_the_simulator_survives_every_kind_of_bad_input_and_answers_the_next_goo
     cmd = node.create_publisher(Twist, "/cmd_vel", 10)
     ros_graph.wait_for(lambda: clocks and truths and cmd.get_subscription_count(), 30, "the simulator")
 
-    def dirt_total() -> int:
-        return int(np.sum(ctx.call(node, GetDirtMap, "/ground_truth/dirt", GetDirtMap.Request()).map.expected_dirt))
+    def floor() -> tuple[np.ndarray, float, float]:
+        """The ground truth's dirt per cell, the floor's total rate (specks per second) and the time it is of."""
+        grid = ctx.call(node, GetDirtMap, "/ground_truth/dirt", GetDirtMap.Request()).map
+        return np.array(grid.expected_dirt), float(np.sum(grid.rate_per_s)), stamp_to_s(grid.header.stamp)
+
+    def unchanged_since(before) -> None:
+        """Nothing but Eq. 6.1's arrivals since `before` (dirt falls all the time): no cell lost dirt, and the
+        floor gained no more than the arrivals over the elapsed time allow (5 sigma)."""
+        (then, rate, then_s), (now, _, now_s) = before, floor()
+        expected = rate * (now_s - then_s)
+        assert (now >= then).all() and now.sum() - then.sum() <= expected + 5 * math.sqrt(expected) + 1, \
+            (now.sum() - then.sum(), expected)
 
     def spread(**fields) -> SpreadDirt.Response:
         return ctx.call(node, SpreadDirt, "/sim/spread_dirt", SpreadDirt.Request(**fields))
@@ -49,10 +59,13 @@ def test_the_simulator_survives_every_kind_of_bad_input_and_answers_the_next_goo
         assert sim.is_running(), kind
         seen = len(clocks)
         wait_for(lambda: len(clocks) > seen + 5, 10, f"the clock to run after {kind}")
-        before = dirt_total()
+        before = floor()
         response = spread(x_m=[2.05], y_m=[3.05], amount=[7])
         assert response.success and response.specks_added == 7, (kind, response.message)
-        assert dirt_total() == before + 7, kind
+        after, _, _ = floor()
+        cell = int(np.argmax(after - before[0]))
+        assert 7 <= after[cell] - before[0][cell] <= 8, kind    # 7, and the odd speck falling at 0.5 an hour
+        unchanged_since((before[0] + np.eye(1, len(after), cell)[0] * 7, *before[1:]))
 
     def refused(kind: str, response, why: str) -> None:
         assert not response.success and why in response.message, (kind, response.message)
@@ -83,7 +96,7 @@ def test_the_simulator_survives_every_kind_of_bad_input_and_answers_the_next_goo
     still_good("a huge command")
 
     # 4-8. spread_dirt: outside the map, NaN points, mismatched lists, bad and absurd times
-    total = dirt_total()
+    total = floor()
     refused("a point outside", spread(x_m=[50.0], y_m=[1.0], amount=[3]), "outside the dirt map")
     refused("a NaN point", spread(x_m=[math.nan], y_m=[1.0], amount=[3]), "outside the dirt map")
     refused("an infinite point", spread(x_m=[1.0], y_m=[-math.inf], amount=[3]), "outside the dirt map")
@@ -91,7 +104,7 @@ def test_the_simulator_survives_every_kind_of_bad_input_and_answers_the_next_goo
     for advance in (math.nan, -1.0, math.inf):
         refused(f"advance_time_s {advance}", spread(advance_time_s=advance), "advance_time_s must be")
     refused("more pollution than a generator can draw", spread(advance_time_s=1e300), "ask for less time")
-    assert dirt_total() == total, "a refused spread_dirt changed the floor"
+    unchanged_since(total)     # a refused spread_dirt changed nothing
     still_good("bad spread_dirt requests")
 
     # 9. set_seed out of range

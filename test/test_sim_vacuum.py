@@ -195,8 +195,11 @@ def test_dirt_is_removed_with_p_clean_and_the_sensor_counts_it(ros_graph, config
         removed_fractions.append(1.0 - a[strip].sum() / (b[strip].sum() + 100 * xs.size))
         untouched = np.ones_like(a, dtype=bool)
         untouched[7:13, :] = False           # the swath of the robot's row, with margin
-        assert np.array_equal(a[untouched], b[untouched]), "cells never driven over lost dirt"
-        removed = (b.sum() + 100 * xs.size) - a.sum()
+        # dirt falls all the time (Eq. 6.1): cells never driven over only gain
+        assert (a[untouched] >= b[untouched]).all(), "cells never driven over lost dirt"
+        # over the swath only: elsewhere dirt keeps falling (the kitchen gets 20 specks a cell an hour)
+        swath = (slice(7, 13), slice(5, 35))
+        removed = (b[swath].sum() + 100 * xs.size) - a[swath].sum()
         counted = sum(r.count for r in readings[start_count:])
         count_minus_removed.append(counted - removed)
         removed_totals.append(removed)

@@ -66,7 +66,7 @@ class VacuumSimulation:
         if seed is not None:
             self.seed = seed
         self.rng = np.random.default_rng(self.seed)
-        self.dirt = DirtWorld.from_scenario(self.scenario, self.p_clean, self.rng)
+        self.dirt = DirtWorld.from_scenario(self.scenario, self.p_clean, self.rng, self.time_s)
         self.dirt.pollute(self.scenario.initial_pollution_h * 3600.0)
         self.pose = tuple(self.scenario.robot_start)
         self.start_collides = self.world.collides(self.pose)
@@ -134,8 +134,8 @@ class VacuumSimulation:
 
     def spread_dirt(self, advance_time_s: float, xs, ys, amounts) -> int:
         """advance_time_s of simulated time passing at once (the clock jumps; the robot stands, its command
-        dropped) with the pollution of that time under the intensity map (Eq. 6.1), then explicit amounts at
-        points: the time between two traversals (thesis Sec. 6.3, 7.3)."""
+        dropped) with the pollution of that time under the intensity map (Eq. 6.1; the floor's arrivals are drawn
+        up to the new time), then explicit amounts at points: the time between two traversals (Sec. 6.3, 7.3)."""
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)
         amounts = np.asarray(amounts, np.int64)
         if not math.isfinite(advance_time_s) or advance_time_s < 0:
@@ -159,8 +159,8 @@ class VacuumSimulation:
                              f"[{grid.origin_y_m}, {grid.origin_y_m + grid.height * grid.resolution_m}]")
         added = 0
         if advance_time_s > 0:
-            added = self.dirt.pollute(advance_time_s)
             self.time_s += advance_time_s
+            added = self.dirt.settle(self.time_s)
             self.velocity, self.command, self.command_time_s = (0.0, 0.0), (0.0, 0.0), -math.inf
         if len(rows):
             self.dirt.add(rows, cols, amounts)

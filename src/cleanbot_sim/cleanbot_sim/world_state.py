@@ -23,6 +23,7 @@ FORMAT = 1
 
 def save_world_state(sim: VacuumSimulation, path: str | Path) -> None:
     """Write the world's state as .npz, atomically."""
+    sim.dirt.settle(sim.time_s)    # the floor as it is now, every arrival drawn
     with atomic_write(path, "wb") as handle:
         np.savez(handle, format=FORMAT, scenario=sim.scenario.name, time_s=sim.time_s, seed=sim.seed,
                  dirt=sim.dirt.dirt, last_cleaned_s=sim.dirt.last_cleaned_s,
@@ -57,6 +58,7 @@ def resume_world_state(sim: VacuumSimulation, path: str | Path, after_s: float) 
     sim.dirt.dirt = state["dirt"].astype(np.int64)
     sim.dirt.last_cleaned_s = state["last_cleaned_s"].astype(float)
     sim.time_s = saved_s + after_s
-    added = sim.dirt.pollute(after_s)   # Eq. 6.1 over the time between the runs
+    sim.dirt.polluted_s[:] = saved_s    # saved settled; Eq. 6.1 over the time between the runs
+    added = sim.dirt.settle(sim.time_s)
     return (f"resumed the world of '{path}' saved at {saved_s:.1f} s, {after_s:g} s later: the clock starts at "
             f"{sim.time_s:.1f} s, {added} specks arrived meanwhile, {int(sim.dirt.dirt.sum())} on the floor")

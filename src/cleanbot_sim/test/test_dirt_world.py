@@ -45,3 +45,19 @@ def test_adding_dirt_outside_the_map_is_rejected():
     world = DirtWorld(GRID, np.zeros(GRID.shape), 0.8, np.random.default_rng(0))
     with pytest.raises(ValueError, match="outside"):
         world.add([0], [GRID.width], [3])
+
+
+def test_dirt_keeps_falling_while_the_robot_drives():
+    # Eq. 6.1 all the time: a pass at t = 0 takes everything, a pass over the same cells at t = 100 s takes what
+    # fell in between, though no time advance came; a ground-truth read draws the rest of the floor up to now.
+    world = DirtWorld(GRID, np.full(GRID.shape, 0.5), 1.0, np.random.default_rng(3))
+    world.dirt[:] = 20
+    world.clean(PASS, UNIT, stamp_s=0.0)
+    swath = world.dirt[4:6, 5:25]
+    assert swath.sum() == 0
+    again = world.clean(PASS, UNIT, stamp_s=100.0)
+    # 40 cells fully inside the swath at 50 specks each on average (sd sqrt(2000) over them), plus the edges
+    assert again >= 2000 - 4 * np.sqrt(2000)
+    far = world.dirt[0, 0]
+    added = world.settle(100.0)
+    assert world.dirt[0, 0] >= far and added > 0 and world.settle(100.0) == 0   # drawn once up to a time

@@ -191,7 +191,10 @@ class VacuumInterface:
             self.node.get_logger().error(f"rejected spread_dirt: {exc}")
             return response
         response.success = True
-        response.message = f"added {response.specks_added} specks; {int(self.sim.dirt.dirt.sum())} on the floor"
+        with self.node.lock:
+            self.sim.dirt.settle(self.sim.time_s)
+            on_floor = int(self.sim.dirt.dirt.sum())
+        response.message = f"added {response.specks_added} specks; {on_floor} on the floor"
         if request.advance_time_s > 0:
             response.message += f"; the clock jumped {request.advance_time_s:g} s to {self.sim.time_s:.1f} s"
         return response
@@ -199,6 +202,7 @@ class VacuumInterface:
     def _on_ground_truth_dirt(self, _request, response):
         with self.node.lock:
             dirt = self.sim.dirt
+            dirt.settle(self.sim.time_s)      # every arrival up to now drawn (dirt_world)
             response.map = dirt_grid_msg(dirt.grid, dirt.rate_per_s, dirt.dirt, dirt.last_cleaned_s, self.sim.time_s,
                                          0.0, "map")
         return response
@@ -242,6 +246,7 @@ class VacuumInterface:
 
     def summary(self) -> str:
         sim = self.sim
+        sim.dirt.settle(sim.time_s)
         camera = self._camera.summary() if self._camera else ""
         return (f"robot drove {sim.distance_m:.2f} m, {sim.bumps} bumper contacts, "
                 f"{int(sim.dirt.dirt.sum())} dirt specks left{camera}")
