@@ -39,19 +39,24 @@ CONFIG = ROOT / "config"
 OUT = ROOT / "results" / "benchmarks" / "dirt_learning_sim"
 
 
+def _replaced(text: str, old: str, new: str, count: int = -1) -> str:
+    if old not in text:
+        raise SystemExit(f"config/graphs/main_cleaning.yaml has no '{old}' any more: update this benchmark")
+    return text.replace(old, new, count)
+
+
 def _graph(args, out: Path) -> str:
     """main_cleaning.yaml over the whole floor for --traversals days, plus a second dirt map on the ground truth."""
-    text = (CONFIG / "graphs" / "main_cleaning.yaml").read_text().replace("../", f"{CONFIG}/")
-    text = (text.replace("real_time_factor: 4.0", f"real_time_factor: {args.rtf}")
-                .replace("seed: 2,", f"seed: {args.seed},")
-                .replace("learning_days: 3", f"learning_days: {args.traversals}")
-                .replace("day_s: 1200.0", f"day_s: {args.day_s}")
-                .replace("coverage_regions: [4.3, 0.3, 7.9, 2.95]", "coverage_regions: [0.0, 0.0, 0.0, 0.0]")
-                .replace("output_dir: results/main", f"output_dir: {out}")
-                .replace("drive_timeout_s: 3600.0", "drive_timeout_s: 7200.0"))
-    text = text.replace("pose_source: particles}]", f"pose_source: particles, map_file: {out}/particles.npz}}]")
-    text = text.replace("day_s: ", "end_traversal_services: [/dirt_map/end_traversal, "
-                                   "/dirt_map_truth/end_traversal], day_s: ", 1)
+    text = (CONFIG / "graphs" / "main_cleaning.yaml").read_text()
+    for old, new in (("../", f"{CONFIG}/"), ("real_time_factor: 4.0", f"real_time_factor: {args.rtf}"),
+                     ("seed: 2,", f"seed: {args.seed},"), ("learning_days: 3", f"learning_days: {args.traversals}"),
+                     ("day_s: 1200.0", f"day_s: {args.day_s}, drive_timeout_s: 7200.0"),
+                     ("coverage_regions: [4.3, 0.3, 7.9, 2.95]", "coverage_regions: [0.0, 0.0, 0.0, 0.0]"),
+                     ("output_dir: results/main", f"output_dir: {out}"),
+                     ("pose_source: particles}]", f"pose_source: particles, map_file: {out}/particles.npz}}]"),
+                     ("day_s: ", "end_traversal_services: [/dirt_map/end_traversal, /dirt_map_truth/end_traversal], "
+                                 "day_s: ")):
+        text = _replaced(text, old, new, 1 if old == "day_s: " else -1)
     text += f"""  - name: dirt_map_truth
     package: cleanbot_dirt
     executable: dirt_map
@@ -106,13 +111,19 @@ def main() -> int:
         (OUT / name).unlink(missing_ok=True)
     graph = _graph(args, OUT)
     began = time.monotonic()
-    done = subprocess.run([str(ROOT / "cleanbot"), "launch", graph, "--timeout", str(args.timeout)],
-                          capture_output=True, text=True)
+    # The run takes tens of minutes: cleaning_days' lines (one per traversal) are shown as they come.
+    log_lines = []
+    with subprocess.Popen([str(ROOT / "cleanbot"), "launch", graph, "--timeout", str(args.timeout)],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as launch:
+        for line in launch.stdout:
+            log_lines.append(line)
+            if "[cleaning_days]" in line or "[launch]" in line:
+                print(f"[{time.monotonic() - began:6.0f} s] {line.rstrip()[:200]}", flush=True)
     wall_s = time.monotonic() - began
-    (OUT / "launch.log").write_text(done.stdout + done.stderr)
-    if done.returncode != 0:
-        print(done.stdout[-4000:] + done.stderr[-2000:])
-        print(f"the run failed (status {done.returncode}); log: {OUT / 'launch.log'}")
+    (OUT / "launch.log").write_text("".join(log_lines))
+    if launch.returncode != 0:
+        print("".join(log_lines)[-6000:])
+        print(f"the run failed (status {launch.returncode}); log: {OUT / 'launch.log'}")
         return 1
     maps = {"with localisation uncertainty (particles)": PoissonDirtMap.load(OUT / "particles.npz"),
             "without (ground-truth pose)": PoissonDirtMap.load(OUT / "truth.npz")}
