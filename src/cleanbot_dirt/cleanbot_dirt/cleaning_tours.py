@@ -132,6 +132,8 @@ class CleaningTourPlanner:
             if order[1] == dock:                  # the tour set out along the forced edge: drive it the other way
                 order = [0, *order[:0:-1]]
             path = order                           # ... -> dock; the forced edge back to the start is not driven
+            if path[-1] != dock:                   # a heuristic that missed the forced edge: end at the dock anyway
+                path = [k for k in order if k != dock] + [dock]
         else:
             path = [*order, 0]
         length = float(sum(lengths[a, b] for a, b in zip(path[:-1], path[1:])))
