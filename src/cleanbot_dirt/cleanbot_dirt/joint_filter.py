@@ -120,24 +120,17 @@ class JointFilter:
     def _clean(self, cells: np.ndarray, fractions: np.ndarray) -> None:
         """Eq. 7.4 on the cells each particle's unit newly passed over: fractions (K, n) of the n cells."""
         slots = self._hold(cells)
-        touched = fractions.T > 0                                         # (n, K)
-        dirt = self._dirt[slots]
-        first = touched & (dirt == NOT_SAMPLED)
+        # (cell, particle) pairs the units passed over, cell-major: each array is read and written at them alone
+        cell, particle = np.nonzero(fractions.T > 0)
+        at = (slots[cell], particle)
+        dirt = self._dirt[at]
+        first = dirt == NOT_SAMPLED
         if first.any():                                                   # entering: a draw from the cell's belief
-            lam = np.broadcast_to(self.mean[cells][:, None], dirt.shape)
-            dirt[first] = self.rng.poisson(lam[first])
-        removed, after, specks, passed = pass_over(dirt[touched], self._passed_specks[slots][touched],
-                                                   self._passed_fraction[slots][touched], fractions.T[touched],
-                                                   self.model.p_clean, self.rng)
-        dirt[touched] = after
-        self._dirt[slots] = dirt
-        for array, values in ((self._passed_specks, specks), (self._passed_fraction, passed)):
-            block = array[slots]
-            block[touched] = values
-            array[slots] = block
-        per_particle = np.zeros(touched.shape, np.int64)
-        per_particle[touched] = removed
-        self.removed += per_particle.sum(axis=0)
+            dirt[first] = self.rng.poisson(self.mean[cells[cell[first]]])
+        removed, self._dirt[at], self._passed_specks[at], self._passed_fraction[at] = pass_over(
+            dirt, self._passed_specks[at], self._passed_fraction[at], fractions[particle, cell], self.model.p_clean,
+            self.rng)
+        self.removed += np.bincount(particle, weights=removed, minlength=len(self.removed)).astype(np.int64)
 
     def _hold(self, cells: np.ndarray) -> np.ndarray:
         """The slots of cells, new ones for cells not held yet (every particle NOT_SAMPLED there)."""
