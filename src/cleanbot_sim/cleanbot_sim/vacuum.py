@@ -108,6 +108,11 @@ class VacuumSimulation:
             self.removed_since_reading += self.dirt.clean([previous, candidate], self.config.cleaning_unit, self.time_s)
         return bumped
 
+    def floor_dirt(self) -> np.ndarray:
+        """The specks on every cell now (the ground truth): every cell's arrivals drawn up to the clock first."""
+        self.dirt.settle(self.time_s)
+        return self.dirt.dirt
+
     def read_dirt_sensor(self) -> int:
         """Eq. 7.6: the count for the dirt removed since the previous reading."""
         count = self.dirt.sense(self.removed_since_reading)

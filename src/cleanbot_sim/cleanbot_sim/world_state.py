@@ -23,10 +23,9 @@ FORMAT = 1
 
 def save_world_state(sim: VacuumSimulation, path: str | Path) -> None:
     """Write the world's state as .npz, atomically."""
-    sim.dirt.settle(sim.time_s)    # the floor as it is now, every arrival drawn
     with atomic_write(path, "wb") as handle:
         np.savez(handle, format=FORMAT, scenario=sim.scenario.name, time_s=sim.time_s, seed=sim.seed,
-                 dirt=sim.dirt.dirt, last_cleaned_s=sim.dirt.last_cleaned_s,
+                 dirt=sim.floor_dirt(), last_cleaned_s=sim.dirt.last_cleaned_s,
                  rng_state=json.dumps(sim.rng.bit_generator.state))
 
 

@@ -101,8 +101,9 @@ class VacuumInterface:
         camera = f"camera {k.width}x{k.height} at {1 / self._periodic.periods['camera']:g} Hz" if k else "camera off"
         source = "scenario's" if self.sim.config.p_clean is None else "parameter"
         dock = ", ".join(f"{v:.2f}" for v in self.sim.dock)
+        specks = int(self.sim.floor_dirt().sum())
         return (f"scenario '{scenario.name}' (vacuum robot): {len(scenario.walls)} walls, {len(scenario.boxes)} boxes, "
-                f"{int(dirt.dirt.sum())} dirt specks on a {dirt.grid.width}x{dirt.grid.height} grid, p_clean "
+                f"{specks} dirt specks on a {dirt.grid.width}x{dirt.grid.height} grid, p_clean "
                 f"{dirt.p_clean:g} ({source}), dock at ({dock}); {camera}")
 
     def _warn_if_start_collides(self) -> None:
@@ -192,8 +193,7 @@ class VacuumInterface:
             return response
         response.success = True
         with self.node.lock:
-            self.sim.dirt.settle(self.sim.time_s)
-            on_floor = int(self.sim.dirt.dirt.sum())
+            on_floor = int(self.sim.floor_dirt().sum())
         response.message = f"added {response.specks_added} specks; {on_floor} on the floor"
         if request.advance_time_s > 0:
             response.message += f"; the clock jumped {request.advance_time_s:g} s to {self.sim.time_s:.1f} s"
@@ -202,9 +202,8 @@ class VacuumInterface:
     def _on_ground_truth_dirt(self, _request, response):
         with self.node.lock:
             dirt = self.sim.dirt
-            dirt.settle(self.sim.time_s)      # every arrival up to now drawn (dirt_world)
-            response.map = dirt_grid_msg(dirt.grid, dirt.rate_per_s, dirt.dirt, dirt.last_cleaned_s, self.sim.time_s,
-                                         0.0, "map")
+            response.map = dirt_grid_msg(dirt.grid, dirt.rate_per_s, self.sim.floor_dirt(), dirt.last_cleaned_s,
+                                         self.sim.time_s, 0.0, "map")
         return response
 
     # --- one simulation step -------------------------------------------------------------------
@@ -246,8 +245,7 @@ class VacuumInterface:
 
     def summary(self) -> str:
         sim = self.sim
-        sim.dirt.settle(sim.time_s)
         camera = self._camera.summary() if self._camera else ""
         return (f"robot drove {sim.distance_m:.2f} m, {sim.bumps} bumper contacts, "
-                f"{int(sim.dirt.dirt.sum())} dirt specks left{camera}")
+                f"{int(sim.floor_dirt().sum())} dirt specks left{camera}")
 
