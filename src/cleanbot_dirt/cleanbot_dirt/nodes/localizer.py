@@ -98,7 +98,6 @@ class LocalizerNode(GuardedNode):
         self._waiting_scan: LaserScan | None = None   # a scan newer than the newest odometry
         self._ignored: dict[str, int] = {}
         self._last_update_odom: tuple[float, float, float] | None = None
-        self._sensor_offset: tuple[float, float, float] | None = None
         self._static: dict[str, np.ndarray] = {}
         self._updates = 0
         # Latched, as nav2_amcl's: a node that starts later (a path follower) gets the estimate at once.
