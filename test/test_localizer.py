@@ -85,8 +85,11 @@ def test_the_localizer_tracks_a_12_m_drive_and_recovers_from_a_kidnapping(ros_gr
     late = _errors(estimates[after:], truths)
     print(f"after the kidnapping: mean error {late.mean() * 100:.1f} cm, last {late[-1] * 100:.1f} cm")
     assert late.mean() < MEAN_ERROR_BOUND_M and late[-1] < MEAN_ERROR_BOUND_M, late
+    # The filter followed the robot to where it was sent: the last estimate is near the goal within the
+    # follower's goal tolerance (5 cm), the distance the robot may drive after it (update_min_d, 5 cm) and the
+    # estimate's error (MEAN_ERROR_BOUND_M). CI once measured 10.8 cm here (4.9 cm goal, 3.2 cm estimate error).
     x, y, _ = pose_to_xy_yaw(estimates[-1].pose.pose)
-    assert math.hypot(x - 3.0, y - 1.0) < 0.1
+    assert math.hypot(x - 3.0, y - 1.0) < 0.05 + 0.05 + MEAN_ERROR_BOUND_M, (x, y)
 
 
 def test_bad_input_is_refused_with_its_reason_and_the_filter_goes_on(ros_graph):
@@ -156,10 +159,12 @@ def test_bad_input_is_refused_with_its_reason_and_the_filter_goes_on(ros_graph):
     publishers["odom"].publish(teleport)
     localizer.wait_for_output("odometry broke off (the odometry jumped", 10)
     ros_graph.wait_for(lambda: localizer.output().count("odometry broke off") >= 2, 20, "the second odometry break")
-    # The clock going back (a bag played again): one more break.
+    # The clock going back (a bag played again) by more than the second that counts as late odometry: one more
+    # break. On a loaded machine the simulated clock may still be under a second here (CI: 0.5 s), so wait for it.
+    ros_graph.wait_for(lambda: odometry[-1] > 3.0, 30, "the simulated clock past 3 s")
     back = Odometry()
     back.header.frame_id, back.child_frame_id = "odom", "base_link"
-    back.header.stamp = s_to_stamp(max(odometry[-1] - 5.0, 0.0))
+    back.header.stamp = s_to_stamp(odometry[-1] - 2.0)
     back.pose.pose.orientation.w = 1.0
     publishers["odom"].publish(back)
     localizer.wait_for_output("the clock went back", 10)
