@@ -169,6 +169,15 @@ class CleaningDaysNode(GuardedNode):
                            cells_above_d_max_after=int((after > self._d_max).sum()))
             line += (f"; true dirt in those cells: max {before.max():.0f} -> {after.max():.0f}, "
                      f"{int((after > self._d_max).sum())} above d_max after")
+            # Which ones, so that a miss can be looked at on the plot (a wall-side cell, a pose given up).
+            centres_x, centres_y = grid.cell_centres()
+            above = [{"x": round(float(x), 3), "y": round(float(y), 3), "before": float(b), "after": float(a)}
+                     for x, y, b, a in zip(centres_x[rows, cols], centres_y[rows, cols], before, after)
+                     if a > self._d_max]
+            summary["cells_above_d_max"] = above
+            if above:
+                line += " (" + ", ".join(f"({c['x']:.2f}, {c['y']:.2f}): {c['before']:.0f} -> {c['after']:.0f}"
+                                         for c in above) + ")"
         log.info(line)
         self._plot_data = (grid, expected, plan, cells)
         return summary
