@@ -62,20 +62,30 @@ def covered_fraction(grid: GridGeometry, unit: CleaningUnit, poses, samples_per_
 
     inside = np.zeros(points.shape[:2], dtype=bool)
     for k in range(len(poses) - 1):
-        yaw0, yaw1 = poses[k, 2], poses[k + 1, 2]
-        # Over one short step the unit keeps the mean heading of its two end poses.
-        yaw = np.arctan2(np.sin(yaw0) + np.sin(yaw1), np.cos(yaw0) + np.cos(yaw1))
-        heading = np.array([np.cos(yaw), np.sin(yaw)])
-        across = np.array([-heading[1], heading[0]])
-        rel = points - centres[k]
-        along = rel @ heading
-        lateral = rel @ across
-        travel = float((centres[k + 1] - centres[k]) @ heading)
-        # Swept: within half the width across the travel direction, and along it between the start
-        # rectangle's back edge and the end rectangle's front edge.
-        within_width = np.abs(lateral) <= 0.5 * unit.width_m
-        swept = within_width & (along >= min(0.0, travel) - 0.5 * unit.depth_m) & (
-            along <= max(0.0, travel) + 0.5 * unit.depth_m)
+        yaw0 = poses[k, 2]
+        turn = float(np.arctan2(np.sin(poses[k + 1, 2] - yaw0), np.cos(poses[k + 1, 2] - yaw0)))
+        # A turning unit sweeps a fan: the step is cut into parts whose rotation moves the unit's corners by at
+        # most half its depth, so that the parts' rectangles overlap (one rectangle at the step's mean heading
+        # missed the fan between it and the end heading, and the next step's start rectangle excluded that part
+        # as already covered: a turn on the spot swept about half the cells it passes over).
+        parts = max(1, int(np.ceil(abs(turn) * half_diag / (0.5 * unit.depth_m))))
+        swept = np.zeros(points.shape[:2], dtype=bool)
+        for j in range(parts):
+            a, b = j / parts, (j + 1) / parts
+            start = centres[k] + a * (centres[k + 1] - centres[k])
+            end = centres[k] + b * (centres[k + 1] - centres[k])
+            yaw = yaw0 + 0.5 * (a + b) * turn          # a part keeps its mean heading
+            heading = np.array([np.cos(yaw), np.sin(yaw)])
+            across = np.array([-heading[1], heading[0]])
+            rel = points - start
+            along = rel @ heading
+            lateral = rel @ across
+            travel = float((end - start) @ heading)
+            # Swept: within half the width across the travel direction, and along it between the start
+            # rectangle's back edge and the end rectangle's front edge.
+            swept |= (np.abs(lateral) <= 0.5 * unit.width_m) & (along >= min(0.0, travel) - 0.5 * unit.depth_m) & (
+                along <= max(0.0, travel) + 0.5 * unit.depth_m)
+        swept |= _under_unit(points, centres[k + 1], poses[k + 1, 2], unit)   # the step ends under the unit
         if newly_covered:
             swept &= ~_under_unit(points, centres[k], yaw0, unit)
         inside |= swept

@@ -54,3 +54,19 @@ def test_newly_covered_area_of_many_small_steps_adds_up_to_one_pass():
     # Every point of the swath passes under the unit's front edge exactly once.
     assert total[14:16, 7:24].min() == pytest.approx(1.0, abs=0.05)
     assert total.max() <= 1.05
+
+
+@pytest.mark.parametrize("steps", [8, 50, 200])
+def test_a_turn_on_the_spot_sweeps_the_disc_of_the_unit_once_however_it_is_stepped(steps):
+    # Half a turn of a bar centred on the base sweeps the disc of half its width (the bar reaches both sides); a
+    # step's newly covered area used to be only the fan up to its mean heading, so a finely stepped turn (the
+    # simulator's 50 Hz) swept about half of it and a coarsely stepped one (the filter's 10 Hz) more.
+    unit = CleaningUnit(width_m=0.30, depth_m=0.05)
+    yaws = np.linspace(0.0, np.pi, steps + 1)
+    total = 0.0
+    for a, b in zip(yaws, yaws[1:]):
+        _, _, fractions = covered_fraction(GRID, unit, [(2.0, 1.5, a), (2.0, 1.5, b)], samples_per_axis=10,
+                                           newly_covered=True)
+        total += fractions.sum() * GRID.resolution_m**2
+    # (the bar under the unit at the start is covered again as the turn ends: the same rectangle, turned by pi)
+    assert total == pytest.approx(np.pi * 0.15**2, rel=0.05)
