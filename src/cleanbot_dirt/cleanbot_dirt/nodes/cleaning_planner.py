@@ -16,7 +16,6 @@ way to the first cell) is answered with success false and the reason; it changes
 """
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -41,8 +40,8 @@ from cleanbot_dirt.convert import (
     route_path_msg,
     weighted_regions_from_msgs,
 )
-from cleanbot_dirt.floor_paths import FloorRoadmap, UnreachableError, coarsened_occupancy
-from cleanbot_models.planar import pose_to_xy_yaw
+from cleanbot_dirt.floor_paths import FloorRoadmap, UnreachableError
+from cleanbot_dirt.nodes.tour_parameters import declare_tour_parameters, dock_from_msg
 from cleanbot_msgs.msg import DirtMap
 from cleanbot_msgs.srv import PlanCleaning
 from cleanbot_tools.errors import UserError
@@ -58,30 +57,18 @@ class CleaningPlannerNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("cleaning_planner", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        self._radius = p("robot_radius_m", 0.17, "the map is inflated by this (Roomba 560: 0.17 m)", (0.0, 2.0))
-        self._roadmap_resolution = p("roadmap_resolution_m", 0.10, "plan on cells of about this size (a multiple "
-                                     "of the map's resolution; coarser plans faster)", (0.001, 1.0))
-        self._unknown_is_free = p("unknown_is_free", False, "may the robot drive through unknown cells")
-        self._margin = p("safety_margin_m", 0.05, "kept from obstacles beyond the radius (pose error, path following)",
-                         (0.0, 1.0))
-        self._dock = [p("dock_x", 0.3, "dock x in the map frame (m)"), p("dock_y", 1.0, "dock y in the map frame (m)")]
-        self._speed = p("speed_m_s", 0.3, "driving speed that turns the tour's length into tau", (0.01, 5.0))
-        self._reach = p("reach_m", 0.08, "a cell is cleaned from a free place this close to its centre (the "
-                        "cleaning unit's half width less half a cell's diagonal: it sweeps the whole cell)", (0.0, 2.0))
+        self._tours = declare_tour_parameters(self)
+        self._dock = list(self._tours.dock_xy)
         self._cleaning_width = p("cleaning_width_m", 0.30, "width of the cleaning unit (full coverage)", (0.01, 2.0))
         self._lane_overlap = p("lane_overlap_m", 0.025, "overlap of neighbouring full-coverage lanes", (0.0, 1.0))
         if self._lane_overlap >= self._cleaning_width:
             raise UserError(f"lane_overlap_m ({self._lane_overlap:g}) must be less than cleaning_width_m "
                             f"({self._cleaning_width:g})")
-        self._max_trials = p("max_trials", 10, "LKH trials for a plan's tour", (1, 100000))
-        self._search_trials = p("search_trials", 3, "LKH trials per tour of the bounded-time search", (1, 100000))
-        self._time_limit = p("solver_time_limit_s", 0.0, "bound on each tour's solve (0: none)", (0.0, 3600.0))
         self._search = p("bounded_time_search", "bisection", "how bounded time finds its cells: 'incremental' (the "
                          "thesis: a tour per added cell) or 'bisection' (the same cells in O(log n) tours)")
         if self._search not in BOUNDED_TIME_SEARCHES:
             raise UserError(f"parameter 'bounded_time_search' must be one of {', '.join(BOUNDED_TIME_SEARCHES)}, "
                             f"not '{self._search}'")
-        self._seed = p("seed", 0, "seed of the solver's random choices", (0, 2**31 - 1))
         self._frame = p("frame_id", "map", "frame of the map, the dirt map and the plan")
         self._map: tuple | None = None         # (occupancy, geometry) as received
         self._roadmap: FloorRoadmap | None = None
@@ -100,9 +87,7 @@ class CleaningPlannerNode(GuardedNode):
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
             occupancy, geometry = occupancy_from_msg(msg)
-            factor = max(1, round(self._roadmap_resolution / geometry.resolution_m))
-            roadmap = FloorRoadmap(*coarsened_occupancy(occupancy, geometry, factor), self._radius,
-                                   self._unknown_is_free, self._margin)
+            roadmap = self._tours.roadmap(occupancy, geometry)
         except ValueError as exc:
             self.get_logger().error(f"ignored the map: {exc}")
             return
@@ -121,10 +106,10 @@ class CleaningPlannerNode(GuardedNode):
         self._dirt = dirt
 
     def _on_dock(self, msg: PoseStamped) -> None:
-        x, y, _ = pose_to_xy_yaw(msg.pose)
-        if not (math.isfinite(x) and math.isfinite(y)) or msg.header.frame_id not in ("", self._frame):
-            self.get_logger().error(f"ignored a dock pose ({x}, {y}) in frame '{msg.header.frame_id}' (needs finite "
-                                    f"values in '{self._frame}')")
+        try:
+            x, y = dock_from_msg(msg, self._frame)
+        except ValueError as exc:
+            self.get_logger().error(str(exc))
             return
         if [x, y] != self._dock:
             self._dock, self._planner = [x, y], None
@@ -176,10 +161,7 @@ class CleaningPlannerNode(GuardedNode):
 
     def _tour_planner(self, grid) -> CleaningTourPlanner:
         if self._planner is None or self._planner.dirt_grid != grid:
-            self._planner = CleaningTourPlanner(
-                self._roadmap, grid, self._dock, self._speed, self._reach,
-                self._time_limit if self._time_limit > 0 else None, self._max_trials, self._search_trials,
-                self._seed)
+            self._planner = self._tours.planner(self._roadmap, grid, self._dock)
         return self._planner
 
     def _full_coverage(self, request: PlanCleaning.Request):
