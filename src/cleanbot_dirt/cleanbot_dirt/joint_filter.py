@@ -39,6 +39,7 @@ from cleanbot_models.cleaning_unit import CleaningUnit
 from cleanbot_models.dirt_actuator import pass_over
 from cleanbot_models.grid import GridGeometry
 from cleanbot_models.odometry_motion_model import OdometryMotionModel
+from cleanbot_tools.files import atomic_write
 
 NOT_SAMPLED = -1     # a held cell's amount for a particle that has not entered it: the cell's mean stands for it
 
@@ -165,11 +166,36 @@ class JointFilter:
             self._passed_specks, self._passed_fraction = self._passed_specks[keep], self._passed_fraction[keep]
             self._slot_of[self._cells] = np.arange(len(self._cells))
 
+    def replace_particles(self, particles: ParticleSet) -> np.ndarray:
+        """A new particle set (a re-initialisation: a kidnapped robot told where it is). The new particles hold no
+        cell, so every held cell collapses to its weighted mean first (Eq. 7.11); returns those cells."""
+        released = self._cells.copy()
+        if len(released):
+            self.mean[released] = self._weighted_amounts()
+            self._slot_of[released] = -1
+        count = len(particles)
+        self.particles = particles
+        self._cells = np.empty(0, np.int64)
+        self._dirt = np.empty((0, count), np.int64)
+        self._passed_specks = np.empty((0, count), np.int64)
+        self._passed_fraction = np.empty((0, count))
+        self.removed = np.zeros(count, np.int64)
+        return released
+
+    def save(self, path) -> None:
+        """The belief (expected dirt of every cell, held ones at their weighted mean) and the grid, as .npz,
+        written atomically: a run stopped at any moment leaves the last whole belief."""
+        g = self.grid
+        with atomic_write(path, "wb") as handle:
+            np.savez(handle, expected_dirt=self.belief(), held_cells=self.held_cells, resolution_m=g.resolution_m,
+                     width=g.width, height=g.height, origin_x_m=g.origin_x_m, origin_y_m=g.origin_y_m,
+                     p_clean=self.model.p_clean)
+
     # --- weights --------------------------------------------------------------------------------
     def weigh_dirt_reading(self, count: int) -> None:
         """Eq. 7.6 for a dirt-sensor count over the steps since the previous reading; starts the next interval."""
-        if count < 0:
-            raise ValueError(f"a dirt count must not be negative, got {count}")
+        if not (math.isfinite(count) and count >= 0 and count == int(count)):
+            raise ValueError(f"a dirt count must be a whole number, not negative or NaN, got {count}")
         self.particles.weigh(dirt_sensor_log_likelihood(int(count), self.removed, self.model.count_floor))
         self.removed[:] = 0
 

@@ -77,17 +77,26 @@ class LikelihoodField:
             return np.arange(count)
         return np.unique(np.linspace(0, count - 1, self.model.max_beams).round().astype(int))
 
+    def _scored_beams(self, ranges, angles) -> tuple[np.ndarray, np.ndarray]:
+        """The ranges and angles of the beams a scan is scored on: the subset, those with a return."""
+        ranges, angles = np.asarray(ranges, float), np.asarray(angles, float)
+        keep = self.beam_subset(len(ranges))
+        ranges, angles = ranges[keep], angles[keep]
+        valid = np.isfinite(ranges) & (ranges > 0) & (ranges < self.model.laser_max_range)
+        return ranges[valid], angles[valid]
+
+    def scored_beam_count(self, ranges) -> int:
+        """How many beams of the scan scan_log_likelihood scores (its log-likelihood per beam is the sum over
+        this many)."""
+        return len(self._scored_beams(ranges, np.zeros(len(ranges)))[0])
+
     def scan_log_likelihood(self, poses: np.ndarray, ranges: np.ndarray, angles: np.ndarray,
                             sensor_offset=(0.0, 0.0, 0.0)) -> np.ndarray:
         """log p(scan | pose) of every pose (N, 3: x, y, yaw of the robot in the map frame); ranges and angles
         (beam directions in the sensor's frame) of one scan; sensor_offset: (x, y, yaw) of the sensor on the
         robot. Beams with no return (NaN, inf, at or beyond laser_max_range, or not positive) are left out."""
         poses = np.asarray(poses, float).reshape(-1, 3)
-        ranges, angles = np.asarray(ranges, float), np.asarray(angles, float)
-        keep = self.beam_subset(len(ranges))
-        ranges, angles = ranges[keep], angles[keep]
-        valid = np.isfinite(ranges) & (ranges > 0) & (ranges < self.model.laser_max_range)
-        ranges, angles = ranges[valid], angles[valid]
+        ranges, angles = self._scored_beams(ranges, angles)
         if len(ranges) == 0:
             return np.zeros(len(poses))
         ox, oy, oyaw = sensor_offset

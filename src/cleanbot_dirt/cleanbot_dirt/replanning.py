@@ -10,9 +10,10 @@ not counted). The run is over when a replan finds the policy empty.
 
 Which cells the route still visits: those of the last tour that the robot's unit has not passed over since; the
 caller reports passed cells (the cells the filter released, joint_filter.JointFilter.held_cells before and after a
-step). Cells still held when the policy comes out empty are not part of the guarantee yet: the robot has to drive
-off them, when the filter collapses them and a later replan judges them; a run is over only when a replan finds
-the policy empty and no cell held.
+step). Cells still held are judged by the same rule on their belief now (the particles' weighted mean, as their
+collapse would give): a held cell above it keeps the run going (the robot is still cleaning it, or has to come
+back); the run is over when a replan finds the policy empty and no held cell above the rule. Held cells need not be
+left: the robot ends its run on the cells under it at the dock, which would otherwise never be released.
 """
 from __future__ import annotations
 
@@ -27,16 +28,19 @@ from cleanbot_dirt.cleaning_tours import Cell, CleaningTour, CleaningTourPlanner
 @dataclass(frozen=True)
 class Replan:
     """What one replan decided: the policy's cells, whether the route changed (then `tour` is the new route from
-    the robot to the dock), and the cells the policy names that the robot cannot reach (left out)."""
+    the robot to the dock), the cells the policy names that the robot cannot reach (left out), and the held cells
+    the rule names (module docstring)."""
     policy: tuple[Cell, ...]
     changed: bool
     tour: CleaningTour | None
     unreachable: tuple[Cell, ...]
+    held_due: tuple[Cell, ...] = ()
 
     @property
     def finished(self) -> bool:
-        """The policy is empty: every cell no particle holds is below d_max with confidence 1 - delta."""
-        return not self.policy
+        """Every reachable cell is below d_max with confidence 1 - delta: the policy is empty and no held cell
+        is above the rule."""
+        return not self.policy and not self.held_due
 
 
 class Replanner:
@@ -52,6 +56,11 @@ class Replanner:
     def policy(self, belief: np.ndarray, held: np.ndarray) -> tuple[list[Cell], list[Cell]]:
         """(reachable cells of the quantile rule among those not held, unreachable ones); held: a boolean mask of
         the cells particles hold, or row-major indices of them."""
+        cells, unreachable, _ = self._rule(belief, held)
+        return cells, unreachable
+
+    def _rule(self, belief, held) -> tuple[list[Cell], list[Cell], list[Cell]]:
+        """The quantile rule's cells: (reachable not held, unreachable not held, reachable held)."""
         belief = np.asarray(belief, float)
         mask = np.zeros(belief.shape, bool)
         held = np.asarray(held)
@@ -59,13 +68,16 @@ class Replanner:
             mask |= held.reshape(belief.shape)
         else:
             mask.flat[held.astype(np.int64)] = True
-        cells = [c for c in bounded_dirt_cells(belief, self.d_max, self.confidence) if not mask[c]]
-        return self.tours.reachable(cells)
+        due = bounded_dirt_cells(belief, self.d_max, self.confidence)
+        cells, unreachable = self.tours.reachable([c for c in due if not mask[c]])
+        held_due, _ = self.tours.reachable([c for c in due if mask[c]])
+        return cells, unreachable, held_due
 
-    def start(self, prior: np.ndarray) -> Replan:
-        """The run's first route: the bounded-dirt plan on the prior, from the dock and back (ch. 6)."""
+    def start(self, prior: np.ndarray, robot_xy=None) -> Replan:
+        """The run's first route: the bounded-dirt plan on the prior (ch. 6), from the dock and back, or with
+        robot_xy from the robot's position to the dock."""
         cells, unreachable = self.policy(prior, np.zeros(np.shape(prior), bool))
-        tour = self.tours.tour(cells)
+        tour = self.tours.tour(cells, start_xy=robot_xy)
         self._route_cells = set(cells)
         return Replan(tuple(cells), True, tour, tuple(unreachable))
 
@@ -73,15 +85,20 @@ class Replanner:
         """Cells the robot's unit has passed over (released by the filter): the route no longer visits them."""
         self._route_cells.difference_update(tuple(int(v) for v in c) for c in cells)
 
+    def forget_route(self) -> None:
+        """The route no longer fits where the robot is (a re-initialised, kidnapped robot): the next replan with a
+        non-empty policy solves a new one from the robot's position."""
+        self._route_cells = set()
+
     def replan(self, belief: np.ndarray, held, robot_xy) -> Replan:
         """Sec. 7.2.2's step: the policy on the belief; a new route from robot_xy when it names a cell the route
         no longer visits."""
-        cells, unreachable = self.policy(belief, held)
+        cells, unreachable, held_due = self._rule(belief, held)
         if not cells or set(cells) <= self._route_cells:
             if not cells:
                 self._route_cells = set()
-            return Replan(tuple(cells), False, None, tuple(unreachable))
+            return Replan(tuple(cells), False, None, tuple(unreachable), tuple(held_due))
         tour = self.tours.tour(cells, start_xy=robot_xy)
         self._route_cells = set(cells)
         self.path_changes += 1
-        return Replan(tuple(cells), True, tour, tuple(unreachable))
+        return Replan(tuple(cells), True, tour, tuple(unreachable), tuple(held_due))

@@ -236,16 +236,21 @@ def test_a_route_changes_only_when_the_policy_names_a_cell_the_route_no_longer_v
     assert done.finished and not done.changed
 
 
-def test_a_cell_being_cleaned_waits_for_the_particles_to_leave_it():
+def test_a_cell_being_cleaned_is_left_out_of_the_route_and_judged_by_its_belief():
     replanner = Replanner(_planner(), REPLAN_D_MAX, REPLAN_CONFIDENCE)
     replanner.start(_belief())
     replanner.passed([(5, 30), (20, 35), (25, 10)])
     held = np.zeros(DIRT.shape, bool)
     held[25, 10] = True
     waiting = replanner.replan(_belief(((25, 10, 15.0),)), held, (1.0, 2.2))
-    assert waiting.finished and not waiting.changed        # nothing outside the held cell needs the robot
+    # nothing outside the held cell needs a new route, but the held cell is still above the rule: not over yet
+    assert not waiting.changed and not waiting.policy and waiting.held_due == ((25, 10),) and not waiting.finished
     left = replanner.replan(_belief(((25, 10, 15.0),)), np.zeros(DIRT.shape, bool), (1.0, 2.2))
     assert left.changed and left.policy == ((25, 10),)
+    # held, and clean by its belief: the run is over although particles still hold the cell (the robot may end
+    # its run standing on cells, at the dock)
+    clean = replanner.replan(_belief(((25, 10, 0.5),)), held, (1.0, 2.2))
+    assert clean.finished and not clean.held_due
 
 
 def test_bad_replanner_parameters_are_refused():
@@ -253,3 +258,16 @@ def test_bad_replanner_parameters_are_refused():
         Replanner(_planner(), -1.0, REPLAN_CONFIDENCE)
     with pytest.raises(ValueError, match="confidence"):
         Replanner(_planner(), REPLAN_D_MAX, 1.0)
+
+
+def test_a_run_can_start_from_the_robot_and_a_forgotten_route_is_solved_again():
+    replanner = Replanner(_planner(), REPLAN_D_MAX, REPLAN_CONFIDENCE)
+    robot = (1.0, 2.2)
+    first = replanner.start(_belief(), robot_xy=robot)
+    route = first.tour.route_xy
+    assert np.linalg.norm(route[0] - robot) < 0.1 and np.linalg.norm(route[-1] - DOCK) < 0.1
+    none_held = np.zeros(DIRT.shape, bool)
+    assert not replanner.replan(_belief(), none_held, robot).changed    # the route visits every cell still
+    replanner.forget_route()                                            # e.g. a kidnapped, re-initialised robot
+    again = replanner.replan(_belief(), none_held, (1.5, 2.0))
+    assert again.changed and set(again.tour.cells) == set(first.policy) and replanner.path_changes == 1

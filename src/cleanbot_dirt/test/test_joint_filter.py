@@ -170,3 +170,25 @@ def test_resampling_carries_each_particle_s_dirt_and_bad_input_is_refused():
     with pytest.raises(ValueError, match="p_clean"):
         DirtModel(p_clean=1.5)
     assert CleaningUnit().width_m == 0.30
+
+
+def test_new_particles_collapse_the_held_cells_first_and_the_saved_belief_is_the_belief(tmp_path):
+    f = _filter(4, count=40)
+    for a, b in zip(DRIVE[:10], DRIVE[1:11]):
+        f.move(a, b, MOTION)
+    held, belief = f.held_cells, f.belief()
+    assert len(held)
+    path = tmp_path / "belief.npz"
+    f.save(path)
+    with np.load(path) as saved:
+        np.testing.assert_allclose(saved["expected_dirt"], belief)
+        assert set(saved["held_cells"]) == set(held) and saved["p_clean"] == MODEL.p_clean
+    # a kidnapped robot told where it is: new particles elsewhere; what the old ones held stays as their mean
+    rng = np.random.default_rng(1)
+    released = f.replace_particles(ParticleSet.gaussian(DRIVE[40], np.diag([1e-4, 1e-4, 1e-4]), 25, rng))
+    assert set(released) == set(held) and not len(f.held_cells) and len(f.removed) == 25
+    np.testing.assert_allclose(f.belief(), belief)
+    f.move(DRIVE[40], DRIVE[41], MOTION)           # the new set moves and cleans as any other
+    assert len(f.held_cells) and f.belief().sum() <= belief.sum()
+    with pytest.raises(ValueError, match="NaN"):
+        f.weigh_dirt_reading(float("nan"))

@@ -41,6 +41,7 @@ def test_the_likelihood_field_scores_end_points_as_computed_by_hand():
     angles = np.zeros(3)
     expected = _log_p(0.0) + _log_p(0.1)
     assert field.scan_log_likelihood(pose, ranges, angles)[0] == pytest.approx(expected)
+    assert field.scored_beam_count(np.r_[ranges, np.nan, np.inf, -1.0]) == 2    # the beams that were summed
     # An end point in the unknown corner and one outside the map score the random part only.
     corner = np.array([[0.05, 0.05, 0.0]])
     unknown_and_outside = field.scan_log_likelihood(corner, np.array([0.4, 0.8]), np.zeros(2))
