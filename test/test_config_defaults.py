@@ -14,6 +14,7 @@ NODES = [
     ("cleanbot_sim.nodes.sim", "SimNode", "sim.yaml"),
     ("cleanbot_dirt.nodes.dirt_map", "DirtMapNode", "dirt_map.yaml"),
     ("cleanbot_dirt.nodes.localizer", "LocalizerNode", "localizer.yaml"),
+    ("cleanbot_dirt.nodes.replanning_localizer", "ReplanningLocalizerNode", "replanning_localizer.yaml"),
     ("cleanbot_dirt.nodes.path_follower", "PathFollowerNode", "path_follower.yaml"),
     ("cleanbot_dirt.nodes.cleaning_planner", "CleaningPlannerNode", "cleaning_planner.yaml"),
     ("cleanbot_dirt.nodes.cleaning_days", "CleaningDaysNode", "cleaning_days.yaml"),

@@ -19,6 +19,7 @@ setup(
         "console_scripts": [
             "dirt_map = cleanbot_dirt.nodes.dirt_map:main",
             "localizer = cleanbot_dirt.nodes.localizer:main",
+            "replanning_localizer = cleanbot_dirt.nodes.replanning_localizer:main",
             "path_follower = cleanbot_dirt.nodes.path_follower:main",
             "cleaning_planner = cleanbot_dirt.nodes.cleaning_planner:main",
             "cleaning_days = cleanbot_dirt.nodes.cleaning_days:main",

@@ -53,8 +53,11 @@ ODOMETRY_SPAN_S = 30.0
 
 
 class LocalizerNode(GuardedNode):
-    def __init__(self, **node_options):
-        super().__init__("localizer", **node_options)
+    """The localiser; replanning_localizer extends it (its filter moves, weighs and resamples through _move,
+    _weigh_scan, _resample and _replace_particles)."""
+
+    def __init__(self, node_name: str = "localizer", **node_options):
+        super().__init__(node_name, **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         self._count = p("particles", DEFAULT_PARTICLES, "number of particles (fixed; nav2_amcl adapts between "
                         "min_particles and max_particles)", (1, 1_000_000))
@@ -91,13 +94,15 @@ class LocalizerNode(GuardedNode):
         spread = [p("initial_cov_xx", 0.25, "initial variance of x (m^2)", (0.0, 100.0)),
                   p("initial_cov_yy", 0.25, "initial variance of y (m^2)", (0.0, 100.0)),
                   p("initial_cov_aa", 0.07, "initial variance of the yaw (rad^2)", (0.0, 100.0))]
-        self._rng = np.random.default_rng(p("seed", 0, "seed of the particles' noise", (0, 2**31 - 1)))
+        self._seed = p("seed", 0, "seed of the particles' noise", (0, 2**31 - 1))
+        self._rng = np.random.default_rng(self._seed)
         self._field: LikelihoodField | None = None
         self._particles = ParticleSet.gaussian(initial, np.diag(spread), self._count, self._rng)
         self._odometry = OdometryHistory(ODOMETRY_SPAN_S, max_speed)
         self._waiting_scan: LaserScan | None = None   # a scan newer than the newest odometry
         self._ignored: dict[str, int] = {}
-        self._last_update_odom: tuple[float, float, float] | None = None
+        self._last_update_odom: tuple[float, float, float] | None = None   # odometry at the last scan update
+        self._moved_to: tuple[float, float, float] | None = None    # odometry the particles were last moved to
         self._static: dict[str, np.ndarray] = {}
         self._updates = 0
         # Latched, as nav2_amcl's: a node that starts later (a path follower) gets the estimate at once.
@@ -141,9 +146,13 @@ class LocalizerNode(GuardedNode):
             self.get_logger().error(f"ignored odometry: {exc}")
             return
         if broken is not None:
-            self._last_update_odom = None    # no motion across the break: the next update only weighs
+            self._last_update_odom = self._moved_to = None   # no motion across the break: the next update weighs
             self.get_logger().warning(f"odometry broke off ({broken}): the particles stay where they are and follow "
                                       "the odometry from here")
+        self._on_new_odometry()
+
+    def _on_new_odometry(self) -> None:
+        """Odometry came: what waited for it can go on."""
         if self._waiting_scan is not None:
             self._update(self._waiting_scan)
 
@@ -167,7 +176,8 @@ class LocalizerNode(GuardedNode):
         except ValueError as exc:
             self.get_logger().error(f"ignored an initialpose: {exc}")
             return
-        self._particles, self._last_update_odom = particles, None
+        self._replace_particles(particles)
+        self._last_update_odom = self._moved_to = None
         self.get_logger().info(f"re-initialised at ({mean[0]:.2f}, {mean[1]:.2f}, {mean[2]:.2f})")
 
     def _on_scan(self, msg: LaserScan) -> None:
@@ -199,19 +209,39 @@ class LocalizerNode(GuardedNode):
             return
         if self._last_update_odom is not None and not self._moved_enough(self._last_update_odom, odom):
             return
-        if self._last_update_odom is not None:
-            self._particles.predict(self._last_update_odom, odom, self._motion, self._rng)
+        self._move_to(odom)
         count = len(msg.ranges)
         angles = msg.angle_min + msg.angle_increment * np.arange(count)
         max_range = min(float(msg.range_max), self._range.laser_max_range) if msg.range_max > 0 else None
         ranges = np.asarray(msg.ranges, float)
         if max_range is not None:
             ranges = np.where(ranges >= max_range, np.inf, ranges)
-        self._particles.weigh(self._field.scan_log_likelihood(self._particles.poses, ranges, angles, offset))
-        self._particles.resample_if_degenerate(self._rng, self._resample_below)
+        self._weigh_scan(self._field.scan_log_likelihood(self._particles.poses, ranges, angles, offset), ranges)
+        self._resample()
         self._last_update_odom = odom
         self._updates += 1
         self._publish(msg.header.stamp, odom)
+
+    # --- the filter (replanning_localizer's joint filter replaces these) -----------------------------
+    def _move_to(self, odom) -> None:
+        """Move the particles by the odometry since the pose they were last moved to (none after a start, an
+        initialpose or a break: they stay)."""
+        if self._moved_to is not None:
+            self._move(self._moved_to, odom)
+        self._moved_to = odom
+
+    def _move(self, odom_from, odom_to) -> None:
+        self._particles.predict(odom_from, odom_to, self._motion, self._rng)
+
+    def _weigh_scan(self, log_likelihoods: np.ndarray, ranges: np.ndarray) -> None:
+        """log_likelihoods of the particles for the scan of these ranges (beyond the range: inf)."""
+        self._particles.weigh(log_likelihoods)
+
+    def _resample(self) -> None:
+        self._particles.resample_if_degenerate(self._rng, self._resample_below)
+
+    def _replace_particles(self, particles: ParticleSet) -> None:
+        self._particles = particles
 
     def _count_ignored(self, what: str, detail: str = "") -> None:
         """Input that comes late on a loaded machine: logged the first time, counted, reported at exit."""
