@@ -1,0 +1,296 @@
+"""One cleaning episode of thesis ch. 7 without ROS: the simulator core (cleanbot_sim.vacuum, the ground truth:
+pybullet laser, bumper, odometry noise, dirt and its removal by Eq. 7.4) drives with the same cores the nodes use
+(joint_filter, replanning, cleaning_tours, path_following), so that Table 7.1 and Fig. 7.6 run hundreds of
+episodes in minutes on the sweep runner (benchmarks/sweeps.py). The replanning_localizer node is this loop on the
+ROS graph; the loop here is what it does, in simulated time, without message timing.
+
+    run_episode(setup, rng) -> EpisodeResult
+
+Strategies (thesis Sec. 7.3 and the issue's extra):
+- replanning: the joint filter's belief replanned every replan_interval_s until the (1 - delta) policy is empty
+  and no cell is held (Sec. 7.2.2); the robot steers on its estimate.
+- no_replanning: the ch. 6 bounded-dirt plan of the prior, driven once on the estimate.
+- systematic: boustrophedon lanes over the whole reachable floor, 0.025 m lane overlap, driven on the estimate.
+- random_bounce: straight on until the bumper, then a turn on the spot by a random angle (uniform in (-pi, pi]),
+  stopped after budget_m metres or budget_s seconds (the thesis's simulated baseline, Fig. 7.6 / Table 7.1).
+- roomba: our stand-in for the Roomba's behaviour, with our assumptions as parameters (RoombaBehaviour): a spiral
+  out from the start, then bouncing, with wall following for wall_follow_s after every third bump, and a local
+  spiral where the dirt sensor counts at least spot_count specks; stopped by the same budget as random_bounce.
+Success: every cell's ground-truth dirt at the end is at most d_max (Table 7.1's criterion).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats
+
+from cleanbot_dirt.cleaning_tours import CleaningTourPlanner
+from cleanbot_dirt.floor_paths import FloorRoadmap, UnreachableError, coarsened_occupancy
+from cleanbot_dirt.joint_filter import DirtModel, JointFilter
+from cleanbot_dirt.likelihood_field import LikelihoodField, RangeModel
+from cleanbot_dirt.particle_filter import ParticleSet
+from cleanbot_dirt.path_following import BumpRecovery, Route, path_points
+from cleanbot_dirt.replanning import Replanner
+from cleanbot_models.grid import GridGeometry
+from cleanbot_models.odometry_motion_model import OdometryMotionModel, move_by_odometry
+from cleanbot_models.scenario import find_scenario
+from cleanbot_models.steering import FollowerGains
+from cleanbot_sim.occupancy import occupancy_grid
+from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
+
+STRATEGIES = ("replanning", "no_replanning", "systematic", "random_bounce", "roomba")
+MAP_RESOLUTION_M = 0.05
+
+
+@dataclass(frozen=True)
+class RoombaBehaviour:
+    """Assumptions of our Roomba-like baseline (iRobot publishes no parameters; these are ours)."""
+    spiral_growth_m_per_rad: float = 0.3 / (2 * math.pi)   # one unit width further out per turn
+    spiral_radius_m: float = 1.0                            # the start spiral ends at this radius
+    bumps_per_wall_follow: int = 3                          # every third bump follows the wall ...
+    wall_follow_s: float = 8.0                              # ... for this long
+    spot_count: int = 3                                     # a dirt count of at least this starts a spot spiral
+    spot_radius_m: float = 0.4
+
+
+@dataclass(frozen=True)
+class EpisodeSetup:
+    strategy: str
+    spots: tuple[tuple[int, int, float], ...]     # (row, col, lambda_0) of the dirty cells of the dirt grid
+    p_clean: float = 0.8
+    d_max: float = 5.0
+    confidence: float = 0.99
+    particles: int = 500
+    scenario: str = "apartment_spots"
+    odometry_alphas: tuple[float, float, float, float] = (0.02, 0.02, 0.02, 0.02)
+    replan_interval_s: float = 2.0
+    filter_period_s: float = 0.1        # scans and dirt readings (the simulator's 10 Hz)
+    speed_m_s: float = 0.3
+    max_time_s: float = 3600.0
+    budget_m: float = math.inf          # random bounce / roomba: stop after this distance ...
+    budget_s: float = math.inf          # ... or this time
+    roomba: RoombaBehaviour = field(default_factory=RoombaBehaviour)
+
+    def __post_init__(self):
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {', '.join(STRATEGIES)}, not '{self.strategy}'")
+
+
+@dataclass
+class EpisodeResult:
+    strategy: str
+    success: bool
+    distance_m: float
+    time_s: float
+    path_changes: int
+    dirt_left: list[int]                # ground truth of each spot at the end
+    max_dirt_left_anywhere: int
+    belief_left: list[float]            # the filter's expected dirt of each spot (NaN for bounce strategies)
+    quantile_ok: bool                   # every spot's (1 - delta) Poisson quantile of the belief <= d_max
+    bumps: int
+    route: list[tuple[float, float]]    # the first route driven (x, y), for the same-seed check
+    wall_s: float
+    finished: bool                      # the strategy ended by itself (not by max_time_s)
+    mean_pose_error_m: float
+
+
+class _World:
+    """The simulator, the map and the dirt grid of one episode."""
+
+    def __init__(self, setup: EpisodeSetup, seed: int):
+        self.scenario = find_scenario(setup.scenario)
+        noise = OdometryMotionModel.with_alphas(*setup.odometry_alphas)
+        self.sim = VacuumSimulation(self.scenario, VacuumConfig(odometry_noise=noise, p_clean=setup.p_clean), seed)
+        self.map_geometry, self.occupancy = occupancy_grid(self.scenario, MAP_RESOLUTION_M)
+        self.dirt_grid = self.sim.dirt.grid
+        self.dock = self.sim.dock
+
+
+def spots_prior(grid: GridGeometry, spots) -> np.ndarray:
+    prior = np.zeros(grid.shape)
+    for row, col, rate in spots:
+        prior[int(row), int(col)] = rate
+    return prior
+
+
+def run_episode(setup: EpisodeSetup, rng: np.random.Generator) -> EpisodeResult:
+    began = time.perf_counter()
+    seed = int(rng.integers(2**31 - 1))
+    world = _World(setup, seed)
+    sim, grid = world.sim, world.dirt_grid
+    # The true dirt: a Poisson draw of each spot's lambda_0 (the prior is that lambda_0, as in Table 7.1).
+    cells = np.array([(r, c) for r, c, _ in setup.spots], int).reshape(-1, 2)
+    amounts = rng.poisson([rate for _, _, rate in setup.spots])
+    centres_x, centres_y = grid.cell_centres()
+    sim.spread_dirt(0.0, centres_x[cells[:, 0], cells[:, 1]], centres_y[cells[:, 0], cells[:, 1]], amounts)
+    prior = spots_prior(grid, setup.spots)
+    driver = _Driver(setup, world, prior, rng)
+    finished = driver.run()
+    truth = sim.floor_dirt()
+    left = [int(truth[r, c]) for r, c in cells]
+    belief = driver.belief_at(cells)
+    quantile_ok = bool(np.all(stats.poisson.ppf(setup.confidence, np.maximum(belief, 1e-12)) <= setup.d_max)) \
+        if np.isfinite(belief).all() else False
+    result = EpisodeResult(setup.strategy, bool(max(left, default=0) <= setup.d_max and truth.max() <= setup.d_max),
+                           sim.distance_m, sim.time_s, driver.path_changes, left, int(truth.max()),
+                           [float(b) for b in belief], quantile_ok, sim.bumps, driver.first_route,
+                           time.perf_counter() - began, finished, driver.mean_pose_error())
+    sim.close()
+    return result
+
+
+class _Driver:
+    """The robot's side: localisation, the strategy's route or behaviour, the follower."""
+
+    def __init__(self, setup: EpisodeSetup, world: _World, prior: np.ndarray, rng: np.random.Generator):
+        self.setup, self.world, self.sim, self.rng = setup, world, world.sim, rng
+        self.gains = FollowerGains(linear_speed_m_s=setup.speed_m_s)
+        self.bumps = BumpRecovery(1.0, 0.1, 3)
+        self.path_changes = 0
+        self.first_route: list[tuple[float, float]] = []
+        self.pose_errors: list[float] = []
+        self.joint: JointFilter | None = None
+        self.replanner: Replanner | None = None
+        self.route: Route | None = None
+        self.motion = OdometryMotionModel.with_alphas(*setup.odometry_alphas)
+        if setup.strategy in ("random_bounce", "roomba"):
+            return
+        field_ = LikelihoodField(world.occupancy, world.map_geometry, RangeModel())
+        self.field = field_
+        roadmap = FloorRoadmap(*coarsened_occupancy(world.occupancy, world.map_geometry, 2), 0.17, False, 0.05)
+        planner = CleaningTourPlanner(roadmap, world.dirt_grid, world.dock[:2], setup.speed_m_s, 0.08, None, 10, 3,
+                                      seed=0)
+        start = self.sim.pose
+        particles = ParticleSet.gaussian(start, np.diag([1e-4, 1e-4, 1e-4]), setup.particles, rng)
+        self.joint = JointFilter(particles, world.dirt_grid, prior, DirtModel(setup.p_clean), rng)
+        if setup.strategy == "systematic":
+            tour, _ = planner.full_coverage(0.30 - 0.025)
+            self._drive(tour.route_xy)
+        else:
+            self.replanner = Replanner(planner, setup.d_max, setup.confidence)
+            first = self.replanner.start(prior, robot_xy=start[:2])
+            self._drive(first.tour.route_xy)
+        self.first_route = [tuple(map(float, p)) for p in self.route.points]
+
+    def _drive(self, route_xy) -> None:
+        self.route = Route(path_points(np.asarray(route_xy, float).tolist()))
+        self.bumps.reset()
+
+    # --- the loop --------------------------------------------------------------------------------
+    def run(self) -> bool:
+        if self.setup.strategy in ("random_bounce", "roomba"):
+            return self._bounce()
+        sim, setup = self.sim, self.setup
+        odom_at_filter = sim.odom_pose
+        estimate, odom_at_estimate = sim.pose, sim.odom_pose
+        next_filter, next_replan = setup.filter_period_s, setup.replan_interval_s
+        scan_angles = sim.config.scan.angles
+        scan_angles = scan_angles() if callable(scan_angles) else scan_angles
+        max_range = sim.config.scan.max_range_m
+        while sim.time_s < setup.max_time_s:
+            if sim.time_s >= next_filter - 1e-9:
+                next_filter += setup.filter_period_s
+                joint = self.joint
+                before = joint.held_cells
+                joint.move(odom_at_filter, sim.odom_pose, self.motion)
+                odom_at_filter = sim.odom_pose
+                if self.replanner is not None:
+                    self._passed(np.setdiff1d(before, joint.held_cells))
+                ranges = sim.scan()
+                ranges = np.where(ranges >= max_range, np.inf, ranges)
+                joint.weigh_scan(self.field.scan_log_likelihood(joint.particles.poses, ranges, scan_angles))
+                joint.weigh_dirt_reading(sim.read_dirt_sensor())
+                joint.resample_if_degenerate()
+                mean, _ = joint.particles.mean_and_covariance()
+                estimate, odom_at_estimate = tuple(mean), sim.odom_pose
+                self.pose_errors.append(math.hypot(mean[0] - sim.pose[0], mean[1] - sim.pose[1]))
+            if self.replanner is not None and sim.time_s >= next_replan - 1e-9:
+                next_replan += setup.replan_interval_s
+                if self._replan(estimate) and setup.strategy == "replanning":
+                    return True
+            if self.route.done and setup.strategy != "replanning":
+                return True
+            pose = move_by_odometry(estimate, odom_at_estimate, sim.odom_pose)
+            backing = self.bumps.command(sim.time_s)
+            v, w = backing if backing is not None else self.route.steer(pose, self.gains)
+            sim.set_command(v, w)
+            if sim.step():
+                self.bumps.bumped(sim.time_s, self.route)
+        return False
+
+    def _passed(self, released) -> None:
+        width = self.world.dirt_grid.width
+        if len(released):
+            self.replanner.passed([divmod(int(c), width) for c in released])
+
+    def _replan(self, estimate) -> bool:
+        """Sec. 7.2.2's step; True when the run is over (policy empty, nothing held)."""
+        if self.setup.strategy != "replanning":
+            return False
+        joint, replanner = self.joint, self.replanner
+        if self.route.done:
+            replanner.forget_route()     # at the route's end with cells still in the policy: route from here
+        try:
+            replan = replanner.replan(joint.belief(), joint.held_cells, estimate[:2])
+        except UnreachableError:
+            return False
+        if replan.changed:
+            self._drive(replan.tour.route_xy)
+            self.path_changes = replanner.path_changes
+        return replan.finished
+
+    def _bounce(self) -> bool:
+        """Random bounce, or the Roomba-like behaviour, until the budget (no localisation: bumper only)."""
+        sim, setup = self.sim, self.setup
+        roomba = setup.roomba if setup.strategy == "roomba" else None
+        mode = "spiral" if roomba else "straight"      # straight | turn | spiral | wall
+        turn_left, wall_until, spiral_angle, bumps = 0.0, 0.0, 0.0, 0
+        spiral_limit = roomba.spiral_radius_m if roomba else 0.0
+        next_reading = setup.filter_period_s
+        while sim.time_s < setup.max_time_s:
+            if sim.distance_m >= setup.budget_m or sim.time_s >= setup.budget_s:
+                return True
+            v, w = setup.speed_m_s, 0.0
+            if mode == "turn":
+                v, w = 0.0, math.copysign(1.5, turn_left)
+                turn_left -= w * sim.dt
+                if turn_left * w <= 0:        # turned far enough
+                    mode = "wall" if roomba and sim.time_s < wall_until else "straight"
+            elif mode == "spiral":
+                radius = max(0.05, roomba.spiral_growth_m_per_rad * spiral_angle)
+                w = v / radius
+                spiral_angle += w * sim.dt
+                if radius >= spiral_limit:
+                    mode = "straight"
+            elif mode == "wall":
+                w = -0.6                       # curve right, into the wall; each contact turns a little left
+                if sim.time_s >= wall_until:
+                    mode = "straight"
+            if roomba and sim.time_s >= next_reading - 1e-9:
+                next_reading += setup.filter_period_s
+                if sim.read_dirt_sensor() >= roomba.spot_count and mode in ("straight", "wall"):
+                    mode, spiral_angle, spiral_limit = "spiral", 0.0, roomba.spot_radius_m
+            sim.set_command(v, w)
+            if sim.step():
+                bumps += 1
+                if roomba and mode == "wall":
+                    turn_left = math.pi / 6
+                elif roomba and bumps % roomba.bumps_per_wall_follow == 0:
+                    turn_left, wall_until = math.pi / 2, sim.time_s + roomba.wall_follow_s
+                else:
+                    turn_left = float(self.rng.uniform(-math.pi, math.pi))
+                mode = "turn"
+        return False
+
+    # --- results -------------------------------------------------------------------------------
+    def belief_at(self, cells: np.ndarray) -> np.ndarray:
+        if self.joint is None:
+            return np.full(len(cells), np.nan)
+        belief = self.joint.belief()
+        return belief[cells[:, 0], cells[:, 1]]
+
+    def mean_pose_error(self) -> float:
+        return float(np.mean(self.pose_errors)) if self.pose_errors else math.nan
