@@ -16,7 +16,8 @@ Strategies (thesis Sec. 7.3 and the issue's extra):
 - roomba: our stand-in for the Roomba's behaviour, with our assumptions as parameters (RoombaBehaviour): a spiral
   out from the start, then bouncing, with wall following for wall_follow_s after every third bump, and a local
   spiral where the dirt sensor counts at least spot_count specks; stopped by the same budget as random_bounce.
-Success: every cell's ground-truth dirt at the end is at most d_max (Table 7.1's criterion).
+Success: every reachable cell's ground-truth dirt at the end is at most d_max (Table 7.1's criterion; its dirty
+cells are reachable ones; on a learned map the cells no strategy can reach are counted apart).
 """
 from __future__ import annotations
 
@@ -73,6 +74,11 @@ class EpisodeSetup:
     budget_m: float = math.inf          # random bounce / roomba: stop after this distance ...
     budget_s: float = math.inf          # ... or this time
     roomba: RoombaBehaviour = field(default_factory=RoombaBehaviour)
+    # Instead of spots: the floor's true dirt and the prior d_0 as whole (H, W) arrays of the dirt grid (a run on a
+    # learned map: cleaning_days.npz), and the rectangle (min_x, min_y, max_x, max_y) the systematic sweep covers.
+    truth: np.ndarray | None = None
+    prior: np.ndarray | None = None
+    coverage_area: tuple[float, float, float, float] | None = None
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
@@ -87,7 +93,7 @@ class EpisodeResult:
     time_s: float
     path_changes: int
     dirt_left: list[int]                # ground truth of each spot at the end
-    max_dirt_left_anywhere: int
+    max_dirt_left_anywhere: int         # the highest true dirt left on a reachable cell
     belief_left: list[float]            # the filter's expected dirt of each spot (NaN for bounce strategies)
     quantile_ok: bool                   # every spot's (1 - delta) Poisson quantile of the belief <= d_max
     bumps: int
@@ -95,6 +101,7 @@ class EpisodeResult:
     wall_s: float
     finished: bool                      # the strategy ended by itself (not by max_time_s)
     mean_pose_error_m: float
+    unreachable_above_d_max: int        # cells above d_max at the end that the robot cannot reach (not judged)
 
 
 class _World:
@@ -107,6 +114,15 @@ class _World:
         self.map_geometry, self.occupancy = occupancy_grid(self.scenario, MAP_RESOLUTION_M)
         self.dirt_grid = self.sim.dirt.grid
         self.dock = self.sim.dock
+        self.roadmap = FloorRoadmap(*coarsened_occupancy(self.occupancy, self.map_geometry, 2), 0.17, False, 0.05)
+        self.planner = CleaningTourPlanner(self.roadmap, self.dirt_grid, self.dock[:2], setup.speed_m_s, 0.08, None,
+                                           10, 3, seed=0)
+
+    def reachable(self, cells) -> np.ndarray:
+        """Which of the (row, col) cells the robot can clean from the dock."""
+        ok, _ = self.planner.reachable([tuple(int(v) for v in c) for c in cells])
+        ok = set(ok)
+        return np.array([tuple(int(v) for v in c) in ok for c in cells], bool)
 
 
 def spots_prior(grid: GridGeometry, spots) -> np.ndarray:
@@ -121,23 +137,36 @@ def run_episode(setup: EpisodeSetup, rng: np.random.Generator) -> EpisodeResult:
     seed = int(rng.integers(2**31 - 1))
     world = _World(setup, seed)
     sim, grid = world.sim, world.dirt_grid
-    # The true dirt: a Poisson draw of each spot's lambda_0 (the prior is that lambda_0, as in Table 7.1).
+    # The true dirt: a Poisson draw of each spot's lambda_0 (the prior is that lambda_0, as in Table 7.1), or the
+    # given floor.
     cells = np.array([(r, c) for r, c, _ in setup.spots], int).reshape(-1, 2)
-    amounts = rng.poisson([rate for _, _, rate in setup.spots])
+    if setup.truth is not None:
+        rows, cols = np.nonzero(np.asarray(setup.truth) > 0)
+        amounts = np.asarray(setup.truth)[rows, cols].astype(np.int64)
+        prior = np.asarray(setup.prior, float)
+    else:
+        rows, cols = cells[:, 0], cells[:, 1]
+        amounts = rng.poisson([rate for _, _, rate in setup.spots])
+        prior = spots_prior(grid, setup.spots)
     centres_x, centres_y = grid.cell_centres()
-    sim.spread_dirt(0.0, centres_x[cells[:, 0], cells[:, 1]], centres_y[cells[:, 0], cells[:, 1]], amounts)
-    prior = spots_prior(grid, setup.spots)
+    sim.spread_dirt(0.0, centres_x[rows, cols], centres_y[rows, cols], amounts)
     driver = _Driver(setup, world, prior, rng)
     finished = driver.run()
     truth = sim.floor_dirt()
     left = [int(truth[r, c]) for r, c in cells]
     belief = driver.belief_at(cells)
+    # Success is judged on the cells the robot can reach: no strategy cleans the others (counted apart).
+    dirty = np.argwhere(truth > setup.d_max)
+    reachable = world.reachable(dirty) if len(dirty) else np.zeros(0, bool)
     quantile_ok = bool(np.all(stats.poisson.ppf(setup.confidence, np.maximum(belief, 1e-12)) <= setup.d_max)) \
         if np.isfinite(belief).all() else False
-    result = EpisodeResult(setup.strategy, bool(max(left, default=0) <= setup.d_max and truth.max() <= setup.d_max),
-                           sim.distance_m, sim.time_s, driver.path_changes, left, int(truth.max()),
+    reachable_truth = truth.copy()
+    reachable_truth[tuple(dirty[~reachable].T)] = 0
+    result = EpisodeResult(setup.strategy, not bool(reachable.any()),
+                           sim.distance_m, sim.time_s, driver.path_changes, left, int(reachable_truth.max()),
                            [float(b) for b in belief], quantile_ok, sim.bumps, driver.first_route,
-                           time.perf_counter() - began, finished, driver.mean_pose_error())
+                           time.perf_counter() - began, finished, driver.mean_pose_error(),
+                           int((~reachable).sum()))
     sim.close()
     return result
 
@@ -158,16 +187,18 @@ class _Driver:
         self.motion = OdometryMotionModel.with_alphas(*setup.odometry_alphas)
         if setup.strategy in ("random_bounce", "roomba"):
             return
-        field_ = LikelihoodField(world.occupancy, world.map_geometry, RangeModel())
-        self.field = field_
-        roadmap = FloorRoadmap(*coarsened_occupancy(world.occupancy, world.map_geometry, 2), 0.17, False, 0.05)
-        planner = CleaningTourPlanner(roadmap, world.dirt_grid, world.dock[:2], setup.speed_m_s, 0.08, None, 10, 3,
-                                      seed=0)
+        self.field = LikelihoodField(world.occupancy, world.map_geometry, RangeModel())
+        roadmap, planner = world.roadmap, world.planner
         start = self.sim.pose
         particles = ParticleSet.gaussian(start, np.diag([1e-4, 1e-4, 1e-4]), setup.particles, rng)
         self.joint = JointFilter(particles, world.dirt_grid, prior, DirtModel(setup.p_clean), rng)
         if setup.strategy == "systematic":
-            tour, _ = planner.full_coverage(0.30 - 0.025)
+            area = None
+            if setup.coverage_area is not None:
+                x, y = roadmap.geometry.cell_centres()
+                x0, y0, x1, y1 = setup.coverage_area
+                area = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+            tour, _ = planner.full_coverage(0.30 - 0.025, area)
             self._drive(tour.route_xy)
         else:
             self.replanner = Replanner(planner, setup.d_max, setup.confidence)

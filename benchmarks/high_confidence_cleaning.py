@@ -12,6 +12,14 @@ took in that run (as Table 7.1 does). Success: every cell's ground-truth dirt <=
 99 %-quantile reading of the belief (replanning and no replanning, the strategies with a filter) and the histogram
 of the dirt left (Fig. 7.4). p_clean is not given in the thesis: the table is made for each --p-clean.
 Writes <out>/table_7_1.json and table_7_1.png (the success, distance and time per strategy beside the thesis's).
+
+    .venv/bin/python benchmarks/high_confidence_cleaning.py --learned results/main/cleaning_days.npz
+        [--area 4.3 0.3 7.9 2.95] [--p-clean 0.8] [--out results/main]
+
+The main job's last step: one high-confidence cleaning on the map the robot learned (cleaning_days.npz: the prior
+d_0 is the learned expected dirt, the floor is the simulator's true dirt of that moment, both inside the learned
+area; outside it the floor is left clean, the robot never learned it), replanning against the systematic sweep of
+that area; prints success, distance, time and replans of both and writes <out>/high_confidence.json.
 """
 from __future__ import annotations
 
@@ -125,6 +133,38 @@ def plot(tables: dict, path: Path, d_max: float) -> None:
     tmp.replace(path)
 
 
+def on_learned_map(path: Path, area, p_clean: float, particles: int, seed: int, out: Path) -> int:
+    with np.load(path) as saved:
+        grid = GridGeometry(float(saved["resolution_m"]), int(saved["width"]), int(saved["height"]),
+                            float(saved["origin_x_m"]), float(saved["origin_y_m"]))
+        if "true_dirt_at_planning" not in saved:
+            raise SystemExit(f"{path} has no true dirt (it was not made on the simulator)")
+        prior, truth = saved["learned_expected_dirt"], np.rint(saved["true_dirt_at_planning"]).astype(np.int64)
+    x, y = grid.cell_centres()
+    inside = (x >= area[0]) & (x <= area[2]) & (y >= area[1]) & (y <= area[3])
+    prior, truth = np.where(inside, prior, 0.0), np.where(inside, truth, 0)
+    print(f"learned map {path}: {int(inside.sum())} cells in the area, true dirt {int(truth.sum())} specks (max "
+          f"{int(truth.max())}), {int((truth > 5).sum())} cells above d_max 5; p_clean {p_clean}, K {particles}")
+    rows = {}
+    for strategy in ("replanning", "systematic"):
+        began = time.perf_counter()
+        setup = EpisodeSetup(strategy, (), p_clean=p_clean, particles=particles, scenario="apartment_spots",
+                             truth=truth, prior=prior, coverage_area=tuple(area))
+        result = run_episode(setup, np.random.default_rng(seed))
+        rows[strategy] = {k: v for k, v in vars(result).items() if k not in ("route", "dirt_left", "belief_left")}
+        print(f"  {strategy:11s} success {result.success} (highest true dirt left on a reachable cell "
+              f"{result.max_dirt_left_anywhere}; {result.unreachable_above_d_max} unreachable cells above d_max), "
+              f"{result.distance_m:.1f} m, {result.time_s:.0f} s, {result.path_changes} path-changing replans "
+              f"({time.perf_counter() - began:.0f} s wall)", flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_write(out / "high_confidence.json", "w") as handle:
+        json.dump({"machine": machine(), "learned_map": str(path), "area": list(area), "p_clean": p_clean,
+                   "particles": particles, "seed": seed, "d_max": 5.0, "confidence": 0.99, "results": rows},
+                  handle, indent=1, default=float)
+    print(f"wrote {out / 'high_confidence.json'}")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=int, default=10)
@@ -134,8 +174,15 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--scenario", default="apartment_spots")
-    parser.add_argument("--out", type=Path, default=Path("results/benchmarks/high_confidence_cleaning"))
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--learned", type=Path, help="cleaning_days.npz: one run on the learned map (see above)")
+    parser.add_argument("--area", type=float, nargs=4, default=[4.3, 0.3, 7.9, 2.95],
+                        metavar=("MIN_X", "MIN_Y", "MAX_X", "MAX_Y"), help="the learned area (the main job's)")
     args = parser.parse_args(argv)
+    if args.learned is not None:
+        return on_learned_map(args.learned, args.area, args.p_clean[0], args.particles, args.seed,
+                              args.out or Path("results/main"))
+    args.out = args.out or Path("results/benchmarks/high_confidence_cleaning")
     began = time.perf_counter()
     candidates = reachable_cells(args.scenario)
     tasks = [{"p_clean": p, "cells": args.cells, "particles": args.particles, "candidates": candidates}

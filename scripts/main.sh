@@ -5,6 +5,7 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$ROOT/scripts/setup.sh"
 cd "$ROOT"
+VENV=${CLEANBOT_VENV:-$ROOT/.venv}
 mkdir -p results/main
 # A ROS domain of its own, so the main job neither hears nor disturbs other ROS 2 nodes on this host.
 export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-42}
@@ -12,6 +13,12 @@ export ROS_LOG_DIR=${ROS_LOG_DIR:-$ROOT/results/main/ros_log}
 # 1. thesis ch. 6 on the simulator: the vacuum robot, localised by the localizer, learns the dirt map of the kitchen
 #    over three simulated days, then runs one bounded-dirt cleaning (results/main/cleaning_days.{json,png})
 "$ROOT/cleanbot" launch "$ROOT/config/graphs/main_cleaning.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-600}"
+# 1b. thesis ch. 7 on what it learned: one high-confidence cleaning (d_max 5 at 99 %, p_clean 0.8, K 500) of the
+#     learned kitchen, starting from the learned map and the simulator's true floor of that moment, against the
+#     systematic sweep of the same area (the simulator core without ROS: benchmarks/cleaning_episodes.py; the
+#     replanning_localizer node runs the same loop on the ROS graph). Writes results/main/high_confidence.json.
+"$VENV/bin/python" "$ROOT/benchmarks/high_confidence_cleaning.py" --learned results/main/cleaning_days.npz \
+  --area 4.3 0.3 7.9 2.95 --p-clean 0.8 --particles 500 --out results/main
 # 2. SLAM on the sample bag, scored against its ground truth; map_builder writes its maps while stopping (the
 #    graph file gives it stop_timeout_s: 300)
 "$ROOT/cleanbot" launch "$ROOT/config/graphs/main_slam.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"

@@ -7,7 +7,8 @@ days `day_s` of simulated time pass (the simulator's ~/spread_dirt with a time a
 empty, on a robot, the node waits that long). Then it plans one run of `policy` (bounded_dirt at d_max, or
 bounded_time at tau_max) on the learned map, drives it, and prints what it cleaned and how long it took; with a
 ground-truth service (the simulator's) also the true dirt left in the cleaned cells. It writes `output_dir`/
-cleaning_days.json and cleaning_days.png (the learned map with the run), then exits 0 (1 when a step failed).
+cleaning_days.json, cleaning_days.png (the learned map with the run) and cleaning_days.npz (the learned map the run
+was planned on, with the simulator's true dirt of that moment), then exits 0 (1 when a step failed).
 
 Clients: cleaning_planner/plan, dirt_map/end_traversal (one or more dirt maps), sim/spread_dirt, ground_truth/dirt
 (names are parameters). Publishes path (nav_msgs/Path, latched) for the path follower and listens to its
@@ -152,8 +153,11 @@ class CleaningDaysNode(GuardedNode):
         self._drive(plan.path)
         took = self._now() - began
         truth_after = self._ground_truth()
-        grid, expected, _, _ = dirt_arrays_from_msg(learned)
+        grid, expected, rate, _ = dirt_arrays_from_msg(learned)
         cells = [divmod(int(c), grid.width) for c in plan.cells]
+        self._maps = {"learned_expected_dirt": expected, "learned_rate_per_s": rate}
+        if truth_before is not None:
+            self._maps["true_dirt_at_planning"] = truth_before
         summary = {"learning_days": days, "day_s": self._day_s, "policy": self._policy, "d_max": self._d_max,
                    "tau_max_s": self._tau_max, "confidence": self._confidence, "cells_cleaned": len(cells),
                    "planned_length_m": plan.length_m, "planned_duration_s": plan.duration_s, "drive_s": took,
@@ -244,6 +248,11 @@ class CleaningDaysNode(GuardedNode):
         with atomic_write(self._output_dir / "cleaning_days.json") as out:
             json.dump(summary, out, indent=2)
         grid, expected, plan, cells = self._plot_data
+        # The maps the run was planned on (and the floor's true dirt then, from the simulator): what a later run
+        # can start from, e.g. the main job's high-confidence cleaning (benchmarks/high_confidence_cleaning.py).
+        with atomic_write(self._output_dir / "cleaning_days.npz", "wb") as out:
+            np.savez(out, resolution_m=grid.resolution_m, width=grid.width, height=grid.height,
+                     origin_x_m=grid.origin_x_m, origin_y_m=grid.origin_y_m, **self._maps)
         route = np.array([[q.pose.position.x, q.pose.position.y] for q in plan.path.poses])
         occupancy = occupancy_grid = None
         if self._map_msg is not None:
