@@ -36,7 +36,8 @@ def _prior_msg(spots: dict, grid: GridGeometry = GRID) -> DirtMap:
 
 def _start(ros_graph, tmp_path, **params):
     ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
-                         params={"scenario": "apartment_spots", "seed": 3, "real_time_factor": 2.0,
+                         # real time: the joint filter's work per simulated second fits a loaded CI machine
+                         params={"scenario": "apartment_spots", "seed": 3, "real_time_factor": 1.0,
                                  "odom_alpha1": 0.02, "odom_alpha2": 0.02, "odom_alpha3": 0.02, "odom_alpha4": 0.02})
     return ros_graph.start_node(
         "cleanbot_dirt", "replanning_localizer", params_file=CONFIG / "replanning_localizer.yaml",

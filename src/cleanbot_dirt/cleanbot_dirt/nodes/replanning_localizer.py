@@ -22,7 +22,8 @@ docstring): then the node publishes an empty path (the follower stops), saves th
 exit_when_finished, exits with status 0. Nothing it does reads /ground_truth.
 
 A dirt reading waits for the odometry of its stamp, as a scan does: the filter moves the particles (their units
-removing dirt) to that odometry, then weighs the count. Bad input is refused with its reason and changes nothing:
+removing dirt) to that odometry, then weighs the count (readings ready together, when the node is behind, as one).
+Bad input is refused with its reason and changes nothing:
 a reading with a non-finite or non-positive interval or a count above max_dirt_count (a count cannot be negative or
 NaN on the wire: uint32), a reading before the run started (counted, reported at exit), a dirt map whose grid does
 not cover the map's floor, a map the roadmap cannot be built on. A route that cannot be planned (the robot's
@@ -108,6 +109,7 @@ class ReplanningLocalizerNode(LocalizerNode):
         self._readings: list[tuple[float, int]] = []          # (stamp, count) waiting for their odometry
         self._route: Route | None = None                      # the route sent, its poses passed by the estimate
         self._route_problem = ""                              # why the last replan found no route ('' if it did)
+        self._merged_readings = 0                             # readings taken together with others (behind)
         self._replans = 0
         self._state = "waiting"
         self._poor_fit_logged = False
@@ -181,20 +183,29 @@ class ReplanningLocalizerNode(LocalizerNode):
         super()._on_new_odometry()
 
     def _take_readings(self) -> None:
-        """Each reading whose odometry is known: the particles moved to it, then weighed by its count."""
+        """The readings whose odometry is known: the particles moved to the last one's, then weighed by the count.
+        One reading at a time as they come; when several are ready at once (the node fell behind on a loaded
+        machine), they are taken as one reading of their summed count over their summed interval (Eq. 7.6 with
+        the dirt removed over all of them): the filter catches up instead of falling further behind."""
+        ready, odom = [], None
         while self._readings and self._joint is not None:
             stamp_s, count = self._readings[0]
-            odom = self._odometry.at(stamp_s)
-            if odom is None:
+            at = self._odometry.at(stamp_s)
+            if at is None:
                 if stamp_s < self._odometry.oldest_s:
                     self._readings.pop(0)
                     self._count_ignored("dirt readings older than the odometry kept")
                     continue
-                return                                   # its odometry has not come yet
-            self._readings.pop(0)
-            self._move_to(odom)
-            self._joint.weigh_dirt_reading(count)
-            self._resample()
+                break                                    # its odometry has not come yet
+            ready.append(self._readings.pop(0))
+            odom = at
+        if not ready:
+            return
+        if len(ready) > 1:
+            self._merged_readings += len(ready)
+        self._move_to(odom)
+        self._joint.weigh_dirt_reading(sum(count for _, count in ready))
+        self._resample()
 
     # --- the joint filter in the localiser's steps ----------------------------------------------
     def _move(self, odom_from, odom_to) -> None:
@@ -360,6 +371,9 @@ class ReplanningLocalizerNode(LocalizerNode):
             saved = self._save_belief()
             if saved:
                 self.get_logger().info(f"stopped before the end: belief saved to {saved}")
+        if self._merged_readings:
+            self.get_logger().info(f"{self._merged_readings} dirt readings were taken together with others (the "
+                                   "node was behind)")
         super().destroy_node()
 
 

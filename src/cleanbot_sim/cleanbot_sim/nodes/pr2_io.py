@@ -39,11 +39,17 @@ def _trajectory_arrays(msg: JointTrajectory):
     return msg.joint_names, times, positions
 
 
+JOINT_STATES_DEPTH = 2000
+
+
 class Pr2Interface:
     def __init__(self, node, sim: ManipulationSimulation, periods: dict):
         self.node, self.sim = node, sim
         self._periodic = Periodic(periods)
-        self._joint_pub = node.create_publisher(JointState, "/joint_states", 20)
+        # Deep (5 s at 400 Hz): a subscriber that judges the executed motion from every state (coverage_planner)
+        # lost states behind a 20-deep history on a loaded machine, and its chords between the states it kept cut
+        # into the object (fresh-clone run beside a benchmark: "the sponge collided at 28 of 6996 poses").
+        self._joint_pub = node.create_publisher(JointState, "/joint_states", JOINT_STATES_DEPTH)
         self._camera = CameraPublisher(node, sim.config.camera, HEAD_CAMERA_FRAME) if periods.get("camera") else None
         self._tf_pub = node.create_publisher(TFMessage, "/tf", 20)
         node.create_subscription(JointTrajectory, "arm_controller/command", self._on_command, 10)
