@@ -102,6 +102,7 @@ class EpisodeResult:
     finished: bool                      # the strategy ended by itself (not by max_time_s)
     mean_pose_error_m: float
     unreachable_above_d_max: int        # cells above d_max at the end that the robot cannot reach (not judged)
+    above_d_max: int                    # reachable cells above d_max at the end (0: success)
 
 
 class _World:
@@ -166,7 +167,7 @@ def run_episode(setup: EpisodeSetup, rng: np.random.Generator) -> EpisodeResult:
                            sim.distance_m, sim.time_s, driver.path_changes, left, int(reachable_truth.max()),
                            [float(b) for b in belief], quantile_ok, sim.bumps, driver.first_route,
                            time.perf_counter() - began, finished, driver.mean_pose_error(),
-                           int((~reachable).sum()))
+                           int((~reachable).sum()), int(reachable.sum()))
     sim.close()
     return result
 

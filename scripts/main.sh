@@ -14,8 +14,8 @@ export ROS_LOG_DIR=${ROS_LOG_DIR:-$ROOT/results/main/ros_log}
 #    over three simulated days, then runs one bounded-dirt cleaning (results/main/cleaning_days.{json,png})
 "$ROOT/cleanbot" launch "$ROOT/config/graphs/main_cleaning.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-600}"
 # 1b. thesis ch. 7 on what it learned: one high-confidence cleaning (d_max 5 at 99 %, p_clean 0.8, K 500) of the
-#     learned kitchen, starting from the learned map and the simulator's true floor of that moment, against the
-#     systematic sweep of the same area (the simulator core without ROS: benchmarks/cleaning_episodes.py; the
+#     learned kitchen, the learned map its prior and the floor drawn from it, against the systematic sweep of the
+#     same area (the simulator core without ROS: benchmarks/cleaning_episodes.py; the
 #     replanning_localizer node runs the same loop on the ROS graph). Writes results/main/high_confidence.json.
 "$VENV/bin/python" "$ROOT/benchmarks/high_confidence_cleaning.py" --learned results/main/cleaning_days.npz \
   --area 4.3 0.3 7.9 2.95 --p-clean 0.8 --particles 500 --out results/main

@@ -155,7 +155,9 @@ class CleaningDaysNode(GuardedNode):
         truth_after = self._ground_truth()
         grid, expected, rate, _ = dirt_arrays_from_msg(learned)
         cells = [divmod(int(c), grid.width) for c in plan.cells]
-        self._maps = {"learned_expected_dirt": expected, "learned_rate_per_s": rate}
+        # cells the learning traversals cleaned (a time of last cleaning): the others have no estimate of their own
+        seen = np.array([t.sec > 0 or t.nanosec > 0 for t in learned.last_cleaned], bool).reshape(grid.shape)
+        self._maps = {"learned_expected_dirt": expected, "learned_rate_per_s": rate, "learned_seen": seen}
         if truth_before is not None:
             self._maps["true_dirt_at_planning"] = truth_before
         summary = {"learning_days": days, "day_s": self._day_s, "policy": self._policy, "d_max": self._d_max,
