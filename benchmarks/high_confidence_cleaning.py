@@ -82,22 +82,39 @@ def one_run(task: dict, rng: np.random.Generator) -> dict:
 
 
 def summarise(runs: list[dict], d_max: float = 5.0) -> dict:
+    """Per strategy: successes over all runs; distance, time and replans averaged over the runs in which ours ended
+    by itself (a run that hit max_time_s would put its hour into every mean, and the bounce strategies' budget)."""
     table = {}
+    finished = [r for r in runs if r["results"]["replanning"]["finished"]]
     for strategy in STRATEGIES:
         rows = [r["results"][strategy] for r in runs]
+        ended = [r["results"][strategy] for r in finished] or rows
         table[strategy] = {
             "success": int(sum(r["success"] for r in rows)), "runs": len(rows),
+            "success_in_finished_runs": int(sum(r["success"] for r in ended)), "finished_runs": len(finished),
             "quantile_success": int(sum(r["quantile_ok"] for r in rows)) if strategy in ("replanning",
                                                                                          "no_replanning") else None,
-            "distance_m": float(np.mean([r["distance_m"] for r in rows])),
-            "time_s": float(np.mean([r["time_s"] for r in rows])),
-            "path_changes": float(np.mean([r["path_changes"] for r in rows])),
+            "cells_above_d_max": float(np.mean([sum(v > d_max for v in r["dirt_left"]) for r in rows])),
+            "distance_m": float(np.mean([r["distance_m"] for r in ended])),
+            "time_s": float(np.mean([r["time_s"] for r in ended])),
+            "path_changes": float(np.mean([r["path_changes"] for r in ended])),
             "finished": int(sum(r["finished"] for r in rows)),
             "dirt_left_histogram": np.bincount(np.concatenate([np.asarray(r["dirt_left"], int) for r in rows]),
                                                minlength=int(d_max) + 2).tolist(),
             "mean_pose_error_m": float(np.nanmean([r["mean_pose_error_m"] for r in rows]))
             if any(np.isfinite(r["mean_pose_error_m"]) for r in rows) else None}
     return table
+
+
+def _report(tables: dict, runs: int) -> None:
+    for p, table in tables.items():
+        print(f"p_clean {p}: strategy | successes of {runs} (99 % quantile reading; in the runs ours finished) | "
+              "cells above d_max per run | distance m | time s | path changes (means over the runs ours finished)")
+        for strategy in STRATEGIES:
+            row = table[strategy]
+            print(f"  {strategy:14s} {row['success']:3d} ({row['quantile_success']}; {row['success_in_finished_runs']}"
+                  f"/{row['finished_runs']}) {row['cells_above_d_max']:5.1f} {row['distance_m']:8.1f} "
+                  f"{row['time_s']:8.1f} {row['path_changes']:6.1f}   thesis: {THESIS.get(strategy)}")
 
 
 def plot(tables: dict, path: Path, d_max: float) -> None:
@@ -191,7 +208,19 @@ def main(argv=None) -> int:
                         "instead of a draw from the learned map")
     parser.add_argument("--area", type=float, nargs=4, default=[4.3, 0.3, 7.9, 2.95],
                         metavar=("MIN_X", "MIN_Y", "MAX_X", "MAX_Y"), help="the learned area (the main job's)")
+    parser.add_argument("--summarise", type=Path, help="a table_7_1.json: its table and plot again from its episodes")
     args = parser.parse_args(argv)
+    if args.summarise is not None:
+        payload = json.loads(args.summarise.read_text())
+        runs = payload["episodes"]
+        p_cleans = sorted({r["p_clean"] for r in runs})
+        tables = {p: summarise([r for r in runs if r["p_clean"] == p]) for p in p_cleans}
+        payload["tables"] = {str(p): t for p, t in tables.items()}
+        _report(tables, payload["runs"])
+        plot(tables, args.summarise.with_suffix(".png"), 5.0)
+        with atomic_write(args.summarise, "w") as handle:
+            json.dump(payload, handle, indent=1, default=float)
+        return 0
     if args.learned is not None:
         return on_learned_map(args.learned, args.area, args.p_clean[0], args.particles, args.seed,
                               args.out or Path("results/main"), args.true_floor)
@@ -202,14 +231,7 @@ def main(argv=None) -> int:
              for p in args.p_clean for _ in range(args.runs)]
     runs = run_sweep(one_run, tasks, workers=args.workers, seed=args.seed, chunk_size=1, description="runs")
     tables = {p: summarise([r for r in runs if r["p_clean"] == p]) for p in args.p_clean}
-    for p, table in tables.items():
-        print(f"p_clean {p}: strategy | success of {args.runs} (99 % quantile reading) | distance m | time s | "
-              "path changes")
-        for strategy in STRATEGIES:
-            row = table[strategy]
-            thesis = THESIS.get(strategy)
-            print(f"  {strategy:14s} {row['success']:3d} ({row['quantile_success']}) {row['distance_m']:8.1f} "
-                  f"{row['time_s']:8.1f} {row['path_changes']:6.1f}   thesis: {thesis}")
+    _report(tables, args.runs)
     args.out.mkdir(parents=True, exist_ok=True)
     plot(tables, args.out / "table_7_1.png", 5.0)
     payload = {"machine": machine(), "versions": versions("numpy", "scipy", "pybullet", "elkai"),
