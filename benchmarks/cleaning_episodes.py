@@ -266,7 +266,7 @@ class _Driver:
         if self.route.done:
             replanner.forget_route()     # at the route's end with cells still in the policy: route from here
         try:
-            replan = replanner.replan(joint.belief(), joint.held_cells, estimate[:2])
+            replan = replanner.replan(joint.belief(), joint.held_cells, estimate[:2], self.route.done)
         except UnreachableError:
             return False
         if replan.changed:

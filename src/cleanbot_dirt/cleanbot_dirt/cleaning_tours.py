@@ -144,6 +144,23 @@ class CleaningTourPlanner:
         return CleaningTour(tuple(self._last_order), length, length / self.speed_m_s,
                             self._route([stops[k] for k in path]))
 
+    def away_and_back(self, xy, distance_m: float) -> CleaningTour:
+        """From the robot's position to the reachable place nearest to distance_m away, then to the dock: a robot
+        standing (at the dock) on cells it must clean again drives off them and back over them."""
+        start = self.start_node(xy)
+        self._prepare([start])
+        lengths = self._rows[start][0]
+        here = self.roadmap.node_xy([start])[0]
+        away = np.linalg.norm(self.roadmap.node_xy(np.arange(self.roadmap.node_count)) - here, axis=1)
+        candidates = np.flatnonzero(np.isfinite(lengths) & (away >= distance_m))
+        if not len(candidates):
+            raise UnreachableError(f"no place the robot can reach {distance_m:g} m from ({xy[0]:.2f}, {xy[1]:.2f})")
+        target = int(candidates[np.argmin(lengths[candidates])])
+        stops = [start, target, self.dock_node]
+        self._prepare(stops)
+        length = float(self._rows[start][0][target] + self._rows[target][0][self.dock_node])
+        return CleaningTour((), length, length / self.speed_m_s, self._route(stops))
+
     def start_node(self, xy) -> int:
         """The roadmap node a replanned run starts at: the free place at the robot's position, or the nearest one
         within start_snap_m (a position estimate beside a wall falls in the inflated band)."""

@@ -13,7 +13,10 @@ caller reports passed cells (the cells the filter released, joint_filter.JointFi
 step). Cells still held are judged by the same rule on their belief now (the particles' weighted mean, as their
 collapse would give): a held cell above it keeps the run going (the robot is still cleaning it, or has to come
 back); the run is over when a replan finds the policy empty and no held cell above the rule. Held cells need not be
-left: the robot ends its run on the cells under it at the dock, which would otherwise never be released.
+left: the robot ends its run on the cells under it at the dock, which would otherwise never be released. When the
+robot has reached its route's end and only cells under it are due (dirt under the docked robot), it drives off them
+and back to the dock (CleaningTourPlanner.away_and_back, AWAY_M): they are released on the way out and passed again
+on the way back (Table 7.1 runs that put a dirty cell under the dock waited there for the hour's limit before).
 """
 from __future__ import annotations
 
@@ -23,6 +26,10 @@ import numpy as np
 
 from cleanbot_dirt.cleaning_policies import bounded_dirt_cells
 from cleanbot_dirt.cleaning_tours import Cell, CleaningTour, CleaningTourPlanner
+
+# How far a robot standing on cells still due drives off them before it comes back (the cleaning unit's width and a
+# little more: the cells under it are released, and passed again on the way back).
+AWAY_M = 0.4
 
 
 @dataclass(frozen=True)
@@ -51,6 +58,7 @@ class Replanner:
             raise ValueError(f"the confidence 1 - delta must lie in (0, 1), got {confidence}")
         self.tours, self.d_max, self.confidence = tours, float(d_max), float(confidence)
         self._route_cells: set[Cell] = set()     # cells the current route still visits
+        self.away_m = AWAY_M
         self.path_changes = 0
 
     def policy(self, belief: np.ndarray, held: np.ndarray) -> tuple[list[Cell], list[Cell]]:
@@ -90,10 +98,17 @@ class Replanner:
         non-empty policy solves a new one from the robot's position."""
         self._route_cells = set()
 
-    def replan(self, belief: np.ndarray, held, robot_xy) -> Replan:
+    def replan(self, belief: np.ndarray, held, robot_xy, route_done: bool = False) -> Replan:
         """Sec. 7.2.2's step: the policy on the belief; a new route from robot_xy when it names a cell the route
-        no longer visits."""
+        no longer visits. route_done: the robot has reached the route's end; if then only held cells are due (the
+        robot stands on them, at the dock), it drives off them and back (away_and_back), which passes over them
+        again: a held cell is never in the policy, so nothing else would send the robot over it."""
         cells, unreachable, held_due = self._rule(belief, held)
+        if route_done and not cells and held_due:
+            tour = self.tours.away_and_back(robot_xy, self.away_m)
+            self._route_cells = set()
+            self.path_changes += 1
+            return Replan((), True, tour, tuple(unreachable), tuple(held_due))
         if not cells or set(cells) <= self._route_cells:
             if not cells:
                 self._route_cells = set()

@@ -271,3 +271,20 @@ def test_a_run_can_start_from_the_robot_and_a_forgotten_route_is_solved_again():
     replanner.forget_route()                                            # e.g. a kidnapped, re-initialised robot
     again = replanner.replan(_belief(), none_held, (1.5, 2.0))
     assert again.changed and set(again.tour.cells) == set(first.policy) and replanner.path_changes == 1
+
+
+def test_a_robot_standing_on_the_only_cells_due_drives_off_them_and_back_to_the_dock():
+    replanner = Replanner(_planner(), REPLAN_D_MAX, REPLAN_CONFIDENCE)
+    replanner.start(_belief())
+    held = np.zeros(DIRT.shape, bool)
+    held[25, 10] = True
+    dirty = _belief(((25, 10, 15.0),))
+    # still on the way: it waits (the cell is being cleaned)
+    assert not replanner.replan(dirty, held, DOCK).changed
+    # at the route's end, standing on it: off and back
+    away = replanner.replan(dirty, held, DOCK, route_done=True)
+    assert away.changed and not away.finished and replanner.path_changes == 1
+    route = away.tour.route_xy
+    assert np.linalg.norm(route - DOCK, axis=1).max() >= replanner.away_m - 0.1
+    assert np.linalg.norm(route[0] - DOCK) < 0.1 and np.linalg.norm(route[-1] - DOCK) < 0.1
+    assert away.tour.length_m == pytest.approx(np.linalg.norm(np.diff(route, axis=0), axis=1).sum(), rel=1e-6)

@@ -255,10 +255,11 @@ class ReplanningLocalizerNode(LocalizerNode):
         joint, replanner = self._joint, self._replanner
         held = joint.held_cells
         mean, _ = self._particles.mean_and_covariance()
-        if self._route is not None and self._route.done:
+        route_done = self._route is not None and self._route.done
+        if route_done:
             replanner.forget_route()   # the robot is at the route's end: cells still due get a route from here
         try:
-            replan = replanner.replan(joint.belief(), held, mean[:2])
+            replan = replanner.replan(joint.belief(), held, mean[:2], route_done)
         except UnreachableError as exc:
             if str(exc) != self._route_problem:      # logged once while it lasts (every replan would repeat it)
                 self.get_logger().error(f"replan {self._replans}: kept the old route: {exc}")
