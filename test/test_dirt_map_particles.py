@@ -225,7 +225,15 @@ def test_bad_particle_sets_are_refused_change_nothing_and_the_view_shows_the_lan
     assert feed.ros_graph.context.call(feed.node, Trigger, "/dirt_map/end_traversal", Trigger.Request()).success
     views = []
     feed.node.create_subscription(OccupancyGrid, "/dirt_map/grid", views.append, LATCHED)   # a late RViz
+    # the latched view, or the one the closing of the traversal publishes after it (a loaded CI machine once gave the
+    # probe a view without the lane's last two cells, which the exported map below had)
+    def lane_in_view() -> bool:
+        if not views:
+            return False
+        cells = np.array(views[-1].data, np.int8).reshape(views[-1].info.height, views[-1].info.width)
+        return bool((cells[20, 11:18] >= 0).all())
     wait_for(lambda: views, 10, "the latched dirt-map view")
+    wait_for(lane_in_view, 10, "a dirt-map view with the lane")
     assert feed.ros_graph.context.call(feed.node, ExportMap, "/dirt_map/export", ExportMap.Request(
         kind="dirt_map", path=str(tmp_path / "map.npz"))).success
     cleaned = np.isfinite(PoissonDirtMap.load(tmp_path / "map.npz").last_cleaned_s)

@@ -90,8 +90,9 @@ def test_the_run_ends_by_itself_with_every_dirty_cell_below_d_max(ros_graph, tmp
     left = {cell: after[cell] for cell in SPOTS}
     print(f"true dirt before {amounts}, after {left}; {statuses[-1]}")
     assert max(left.values()) <= D_MAX, (left, output)
-    assert statuses[-1].startswith("finished:") and "path changes" in statuses[-1]
-    assert plans and not plans[-1].poses          # the run's end: an empty path, the follower stops
+    ros_graph.wait_for(lambda: statuses and statuses[-1].startswith("finished:"), 10, "the finished status")
+    assert "path changes" in statuses[-1]
+    ros_graph.wait_for(lambda: plans and not plans[-1].poses, 10, "the run's end: an empty path, the follower stops")
     assert follower.is_running()                  # it waits for the next path
     with np.load(tmp_path / "belief.npz") as saved:
         belief, held = saved["expected_dirt"], saved["held_cells"]

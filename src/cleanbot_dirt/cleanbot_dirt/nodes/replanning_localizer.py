@@ -61,6 +61,7 @@ from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import s_to_stamp, stamp_to_s
 
 READING_QUEUE_DEPTH = 1000
+EXIT_DELAY_S = 1.0     # node clock: between the run's end (empty path, status) and the exit with exit_when_finished
 
 
 class ReplanningLocalizerNode(LocalizerNode):
@@ -326,7 +327,14 @@ class ReplanningLocalizerNode(LocalizerNode):
                 f"{self._joint.belief().max():.2f}" + (f"; belief saved to {saved}" if saved else ""))
         self.get_logger().info(line)
         self._publish_status(line)
-        if self.finished is not None and not self.finished.done():
+        if self.finished is not None:
+            # Exit a second later: the empty path (the follower's stop) and the status must reach their subscribers
+            # before the publishers go (a test's probe once heard the last "running" status instead).
+            self._exit_timer = self.create_timer(EXIT_DELAY_S, self._exit)
+
+    def _exit(self) -> None:
+        self._exit_timer.cancel()
+        if not self.finished.done():
             self.finished.set_result(True)
 
     # --- outputs -------------------------------------------------------------------------------
