@@ -105,6 +105,15 @@ class EpisodeResult:
     above_d_max: int                    # reachable cells above d_max at the end (0: success)
 
 
+def floor_planner(scenario, dirt_grid: GridGeometry, dock_xy, speed_m_s: float = 0.3):
+    """(map geometry, occupancy, roadmap, tour planner) of a scenario's floor: its occupancy at MAP_RESOLUTION_M, the
+    roadmap with cleaning_planner's defaults (0.17 m radius, 0.05 m margin, 0.10 m places), tours from the dock."""
+    geometry, occupancy = occupancy_grid(scenario, MAP_RESOLUTION_M)
+    roadmap = FloorRoadmap(*coarsened_occupancy(occupancy, geometry, 2), 0.17, False, 0.05)
+    planner = CleaningTourPlanner(roadmap, dirt_grid, tuple(dock_xy)[:2], speed_m_s, 0.08, None, 10, 3, seed=0)
+    return geometry, occupancy, roadmap, planner
+
+
 class _World:
     """The simulator, the map and the dirt grid of one episode."""
 
@@ -112,12 +121,10 @@ class _World:
         self.scenario = find_scenario(setup.scenario)
         noise = OdometryMotionModel.with_alphas(*setup.odometry_alphas)
         self.sim = VacuumSimulation(self.scenario, VacuumConfig(odometry_noise=noise, p_clean=setup.p_clean), seed)
-        self.map_geometry, self.occupancy = occupancy_grid(self.scenario, MAP_RESOLUTION_M)
         self.dirt_grid = self.sim.dirt.grid
         self.dock = self.sim.dock
-        self.roadmap = FloorRoadmap(*coarsened_occupancy(self.occupancy, self.map_geometry, 2), 0.17, False, 0.05)
-        self.planner = CleaningTourPlanner(self.roadmap, self.dirt_grid, self.dock[:2], setup.speed_m_s, 0.08, None,
-                                           10, 3, seed=0)
+        self.map_geometry, self.occupancy, self.roadmap, self.planner = floor_planner(
+            self.scenario, self.dirt_grid, self.dock, setup.speed_m_s)
 
     def reachable(self, cells) -> np.ndarray:
         """Which of the (row, col) cells the robot can clean from the dock."""

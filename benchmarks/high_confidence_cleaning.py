@@ -35,15 +35,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from cleaning_episodes import EpisodeSetup, run_episode  # noqa: E402
+from cleaning_episodes import EpisodeSetup, floor_planner, run_episode  # noqa: E402
 from common import machine, versions  # noqa: E402
 from sweeps import run_sweep  # noqa: E402
 
-from cleanbot_dirt.cleaning_tours import CleaningTourPlanner  # noqa: E402
-from cleanbot_dirt.floor_paths import FloorRoadmap, coarsened_occupancy  # noqa: E402
 from cleanbot_models.grid import GridGeometry  # noqa: E402
 from cleanbot_models.scenario import find_scenario  # noqa: E402
-from cleanbot_sim.occupancy import occupancy_grid  # noqa: E402
 from cleanbot_tools.files import atomic_write  # noqa: E402
 
 STRATEGIES = ("replanning", "no_replanning", "systematic", "random_bounce", "roomba")
@@ -56,10 +53,8 @@ THESIS = {"replanning": (10, 20.54, 321.54, 22.7), "no_replanning": (4, 10.98, N
 def reachable_cells(scenario_name: str) -> list[tuple[int, int]]:
     """The dirt-grid cells the planner can clean from the dock (the candidates for dirty cells)."""
     scenario = find_scenario(scenario_name)
-    geometry, occupancy = occupancy_grid(scenario, 0.05)
-    roadmap = FloorRoadmap(*coarsened_occupancy(occupancy, geometry, 2), 0.17, False, 0.05)
     dirt = GridGeometry.covering(*scenario.floor_min, *scenario.floor_max, scenario.dirt_cell_size_m)
-    planner = CleaningTourPlanner(roadmap, dirt, scenario.dock[:2], 0.3)
+    *_, planner = floor_planner(scenario, dirt, scenario.dock)
     cells = [(r, c) for r in range(dirt.height) for c in range(dirt.width)]
     return planner.reachable(cells)[0]
 
