@@ -13,6 +13,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         # The scenarios of config/scenarios, installed so find_scenario finds them from any working directory.
         (f"share/{PACKAGE}/scenarios", sorted(glob("../../config/scenarios/*.yaml"))),
+        # The recorded maps they name (robot_map: maps/<name>.yaml), beside them as in the source tree.
+        (f"share/{PACKAGE}/scenarios/maps", sorted(glob("../../config/scenarios/maps/*"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

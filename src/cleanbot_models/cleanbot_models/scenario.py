@@ -27,6 +27,8 @@ planner its collision scene, and find_scenario is the one lookup by name.
       floor: {texture: tiles, color: [180, 170, 150]}
       walls: {texture: posters, color: [210, 205, 195]}
       boxes: {texture: noise, color: [120, 90, 60]}
+    robot_map: maps/recorded.yaml                   # optional: the map the robot is given (map_server YAML, relative
+                                                    # to this file; e.g. one our SLAM recorded), instead of the walls
     base: other_scenario                            # optional: start from that scenario, override the keys given
 """
 from __future__ import annotations
@@ -144,6 +146,7 @@ class Scenario:
     table: TableSetup | None = None
     dock: tuple[float, float, float] | None = None     # vacuum robot (None for the PR2): x, y, yaw in the map
     dirt_p_clean: float = DEFAULT_P_CLEAN
+    robot_map: Path | None = None      # a recorded map the robot localises and plans on (None: the walls rasterised)
 
 
 def obstacle_boxes(scenario: Scenario) -> list[tuple[tuple[float, float], tuple[float, float, float], float]]:
@@ -254,6 +257,8 @@ def _read_with_base(path: Path, search_dirs: list[Path], seen: tuple) -> dict:
     data = read_yaml(path, "scenario file")
     if not isinstance(data, dict):
         raise ValueError("expected a mapping at the top level")
+    if data.get("robot_map") is not None:     # relative to the file that names it, not to a scenario based on it
+        data["robot_map"] = str((path.parent / str(data["robot_map"])).resolve())
     base = data.pop("base", None)
     if base is None:
         return data
@@ -353,7 +358,17 @@ def _parse(name: str, data: dict) -> Scenario:
                     appearance=_appearance(data.get("appearance") or {}),
                     objects=tuple(_object_part(o, i) for i, o in enumerate(data.get("objects") or ())),
                     pr2=pr2, table=_table(data["table"]) if data.get("table") else None, dock=dock,
-                    dirt_p_clean=_p_clean(dirt.get("p_clean", DEFAULT_P_CLEAN)))
+                    dirt_p_clean=_p_clean(dirt.get("p_clean", DEFAULT_P_CLEAN)),
+                    robot_map=_robot_map(data.get("robot_map")))
+
+
+def _robot_map(value) -> Path | None:
+    if value is None:
+        return None
+    path = Path(value)
+    if path.suffix != ".yaml" or not path.is_file():
+        raise ValueError(f"robot_map must name a map_server YAML file that exists, got '{path}'")
+    return path
 
 
 def _object_part(data: dict, index: int) -> ObjectPart:

@@ -1,4 +1,5 @@
-"""The 2D occupancy grid of a scenario, rasterised from the same walls and boxes the simulator collides with."""
+"""The 2D occupancy grid of a scenario, rasterised from the same walls and boxes the simulator collides with, and the
+map the robot is given (that grid, or the scenario's recorded map)."""
 from __future__ import annotations
 
 import math
@@ -6,9 +7,8 @@ import math
 import numpy as np
 
 from cleanbot_models.grid import GridGeometry
+from cleanbot_models.occupancy_map_file import FREE, OCCUPIED, read_occupancy_grid
 from cleanbot_models.scenario import Scenario, obstacle_boxes
-
-FREE, OCCUPIED = 0, 100
 
 
 def occupancy_grid(
@@ -28,3 +28,11 @@ def occupancy_grid(
                 across = -(px - cx) * math.sin(yaw) + (py - cy) * math.cos(yaw)
                 occupied |= (np.abs(along) <= length / 2) & (np.abs(across) <= width / 2)
     return grid, np.where(occupied, OCCUPIED, FREE).astype(np.int8)
+
+
+def robot_map(scenario: Scenario, resolution_m: float) -> tuple[GridGeometry, np.ndarray]:
+    """The map the robot is given: the scenario's recorded map (robot_map, at its own resolution, unknown cells
+    kept) when it names one, else its walls and boxes rasterised at resolution_m."""
+    if scenario.robot_map is None:
+        return occupancy_grid(scenario, resolution_m)
+    return read_occupancy_grid(scenario.robot_map)

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from cleanbot_models.occupancy_map_file import FREE, OCCUPIED, UNKNOWN
 from cleanbot_slam.frontend import PinholeIntrinsics
-from cleanbot_tools.files import atomic_path, atomic_write
+from cleanbot_tools.files import atomic_path
 
 
 def frame_points(depth_m: np.ndarray, rgb: np.ndarray, k: PinholeIntrinsics, max_depth_m: float = 4.0,
@@ -146,9 +147,6 @@ def write_mesh(mesh, path: str | Path) -> None:
             raise OSError(f"cannot write mesh to {path}")
 
 
-UNKNOWN, FREE, OCCUPIED = -1, 0, 100   # nav_msgs/OccupancyGrid cell values
-
-
 def occupancy_grid(tree, resolution_m: float, min_z_m: float, max_z_m: float) -> tuple[np.ndarray, tuple[float, float]]:
     """2D projection of an OctoMap for a floor robot (Sec. 3.1.3): a cell is occupied where any occupied voxel
     lies between min_z_m and max_z_m of the map's z axis (the robot's height band), else free where a free voxel
@@ -176,29 +174,3 @@ def occupancy_grid(tree, resolution_m: float, min_z_m: float, max_z_m: float) ->
             c1, r1 = np.ceil(((x + size / 2, y + size / 2) - origin) / resolution_m - 1e-9).astype(int)
             grid[r0:max(r1, r0 + 1), c0:max(c1, c0 + 1)] = OCCUPIED if occupied else FREE
     return grid, (float(origin[0]), float(origin[1]))
-
-
-def check_occupancy_grid_path(path: str | Path) -> Path:
-    """The path as a Path if an occupancy grid can be written there by name, else ValueError (asked before the
-    OctoMap it is projected from is built)."""
-    path = Path(path)
-    if path.suffix != ".yaml":
-        raise ValueError(f"occupancy grids are written as <name>.yaml + <name>.pgm, got '{path.name}'")
-    return path
-
-
-def write_occupancy_grid(grid: np.ndarray, origin_xy, resolution_m: float, path: str | Path) -> None:
-    """The map_server format: a PGM image (occupied black, free white, unknown grey; first row = top = max y)
-    and a YAML file beside it with resolution and origin."""
-    path = check_occupancy_grid_path(path)
-    image = np.full(grid.shape, 205, np.uint8)
-    image[grid == FREE], image[grid == OCCUPIED] = 254, 0
-    image = image[::-1]
-    pgm = path.with_suffix(".pgm")
-    with atomic_path(pgm) as tmp:
-        with open(tmp, "wb") as f:
-            f.write(f"P5\n{image.shape[1]} {image.shape[0]}\n255\n".encode())
-            f.write(image.tobytes())
-    with atomic_write(path) as f:
-        f.write(f"image: {pgm.name}\nmode: trinary\nresolution: {resolution_m}\n"
-                f"origin: [{origin_xy[0]}, {origin_xy[1]}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n")

@@ -62,7 +62,8 @@ def test_occupancy_grid_projects_the_height_band_of_a_ray_cast_wall(tmp_path):
     rays crossed are free, the cells behind the wall unknown; the PGM/YAML pair is the map_server format."""
     import octomap as om
 
-    from cleanbot_slam.maps import FREE, OCCUPIED, UNKNOWN, occupancy_grid, write_occupancy_grid
+    from cleanbot_models.occupancy_map_file import FREE, OCCUPIED, UNKNOWN, read_occupancy_grid, write_occupancy_grid
+    from cleanbot_slam.maps import occupancy_grid
     tree = om.OcTree(0.05)
     ys, zs = np.meshgrid(np.linspace(-0.5, 0.5, 41), np.linspace(0.1, 0.6, 21))
     wall = np.stack([np.full(ys.size, 2.0), ys.ravel(), zs.ravel()], axis=1)
@@ -83,6 +84,9 @@ def test_occupancy_grid_projects_the_height_band_of_a_ray_cast_wall(tmp_path):
     header = (tmp_path / "map.pgm").read_bytes()[:20].split(b"\n")
     assert header[0] == b"P5" and header[1] == f"{grid.shape[1]} {grid.shape[0]}".encode()
     assert "image: map.pgm" in (tmp_path / "map.yaml").read_text()
+    geometry, cells = read_occupancy_grid(tmp_path / "map.yaml")       # what a scenario's robot_map reads
+    np.testing.assert_array_equal(cells, grid)
+    assert (geometry.origin_x_m, geometry.origin_y_m, geometry.resolution_m) == (*origin, 0.05)
     with pytest.raises(ValueError, match=".yaml"):
         write_occupancy_grid(grid, origin, 0.05, tmp_path / "map.png")
 

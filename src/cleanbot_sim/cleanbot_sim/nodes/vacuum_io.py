@@ -30,7 +30,7 @@ from cleanbot_msgs.msg import DirtSensorReading
 from cleanbot_msgs.srv import GetDirtMap, SetSeed, SpreadDirt
 from cleanbot_sim import convert
 from cleanbot_sim.nodes.sim_common import CameraPublisher, Periodic
-from cleanbot_sim.occupancy import occupancy_grid
+from cleanbot_sim.occupancy import robot_map
 from cleanbot_sim.vacuum import VacuumSimulation
 from cleanbot_tools.grid_messages import dirt_grid_msg, occupancy_grid_msg
 from cleanbot_tools.qos import LATCHED
@@ -112,8 +112,8 @@ class VacuumInterface:
                                            "touches an obstacle")
 
     def _occupancy_msg(self, resolution_m: float) -> OccupancyGrid:
-        grid, cells = occupancy_grid(self.sim.scenario, resolution_m)
-        return occupancy_grid_msg(cells, resolution_m, (grid.origin_x_m, grid.origin_y_m), "map")
+        grid, cells = robot_map(self.sim.scenario, resolution_m)      # a recorded map keeps its own resolution
+        return occupancy_grid_msg(cells, grid.resolution_m, (grid.origin_x_m, grid.origin_y_m), "map")
 
     # --- inputs --------------------------------------------------------------------------------
     def _on_cmd_vel(self, msg: Twist) -> None:

@@ -28,6 +28,7 @@ from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
+from cleanbot_models.occupancy_map_file import check_occupancy_grid_path, write_occupancy_grid
 from cleanbot_msgs.srv import ExportMap
 from cleanbot_slam import maps
 from cleanbot_slam.convert import CameraModel, describe_depth_values, pose_to_matrix, rgbd_from_msgs, stamp_to_s
@@ -42,7 +43,7 @@ from cleanbot_tools.qos import LATCHED
 KINDS = ("point_cloud", "octomap", "mesh", "occupancy_grid")
 # The kinds whose writer accepts only some file names: asked before anything is built, so a request that cannot be
 # written is refused at once instead of after seconds of ray casting.
-PATH_CHECKS = {"octomap": maps.check_octomap_path, "occupancy_grid": maps.check_occupancy_grid_path}
+PATH_CHECKS = {"octomap": maps.check_octomap_path, "occupancy_grid": check_occupancy_grid_path}
 
 
 class MapBuilderNode(GuardedNode):
@@ -239,7 +240,7 @@ class MapBuilderNode(GuardedNode):
         if kind == "octomap":
             return f"an OctoMap of {maps.write_octomap(tree, path)} leaves"
         grid, origin = maps.occupancy_grid(tree, self._grid_resolution, self._grid_min_z, self._grid_max_z)
-        maps.write_occupancy_grid(grid, origin, self._grid_resolution, path)
+        write_occupancy_grid(grid, origin, self._grid_resolution, path)
         self._grid_pub.publish(self._grid_msg(grid, origin))
         return (f"an occupancy grid of {grid.shape[1]}x{grid.shape[0]} cells ({int((grid == maps.OCCUPIED).sum())} "
                 f"occupied, {int((grid == maps.FREE).sum())} free)")
