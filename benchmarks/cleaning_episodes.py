@@ -18,12 +18,17 @@ Strategies (thesis Sec. 7.3 and the issue's extra):
   spiral where the dirt sensor counts at least spot_count specks; stopped by the same budget as random_bounce.
 Success: every reachable cell's ground-truth dirt at the end is at most d_max (Table 7.1's criterion; its dirty
 cells are reachable ones; on a learned map the cells no strategy can reach are counted apart).
+
+Fig. 7.7's set-up: `scan` gives the robot another range sensor (the Xtion-like narrow one), `steer_on_truth` drives
+the route on the true pose, and `compare_without_dirt` runs a second filter beside the first on the same odometry,
+scans and dirt readings that leaves the dirt sensor out (plain localisation); both record the error of their most
+likely particle at every filter step.
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import stats
@@ -39,7 +44,8 @@ from cleanbot_models.grid import GridGeometry
 from cleanbot_models.odometry_motion_model import OdometryMotionModel, move_by_odometry
 from cleanbot_models.scenario import find_scenario
 from cleanbot_models.steering import FollowerGains
-from cleanbot_sim.occupancy import occupancy_grid
+from cleanbot_sim.laser import ScanGeometry
+from cleanbot_sim.occupancy import robot_map
 from cleanbot_sim.vacuum import VacuumConfig, VacuumSimulation
 
 STRATEGIES = ("replanning", "no_replanning", "systematic", "random_bounce", "roomba")
@@ -79,6 +85,9 @@ class EpisodeSetup:
     truth: np.ndarray | None = None
     prior: np.ndarray | None = None
     coverage_area: tuple[float, float, float, float] | None = None
+    scan: ScanGeometry | None = None      # the robot's range sensor (None: the simulator's 360 degree laser)
+    steer_on_truth: bool = False          # follow the route on the true pose instead of the estimate
+    compare_without_dirt: bool = False    # a second filter on the same readings, without the dirt sensor
 
     def __post_init__(self):
         if self.strategy not in STRATEGIES:
@@ -103,13 +112,19 @@ class EpisodeResult:
     mean_pose_error_m: float
     unreachable_above_d_max: int        # cells above d_max at the end that the robot cannot reach (not judged)
     above_d_max: int                    # reachable cells above d_max at the end (0: success)
+    # The error (m) of the most likely particle at every filter step, with the dirt sensor and (compare_without_dirt)
+    # without it.
+    most_likely_errors: list[float] = field(default_factory=list)
+    most_likely_errors_without_dirt: list[float] = field(default_factory=list)
 
 
 def floor_planner(scenario, dirt_grid: GridGeometry, dock_xy, speed_m_s: float = 0.3):
-    """(map geometry, occupancy, roadmap, tour planner) of a scenario's floor: its occupancy at MAP_RESOLUTION_M, the
-    roadmap with cleaning_planner's defaults (0.17 m radius, 0.05 m margin, 0.10 m places), tours from the dock."""
-    geometry, occupancy = occupancy_grid(scenario, MAP_RESOLUTION_M)
-    roadmap = FloorRoadmap(*coarsened_occupancy(occupancy, geometry, 2), 0.17, False, 0.05)
+    """(map geometry, occupancy, roadmap, tour planner) of a scenario's floor: the map the robot is given (its
+    occupancy at MAP_RESOLUTION_M, or its recorded map), the roadmap with cleaning_planner's defaults (0.17 m radius,
+    0.05 m margin, 0.10 m places), tours from the dock."""
+    geometry, occupancy = robot_map(scenario, MAP_RESOLUTION_M)
+    factor = max(1, round(0.10 / geometry.resolution_m))
+    roadmap = FloorRoadmap(*coarsened_occupancy(occupancy, geometry, factor), 0.17, False, 0.05)
     planner = CleaningTourPlanner(roadmap, dirt_grid, tuple(dock_xy)[:2], speed_m_s, 0.08, None, 10, 3, seed=0)
     return geometry, occupancy, roadmap, planner
 
@@ -120,7 +135,10 @@ class _World:
     def __init__(self, setup: EpisodeSetup, seed: int):
         self.scenario = find_scenario(setup.scenario)
         noise = OdometryMotionModel.with_alphas(*setup.odometry_alphas)
-        self.sim = VacuumSimulation(self.scenario, VacuumConfig(odometry_noise=noise, p_clean=setup.p_clean), seed)
+        config = VacuumConfig(odometry_noise=noise, p_clean=setup.p_clean)
+        if setup.scan is not None:
+            config = replace(config, scan=setup.scan)
+        self.sim = VacuumSimulation(self.scenario, config, seed)
         self.dirt_grid = self.sim.dirt.grid
         self.dock = self.sim.dock
         self.map_geometry, self.occupancy, self.roadmap, self.planner = floor_planner(
@@ -174,7 +192,8 @@ def run_episode(setup: EpisodeSetup, rng: np.random.Generator) -> EpisodeResult:
                            sim.distance_m, sim.time_s, driver.path_changes, left, int(reachable_truth.max()),
                            [float(b) for b in belief], quantile_ok, sim.bumps, driver.first_route,
                            time.perf_counter() - began, finished, driver.mean_pose_error(),
-                           int((~reachable).sum()), int(reachable.sum()))
+                           int((~reachable).sum()), int(reachable.sum()), driver.most_likely_errors,
+                           driver.most_likely_errors_without_dirt)
     sim.close()
     return result
 
@@ -189,17 +208,26 @@ class _Driver:
         self.path_changes = 0
         self.first_route: list[tuple[float, float]] = []
         self.pose_errors: list[float] = []
+        self.most_likely_errors: list[float] = []
+        self.most_likely_errors_without_dirt: list[float] = []
         self.joint: JointFilter | None = None
+        self.without_dirt: JointFilter | None = None
         self.replanner: Replanner | None = None
         self.route: Route | None = None
         self.motion = OdometryMotionModel.with_alphas(*setup.odometry_alphas)
         if setup.strategy in ("random_bounce", "roomba"):
             return
-        self.field = LikelihoodField(world.occupancy, world.map_geometry, RangeModel())
+        # The localizer caps its laser_max_range at the scan's range_max alike.
+        max_range = min(RangeModel().laser_max_range, self.sim.config.scan.max_range_m)
+        self.field = LikelihoodField(world.occupancy, world.map_geometry, RangeModel(laser_max_range=max_range))
         roadmap, planner = world.roadmap, world.planner
         start = self.sim.pose
         particles = ParticleSet.gaussian(start, np.diag([1e-4, 1e-4, 1e-4]), setup.particles, rng)
         self.joint = JointFilter(particles, world.dirt_grid, prior, DirtModel(setup.p_clean), rng)
+        if setup.compare_without_dirt:     # its own random stream, so that the first filter's draws stay as they are
+            own = np.random.default_rng(rng.integers(2**63))
+            twin = ParticleSet.gaussian(start, np.diag([1e-4, 1e-4, 1e-4]), setup.particles, own)
+            self.without_dirt = JointFilter(twin, world.dirt_grid, prior, DirtModel(setup.p_clean), own)
         if setup.strategy == "systematic":
             area = None
             if setup.coverage_area is not None:
@@ -234,15 +262,17 @@ class _Driver:
                 next_filter += setup.filter_period_s
                 joint = self.joint
                 before = joint.held_cells
-                joint.move(odom_at_filter, sim.odom_pose, self.motion)
+                ranges = sim.scan()
+                ranges = np.where(ranges >= max_range, np.inf, ranges)
+                count = sim.read_dirt_sensor()
+                self.most_likely_errors.append(
+                    self._filter_step(joint, odom_at_filter, ranges, scan_angles, count))
+                if self.without_dirt is not None:
+                    self.most_likely_errors_without_dirt.append(
+                        self._filter_step(self.without_dirt, odom_at_filter, ranges, scan_angles, None))
                 odom_at_filter = sim.odom_pose
                 if self.replanner is not None:
                     self._passed(np.setdiff1d(before, joint.held_cells))
-                ranges = sim.scan()
-                ranges = np.where(ranges >= max_range, np.inf, ranges)
-                joint.weigh_scan(self.field.scan_log_likelihood(joint.particles.poses, ranges, scan_angles))
-                joint.weigh_dirt_reading(sim.read_dirt_sensor())
-                joint.resample_if_degenerate()
                 mean, _ = joint.particles.mean_and_covariance()
                 estimate, odom_at_estimate = tuple(mean), sim.odom_pose
                 self.pose_errors.append(math.hypot(mean[0] - sim.pose[0], mean[1] - sim.pose[1]))
@@ -252,13 +282,24 @@ class _Driver:
                     return True
             if self.route.done and setup.strategy != "replanning":
                 return True
-            pose = move_by_odometry(estimate, odom_at_estimate, sim.odom_pose)
+            pose = sim.pose if setup.steer_on_truth else move_by_odometry(estimate, odom_at_estimate, sim.odom_pose)
             backing = self.bumps.command(sim.time_s)
             v, w = backing if backing is not None else self.route.steer(pose, self.gains)
             sim.set_command(v, w)
             if sim.step():
                 self.bumps.bumped(sim.time_s, self.route)
         return False
+
+    def _filter_step(self, joint: JointFilter, odom_from, ranges, angles, count: int | None) -> float:
+        """Eq. 7.9 / 7.10 for one filter period (count None: without the dirt sensor); returns the error (m) of the
+        most likely particle, before resampling."""
+        joint.move(odom_from, self.sim.odom_pose, self.motion)
+        joint.weigh_scan(self.field.scan_log_likelihood(joint.particles.poses, ranges, angles))
+        if count is not None:
+            joint.weigh_dirt_reading(count)
+        x, y, _ = joint.particles.poses[int(np.argmax(joint.particles.weights))]
+        joint.resample_if_degenerate()
+        return math.hypot(x - self.sim.pose[0], y - self.sim.pose[1])
 
     def _passed(self, released) -> None:
         width = self.world.dirt_grid.width

@@ -32,3 +32,19 @@ def test_random_bounce_stops_at_its_budget_and_an_unknown_strategy_is_refused():
     assert bounce.finished and 30.0 <= bounce.time_s < 30.1 and np.isnan(bounce.belief_left).all()
     with pytest.raises(ValueError, match="strategy must be one of"):
         EpisodeSetup("spiral", SPOTS)
+
+
+def test_fig_7_7_runs_two_filters_on_one_drive():
+    """compare_without_dirt: a second filter on the same readings (without the dirt sensor), one error of each most
+    likely particle per filter step; steer_on_truth drives the planned route itself; the narrow scan localises."""
+    from dirt_aided_localisation import XTION
+    setup = EpisodeSetup("no_replanning", SPOTS, particles=100, scan=XTION, steer_on_truth=True,
+                         compare_without_dirt=True)
+    result = run_episode(setup, np.random.default_rng(4))
+    steps = round(result.time_s / setup.filter_period_s)
+    assert abs(len(result.most_likely_errors) - steps) <= 1
+    assert len(result.most_likely_errors_without_dirt) == len(result.most_likely_errors)
+    assert max(result.most_likely_errors) < 0.3 and max(result.most_likely_errors_without_dirt) < 0.3
+    assert result.most_likely_errors != result.most_likely_errors_without_dirt     # two filters, not one twice
+    plain = run_episode(EpisodeSetup("no_replanning", SPOTS, particles=100), np.random.default_rng(4))
+    assert plain.most_likely_errors and not plain.most_likely_errors_without_dirt
