@@ -35,11 +35,12 @@ def _prior_msg(spots: dict, grid: GridGeometry = GRID) -> DirtMap:
 
 
 def _start(ros_graph, tmp_path, **params):
-    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
+    """(sim, replanning_localizer)."""
+    sim = ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
                          # real time: the joint filter's work per simulated second fits a loaded CI machine
                          params={"scenario": "apartment_spots", "seed": 3, "real_time_factor": 1.0,
                                  "odom_alpha1": 0.02, "odom_alpha2": 0.02, "odom_alpha3": 0.02, "odom_alpha4": 0.02})
-    return ros_graph.start_node(
+    return sim, ros_graph.start_node(
         "cleanbot_dirt", "replanning_localizer", params_file=CONFIG / "replanning_localizer.yaml",
         params={"use_sim_time": True, "initial_pose_x": START[0], "initial_pose_y": START[1],
                 "initial_cov_xx": 0.01, "initial_cov_yy": 0.01, "initial_cov_aa": 0.01, "alpha1": 0.02,
@@ -72,7 +73,7 @@ def test_the_run_ends_by_itself_with_every_dirty_cell_below_d_max(ros_graph, tmp
     node.create_subscription(Path, "/plan", plans.append, LATCHED)
     node.create_subscription(String, "/replanning_localizer/status", lambda m: statuses.append(m.data), LATCHED)
     prior = node.create_publisher(DirtMap, "/dirt_map", LATCHED)
-    replanner = _start(ros_graph, tmp_path, exit_when_finished=True)
+    _, replanner = _start(ros_graph, tmp_path, exit_when_finished=True)
     replanner.wait_for_output("map of", 60)
     amounts = _spread(ctx, node, SPOTS, seed=5)
     before = _truth(ctx, node)
@@ -113,7 +114,7 @@ def test_bad_input_a_kidnapping_and_ctrl_c(ros_graph, tmp_path):
     readings = node.create_publisher(DirtSensorReading, "/dirt_sensor", 10)
     initial = node.create_publisher(PoseWithCovarianceStamped, "/initialpose", 10)
     # An update on every scan of the standing robot: the kidnapping shows without driving.
-    replanner = _start(ros_graph, tmp_path, max_dirt_count=1000, update_min_d=0.0, update_min_a=0.0)
+    _, replanner = _start(ros_graph, tmp_path, max_dirt_count=1000, update_min_d=0.0, update_min_a=0.0)
     replanner.wait_for_output("map of", 60)
     ros_graph.wait_for(lambda: readings.get_subscription_count() and prior.get_subscription_count(), 20,
                        "the subscriptions")
@@ -162,3 +163,27 @@ def test_bad_input_a_kidnapping_and_ctrl_c(ros_graph, tmp_path):
         belief = saved["expected_dirt"]
     assert belief.shape == GRID.shape and belief[20, 35] == pytest.approx(20.0, abs=1e-3)
     assert "Traceback" not in replanner.output()
+
+
+@pytest.mark.timeout(300)
+def test_the_same_seed_gives_the_same_path(ros_graph, tmp_path):
+    """Two launches of sim and replanning_localizer with the same seeds, the same prior: the same first plan, pose
+    for pose. (Its replans depend on when messages arrive on a live graph; the ROS-free episode runner repeats a
+    whole run exactly: test_cleaning_episodes.)"""
+    ctx = ros_graph.context
+    node = ctx.node("replanning_probe")
+    plans = []
+    node.create_subscription(Path, "/plan", plans.append, LATCHED)
+    prior = node.create_publisher(DirtMap, "/dirt_map", LATCHED)
+    prior.publish(_prior_msg(SPOTS))            # latched: each launch gets it when it subscribes
+    first = []
+    for _ in range(2):
+        plans.clear()
+        sim, replanner = _start(ros_graph, tmp_path, seed=11)
+        replanner.wait_for_output("run started on the prior", 60)
+        ros_graph.wait_for(lambda: plans and plans[0].poses, 30, "the first plan")
+        first.append(np.array([(p.pose.position.x, p.pose.position.y) for p in plans[0].poses]))
+        assert replanner.stop(timeout_s=20.0) == 0, replanner.output()
+        assert sim.stop(timeout_s=20.0) == 0, sim.output()
+    assert len(first[0]) > 10 and first[0].shape == first[1].shape, [len(f) for f in first]
+    np.testing.assert_allclose(first[0], first[1], atol=1e-6)
