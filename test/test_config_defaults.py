@@ -12,6 +12,7 @@ BUILT_IN = {"use_sim_time", "start_type_description_service"}
 
 NODES = [
     ("cleanbot_sim.nodes.sim", "SimNode", "sim.yaml"),
+    ("cleanbot_sim.nodes.dirt_spots", "DirtSpotsNode", "dirt_spots.yaml"),
     ("cleanbot_dirt.nodes.dirt_map", "DirtMapNode", "dirt_map.yaml"),
     ("cleanbot_dirt.nodes.localizer", "LocalizerNode", "localizer.yaml"),
     ("cleanbot_dirt.nodes.replanning_localizer", "ReplanningLocalizerNode", "replanning_localizer.yaml"),

@@ -15,7 +15,7 @@ from std_msgs.msg import String
 
 from cleanbot_models.grid import GridGeometry
 from cleanbot_msgs.msg import DirtMap, DirtSensorReading
-from cleanbot_msgs.srv import GetDirtMap, SpreadDirt
+from cleanbot_msgs.srv import GetDirtMap
 from cleanbot_tools.grid_messages import dirt_grid_msg
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import s_to_stamp
@@ -48,16 +48,11 @@ def _start(ros_graph, tmp_path, **params):
                 **params})
 
 
-def _spread(ctx, node, spots: dict, seed: int) -> dict:
-    """The true dirt: a Poisson draw of each spot's lambda_0 put on its cell centre; returns the amounts."""
-    rng = np.random.default_rng(seed)
-    amounts = {cell: int(rng.poisson(rate)) for cell, rate in spots.items()}
-    xs = [GRID.origin_x_m + (col + 0.5) * GRID.resolution_m for _, col in amounts]
-    ys = [GRID.origin_y_m + (row + 0.5) * GRID.resolution_m for row, _ in amounts]
-    response = ctx.call(node, SpreadDirt, "/sim/spread_dirt",
-                        SpreadDirt.Request(x_m=xs, y_m=ys, amount=list(amounts.values())), timeout_s=30.0)
-    assert response.success, response.message
-    return amounts
+def _spot_texts(spots: dict) -> str:
+    """dirt_spots' 'x,y,lambda_0 ...' of (row, col): lambda_0 on GRID."""
+    return " ".join(f"{GRID.origin_x_m + (col + 0.5) * GRID.resolution_m:.2f},"
+                    f"{GRID.origin_y_m + (row + 0.5) * GRID.resolution_m:.2f},{rate:g}"
+                    for (row, col), rate in spots.items())
 
 
 def _truth(ctx, node) -> np.ndarray:
@@ -72,13 +67,18 @@ def test_the_run_ends_by_itself_with_every_dirty_cell_below_d_max(ros_graph, tmp
     plans, statuses = [], []
     node.create_subscription(Path, "/plan", plans.append, LATCHED)
     node.create_subscription(String, "/replanning_localizer/status", lambda m: statuses.append(m.data), LATCHED)
-    prior = node.create_publisher(DirtMap, "/dirt_map", LATCHED)
     _, replanner = _start(ros_graph, tmp_path, exit_when_finished=True)
     replanner.wait_for_output("map of", 60)
-    amounts = _spread(ctx, node, SPOTS, seed=5)
+    # The user's way (README): dirt_spots puts the Poisson draws down and publishes the prior.
+    spots = ros_graph.start_node("cleanbot_sim", "dirt_spots", params_file=CONFIG / "dirt_spots.yaml",
+                                 params={"use_sim_time": True, "spots": _spot_texts(SPOTS), "seed": 5})
+    spots.wait_for_output("published the prior on /dirt_map", 60)
+    replanner.wait_for_output("run started on the prior", 30)
     before = _truth(ctx, node)
-    assert all(before[cell] == amount for cell, amount in amounts.items())
-    prior.publish(_prior_msg(SPOTS))
+    amounts = {cell: int(before[cell]) for cell in SPOTS}
+    assert all(f"cell ({r}, {c}) lambda_0 {SPOTS[(r, c)]:g}: {a} specks" in spots.output()
+               for (r, c), a in amounts.items()), spots.output()
+    assert sum(amounts.values()) == before.sum() > 0        # the floor was clean before
     follower = ros_graph.start_node(
         "cleanbot_dirt", "path_follower", "-r", "path:=/plan", params_file=CONFIG / "path_follower.yaml",
         params={"use_sim_time": True, "pose_type": "pose_with_covariance", "dead_reckoning": True,
@@ -187,3 +187,19 @@ def test_the_same_seed_gives_the_same_path(ros_graph, tmp_path):
         assert sim.stop(timeout_s=20.0) == 0, sim.output()
     assert len(first[0]) > 10 and first[0].shape == first[1].shape, [len(f) for f in first]
     np.testing.assert_allclose(first[0], first[1], atol=1e-6)
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("spots, reason", [
+    ("9.5,1.0,10", "is off the dirt grid"),
+    ("2.05,1.55,10; 2.06,1.56,20", "is on the cell of an earlier spot"),
+    ("2.05,1.55,-3", "lambda_0 must be a finite number >= 0"),
+    ("2.05,1.55", "a spot is 'x,y,lambda_0'"),
+    (";", "no spots given"),
+])
+def test_dirt_spots_refuses_spots_it_cannot_use(ros_graph, spots, reason):
+    process = ros_graph.start_node("cleanbot_sim", "dirt_spots", params_file=CONFIG / "dirt_spots.yaml",
+                                   params={"spots": spots})
+    ros_graph.wait_for(lambda: not process.is_running(), 60, "dirt_spots to exit")
+    assert process.process.returncode == 2 and reason in process.output(), process.output()
+    assert "Traceback" not in process.output()

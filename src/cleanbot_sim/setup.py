@@ -20,6 +20,7 @@ setup(
             "sim = cleanbot_sim.nodes.sim:main",
             "record_tum_bag = cleanbot_sim.record:main",
             "scan_object = cleanbot_sim.object_scanner:main",
+            "dirt_spots = cleanbot_sim.nodes.dirt_spots:main",
         ],
     },
 )
