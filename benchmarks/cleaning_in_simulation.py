@@ -3,7 +3,8 @@
     .venv/bin/python benchmarks/cleaning_in_simulation.py [--maps open_rectangle office apartment_spots
         apartment_recorded] [--percent 5 10 20] [--ranges 5-10 10-15 15-20 20-25 25-30] [--trials 100]
         [--p-clean 0.8] [--particles 500] [--workers 2] [--seed 0] [--out results/benchmarks/cleaning_in_simulation]
-    .venv/bin/python benchmarks/cleaning_in_simulation.py --summarise <out>/fig_7_6.json
+    .venv/bin/python benchmarks/cleaning_in_simulation.py --summarise <out>/fig_7_6.json [<other>/fig_7_6.json ...]
+        [--out <folder>]
 
 One trial: a map (a scenario with a clean floor), `percent` % of its reachable dirt cells drawn uniformly as the
 dirty ones, each with lambda_0 uniform in the range and its true dirt a Poisson draw of lambda_0 (the prior is that
@@ -18,7 +19,9 @@ highest true dirt left on a reachable cell: the run succeeds when it is <= d_max
 distance, and Welch t-tests of ours against each other strategy on the remaining dirt and the distance (the thesis:
 ours significantly lower remaining dirt than all, significantly shorter than systematic, at 5 %). The thesis ran 100
 trials per map, share and range; the JSON records how many ran here. Results are written after every map and share
-(<out>/fig_7_6.json and fig_7_6.png), so a long sweep stopped early keeps what it did.
+(<out>/fig_7_6.json and fig_7_6.png), so a long sweep stopped early keeps what it did; --summarise makes the table
+and plot again from the trials of one or more such files (sweeps of other maps or shares, run apart, merged; their
+p_clean, K and strategies must agree).
 """
 from __future__ import annotations
 
@@ -188,6 +191,27 @@ def write(out: Path, payload: dict, trials: list[dict]) -> None:
          f"{', '.join(f'{m} {p:g} %' for m, p in counts)}; p_clean {payload['p_clean']}, K {payload['particles']}")
 
 
+def merged_sweeps(paths: list[Path]) -> tuple[dict, list[dict]]:
+    """The payload (maps, shares and wall time of all) and the trials of one or more fig_7_6.json files."""
+    payload, trials = None, []
+    for path in paths:
+        other = json.loads(path.read_text())
+        trials += other.pop("trials")
+        other.pop("table", None)
+        if payload is None:
+            payload = other
+            continue
+        for key in ("p_clean", "particles", "strategies", "d_max", "confidence"):
+            if other[key] != payload[key]:
+                raise SystemExit(f"{path}: its {key} {other[key]} is not {payload[key]} of {paths[0]}")
+        payload["maps"] = list(dict.fromkeys(payload["maps"] + other["maps"]))
+        payload["percent"] = sorted(set(payload["percent"]) | set(other["percent"]))
+        payload["ranges"] = list(dict.fromkeys(payload["ranges"] + other["ranges"]))
+        payload["wall_s"] = payload.get("wall_s", 0.0) + other.get("wall_s", 0.0)
+    payload["merged_from"] = [str(p) for p in paths]
+    return payload, trials
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--maps", nargs="+", default=list(MAPS))
@@ -199,19 +223,19 @@ def main(argv=None) -> int:
     parser.add_argument("--particles", type=int, default=500)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("results/benchmarks/cleaning_in_simulation"))
-    parser.add_argument("--summarise", type=Path, help="a fig_7_6.json: its table and plot again from its trials")
+    parser.add_argument("--out", type=Path, help="default: results/benchmarks/cleaning_in_simulation")
+    parser.add_argument("--summarise", type=Path, nargs="+", help="fig_7_6.json files: the table and plot again from "
+                        "their trials, merged (into --out if given, else the first file's folder)")
     args = parser.parse_args(argv)
     if args.summarise is not None:
-        payload = json.loads(args.summarise.read_text())
-        trials = payload.pop("trials")
-        payload.pop("table", None)
-        write(args.summarise.parent, payload, trials)
+        payload, trials = merged_sweeps(args.summarise)
+        write(args.out or args.summarise[0].parent, payload, trials)
         report(summarise(trials, payload["strategies"], payload["ranges"]))
         return 0
     if "replanning" not in args.strategies:
         parser.error("the strategies must include replanning (the others are compared with it)")
     ranges = {name: parse_range(name) for name in args.ranges}
+    args.out = args.out or Path("results/benchmarks/cleaning_in_simulation")
     began = time.perf_counter()
     payload = {"machine": machine(), "versions": versions("numpy", "scipy", "pybullet", "elkai"), "seed": args.seed,
                "maps": args.maps, "percent": args.percent, "ranges": args.ranges, "trials_per_cell": args.trials,

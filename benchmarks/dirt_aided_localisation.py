@@ -122,6 +122,7 @@ def main(argv=None) -> int:
     parser.add_argument("--p-clean", type=float, default=0.8)
     parser.add_argument("--scenario", default="apartment_spots")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--batch", type=int, default=10, help="runs per batch; the results are written after each")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("results/benchmarks/dirt_aided_localisation"))
     parser.add_argument("--summarise", type=Path, help="a fig_7_7.json: its summary and plot again from its runs")
@@ -139,13 +140,16 @@ def main(argv=None) -> int:
                   for i, k in enumerate(chosen))
     task = {"spots": spots, "p_clean": args.p_clean, "particles": args.particles, "scenario": args.scenario,
             "alpha": args.odometry_alpha}
-    runs = run_sweep(one_run, [task] * args.runs, workers=args.workers, seed=args.seed, chunk_size=1,
-                     description="paired runs")
     payload = {"machine": machine(), "versions": versions("numpy", "scipy", "pybullet"), "seed": args.seed,
                "spots": spots, "particles": args.particles, "odometry_alpha": args.odometry_alpha,
-               "p_clean": args.p_clean, "scenario": args.scenario, "scan": vars(XTION),
-               "wall_s": time.perf_counter() - began}
-    write(args.out, payload, runs)
+               "p_clean": args.p_clean, "scenario": args.scenario, "scan": vars(XTION)}
+    runs: list[dict] = []
+    for batch in range(math.ceil(args.runs / args.batch)):   # written after every batch: a stopped sweep keeps them
+        count = min(args.batch, args.runs - len(runs))
+        batch_seed = int(np.random.SeedSequence(args.seed, spawn_key=(batch,)).generate_state(1)[0])
+        runs += run_sweep(one_run, [task] * count, workers=args.workers, seed=batch_seed, chunk_size=1,
+                          description=f"paired runs {len(runs) + 1}-{len(runs) + count}")
+        write(args.out, {**payload, "wall_s": time.perf_counter() - began}, runs)
     print(f"wrote {args.out / 'fig_7_7.json'} and fig_7_7.png in {time.perf_counter() - began:.0f} s")
     return 0
 
