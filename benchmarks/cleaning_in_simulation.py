@@ -14,7 +14,9 @@ random bounce, stopped at the distance ours travelled (as the thesis does for Fi
 K particles, odometry noise alpha 0.02.
 
 Per strategy and lambda_0 range, over all maps and shares (the thesis's Fig. 7.6 averages alike): the success rate
-(every reachable cell's true dirt <= d_max at the end) with its Wilson 95 % interval, the remaining dirt (the
+(every reachable cell's true dirt <= d_max at the end) with its Wilson 95 % interval, and the thesis's reading of
+success beside it (the 99 % quantile of the true dirt left on the dirty cells <= d_max: with n dirty cells it
+forgives about n / 100 of them, none of Table 7.1's 25), the remaining dirt (the
 highest true dirt left on a reachable cell: the run succeeds when it is <= d_max; the middle plot marks d_max), the
 distance, and Welch t-tests of ours against each other strategy on the remaining dirt and the distance (the thesis:
 ours significantly lower remaining dirt than all, significantly shorter than systematic, at 5 %). The thesis ran 100
@@ -75,7 +77,7 @@ def one_trial(task: dict, rng: np.random.Generator) -> dict:
         result = run_episode(setup, np.random.default_rng(episode_seed))
         results[strategy] = {k: getattr(result, k) for k in ("success", "distance_m", "time_s", "path_changes",
                                                             "max_dirt_left_anywhere", "above_d_max", "finished",
-                                                            "mean_pose_error_m", "wall_s", "bumps")}
+                                                            "mean_pose_error_m", "wall_s", "bumps", "dirt_left")}
     return {"map": task["map"], "percent": task["percent"], "range": task["range_name"], "cells": count,
             "results": results}
 
@@ -110,8 +112,9 @@ def summarise(trials: list[dict], strategies, ranges) -> dict:
                 continue
             successes = sum(r["success"] for r in done)
             left = [float(r["max_dirt_left_anywhere"]) for r in done]
+            quantile_ok = sum(float(np.quantile(r["dirt_left"], 0.99)) <= D_MAX for r in done)
             distance = [float(r["distance_m"]) for r in done]
-            entry = {"trials": len(done), "successes": int(successes),
+            entry = {"trials": len(done), "successes": int(successes), "quantile_successes": int(quantile_ok),
                      "success_rate": successes / len(done), "success_interval": wilson_interval(successes, len(done)),
                      "remaining_dirt": float(np.mean(left)), "remaining_dirt_interval": _t_interval(left),
                      "distance_m": float(np.mean(distance)), "distance_interval": _t_interval(distance)}
@@ -133,7 +136,8 @@ def _t_interval(values: list[float]) -> tuple[float, float]:
 
 
 def report(table: dict) -> None:
-    print("lambda_0 | strategy | success (Wilson 95 %) | remaining dirt (highest true dirt left) | distance m | "
+    print("lambda_0 | strategy | success (Wilson 95 %; by the 99 % quantile over the dirty cells) | "
+          "remaining dirt (highest true dirt left) | distance m | "
           "t-test p vs ours: remaining dirt, distance")
     for name, rows in table.items():
         for strategy, row in rows.items():
@@ -141,7 +145,8 @@ def report(table: dict) -> None:
             tests = ""
             if "p_remaining_dirt_vs_ours" in row:
                 tests = f"  p {_fmt(row['p_remaining_dirt_vs_ours'])}, {_fmt(row['p_distance_vs_ours'])}"
-            print(f"  {name:6s} {strategy:14s} {row['successes']:3d}/{row['trials']:<3d} ({low:.2f}-{high:.2f}) "
+            print(f"  {name:6s} {strategy:14s} {row['successes']:3d}/{row['trials']:<3d} ({low:.2f}-{high:.2f}; "
+                  f"99 % quantile {row['quantile_successes']}) "
                   f"{row['remaining_dirt']:6.1f} {row['distance_m']:7.1f}{tests}")
 
 
