@@ -19,8 +19,9 @@ Where the thesis leaves a choice open, what is done here:
   rigidly onto the particle's pose at the step's start (sensor_paths.swept_samples, which dirt_map's particle
   learning shares): the particle moved as the odometry did; its own sampled motion differs by the motion noise
   of one step, millimetres.
-- "Held": the particle's unit lies over part of the cell at its pose (the footprint, not the robot's centre), so
-  a cell being cleaned keeps its per-particle amounts for the whole pass.
+- "Held": the particle's unit lies over part of the cell at its pose (the footprint, not the robot's centre; the
+  exact overlap, cleaning_unit.cells_under_unit, which also ends the simulator's passes), so a cell being cleaned
+  keeps its per-particle amounts for the whole pass.
 - Eq. 7.6 gives a count above zero probability zero where a particle removed nothing; such a particle scores as
   if it had removed `count_floor` (0.1), so that one count does not end every hypothesis that has not yet reached
   the dirt. A count of zero where nothing was removed scores 1.
@@ -35,7 +36,7 @@ from scipy import stats
 
 from cleanbot_dirt.particle_filter import DEFAULT_RESAMPLE_BELOW, ParticleSet
 from cleanbot_dirt.sensor_paths import SAMPLES_PER_AXIS, rigid_offsets, swept_samples
-from cleanbot_models.cleaning_unit import CleaningUnit
+from cleanbot_models.cleaning_unit import CleaningUnit, cells_under_unit
 from cleanbot_models.dirt_actuator import pass_over
 from cleanbot_models.grid import GridGeometry
 from cleanbot_models.odometry_motion_model import OdometryMotionModel
@@ -116,7 +117,7 @@ class JointFilter:
                                       self.model.samples_per_axis)
         if len(cells):
             self._clean(cells, np.minimum(counts, self.model.samples_per_axis ** 2) / self.model.samples_per_axis ** 2)
-        self._release_left_cells(np.array([odom_to, odom_to], float))
+        self._release_left_cells()
 
     def _clean(self, cells: np.ndarray, fractions: np.ndarray) -> None:
         """Eq. 7.4 on the cells each particle's unit newly passed over: fractions (K, n) of the n cells."""
@@ -145,16 +146,13 @@ class JointFilter:
             self._passed_fraction = np.vstack([self._passed_fraction, np.zeros((len(new), count))])
         return self._slot_of[cells]
 
-    def _release_left_cells(self, here: np.ndarray) -> None:
+    def _release_left_cells(self) -> None:
         """A particle whose unit left a held cell ends its pass there; a cell no particle's unit is over collapses
         to its weighted mean (Eq. 7.11) and is released."""
         if not len(self._cells):
             return
-        cells, counts = swept_samples(self.grid, self.model.unit, here, rigid_offsets(here[0], self.particles.poses),
-                                      self.model.samples_per_axis, newly=False)
-        under = np.zeros((len(self._cells), len(self.particles)), bool)
-        known = self._slot_of[cells] >= 0
-        under[self._slot_of[cells[known]]] = (counts[:, known] > 0).T
+        rows, cols = np.divmod(self._cells, self.grid.width)
+        under = cells_under_unit(self.grid, self.model.unit, self.particles.poses, rows, cols).T   # (cells, K)
         self._passed_specks[~under] = 0
         self._passed_fraction[~under] = 0.0
         left = ~under.any(axis=1)

@@ -290,16 +290,15 @@ def swept_share(grid: GridGeometry, unit: CleaningUnit, poses, particles: np.nda
 
 
 def swept_samples(grid: GridGeometry, unit: CleaningUnit, poses, offsets: np.ndarray,
-                  samples_per_axis: int = SAMPLES_PER_AXIS, newly: bool = True) -> tuple[np.ndarray, np.ndarray]:
+                  samples_per_axis: int = SAMPLES_PER_AXIS) -> tuple[np.ndarray, np.ndarray]:
     """The area samples of the floor the unit newly swept along `poses` (N >= 2, x y yaw), carried by each rigid
     offset (K, 3: the motion x y yaw that carries the path onto a particle's), counted per grid cell: (cells (n,)
     as row-major indices, counts (K, n): samples of particle k in cell j; samples_per_axis^2 cover a cell).
     The floor is area-sampled once, at the centres of cells samples_per_axis times finer than the grid and aligned
     with it, and each particle's footprint is those points moved by its offset, all particles at once (swept_share
-    and the ch. 7 joint filter's dirt actuator share this). Samples off the grid are dropped. newly=False: all of
-    the floor under the unit along poses (with poses [p, p]: under the unit standing at p)."""
+    and the ch. 7 joint filter's dirt actuator share this). Samples off the grid are dropped."""
     offsets = np.asarray(offsets, float).reshape(-1, 3)
-    points = _newly_swept_points(grid, unit, np.asarray(poses, float).reshape(-1, 3), samples_per_axis, newly)
+    points = _newly_swept_points(grid, unit, np.asarray(poses, float).reshape(-1, 3), samples_per_axis)
     if len(points) == 0:
         return np.empty(0, int), np.zeros((len(offsets), 0), int)
     c, s = np.cos(offsets[:, 2:3]), np.sin(offsets[:, 2:3])
@@ -315,8 +314,7 @@ def swept_samples(grid: GridGeometry, unit: CleaningUnit, poses, offsets: np.nda
     return cells, counts.reshape(len(offsets), len(cells))
 
 
-def _newly_swept_points(grid: GridGeometry, unit: CleaningUnit, poses: np.ndarray, samples_per_axis: int,
-                        newly: bool = True):
+def _newly_swept_points(grid: GridGeometry, unit: CleaningUnit, poses: np.ndarray, samples_per_axis: int):
     """(P, 2) the area samples of the floor the unit newly passed over along poses: covered_fraction on a local
     grid samples_per_axis times finer than `grid` and aligned with its cells, one sample per fine cell."""
     reach = abs(unit.offset_m) + 0.5 * math.hypot(unit.width_m, unit.depth_m)
@@ -325,5 +323,5 @@ def _newly_swept_points(grid: GridGeometry, unit: CleaningUnit, poses: np.ndarra
     fine = grid.resolution_m / samples_per_axis
     local = GridGeometry(fine, int(c1 - c0 + 1) * samples_per_axis, int(r1 - r0 + 1) * samples_per_axis,
                          grid.origin_x_m + int(c0) * grid.resolution_m, grid.origin_y_m + int(r0) * grid.resolution_m)
-    rows, cols, _ = covered_fraction(local, unit, poses, samples_per_axis=1, newly_covered=newly)
+    rows, cols, _ = covered_fraction(local, unit, poses, samples_per_axis=1, newly_covered=True)
     return np.column_stack([local.origin_x_m + (cols + 0.5) * fine, local.origin_y_m + (rows + 0.5) * fine])

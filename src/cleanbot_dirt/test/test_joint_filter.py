@@ -10,7 +10,7 @@ from scipy import stats
 from cleanbot_dirt.joint_filter import DirtModel, JointFilter, dirt_sensor_log_likelihood
 from cleanbot_dirt.particle_filter import ParticleSet
 from cleanbot_dirt.sensor_paths import rigid_offsets, swept_samples
-from cleanbot_models.cleaning_unit import CleaningUnit
+from cleanbot_models.cleaning_unit import CleaningUnit, cells_under_unit
 from cleanbot_models.dirt_actuator import pass_over
 from cleanbot_models.grid import GridGeometry
 from cleanbot_models.odometry_motion_model import OdometryMotionModel
@@ -84,10 +84,8 @@ class _EagerFilter:
         per_particle = np.zeros(touched.shape, np.int64)
         per_particle[touched] = removed
         self.removed += per_particle.sum(axis=1)
-        cells, counts = swept_samples(GRID, MODEL.unit, np.array([b, b]), rigid_offsets(b, self.particles.poses),
-                                      newly=False)
-        under = np.zeros(self.dirt.shape, bool)
-        under[:, cells] = counts > 0
+        rows, cols = np.divmod(np.arange(GRID.width * GRID.height), GRID.width)
+        under = cells_under_unit(GRID, MODEL.unit, self.particles.poses, rows, cols)
         self.specks[~under], self.passed[~under] = 0, 0.0
 
     def weigh(self, count):
@@ -147,10 +145,11 @@ def test_an_update_does_the_same_work_on_a_map_a_hundred_times_larger():
         small.move(a, b, MOTION)
         large.move(a, b, MOTION)
         np.testing.assert_array_equal(small.particles.poses, large.particles.poses)
-        # the same cells held, by their (row, col): per-particle state only where the particles are
+        # the same cells held, by their (row, col): per-particle state only where the particles' units are (a
+        # 0.30 x 0.05 m unit overlaps at most 5 x 2 cells of 0.1 m, a few more over the particles' spread)
         held_small = {divmod(int(c), GRID.width) for c in small.held_cells}
         held_large = {divmod(int(c), big.width) for c in large.held_cells}
-        assert held_small == held_large and len(held_small) <= 12
+        assert held_small == held_large and len(held_small) <= 16
     np.testing.assert_allclose(small.belief(), large.belief()[:GRID.height, :GRID.width])
 
 

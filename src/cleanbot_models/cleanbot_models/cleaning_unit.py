@@ -100,3 +100,26 @@ def _under_unit(points: np.ndarray, centre: np.ndarray, yaw: float, unit: Cleani
     along = rel @ np.array([np.cos(yaw), np.sin(yaw)])
     lateral = rel @ np.array([-np.sin(yaw), np.cos(yaw)])
     return (np.abs(lateral) <= 0.5 * unit.width_m) & (np.abs(along) <= 0.5 * unit.depth_m)
+
+
+def cells_under_unit(grid: GridGeometry, unit: CleaningUnit, poses, rows, cols) -> np.ndarray:
+    """(K, n): whether the unit's rectangle at each of the K robot poses (x, y, yaw) overlaps each of the n cells,
+    exactly (the separating axis test of a rectangle and a square; touching counts as over). This ends a pass of
+    the dirt actuator (dirt_actuator.pass_over): a cell's pass lasts while the unit is over any part of it. Area
+    samples would miss the strip between a cell's edge and its first row of samples: a unit turning on the spot
+    with its centre just beside a cell would leave it and come back to it in the samples, a new pass and its specks
+    offered again, while the unit never left it."""
+    poses = np.asarray(poses, float).reshape(-1, 3)
+    rows, cols = np.asarray(rows).ravel(), np.asarray(cols).ravel()
+    half = 0.5 * grid.resolution_m
+    cx = grid.origin_x_m + (cols + 0.5) * grid.resolution_m          # (n,)
+    cy = grid.origin_y_m + (rows + 0.5) * grid.resolution_m
+    c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])              # (K, 1)
+    ux = poses[:, 0:1] + unit.offset_m * c                           # the unit's centre
+    uy = poses[:, 1:2] + unit.offset_m * s
+    dx, dy = cx[None, :] - ux, cy[None, :] - uy                      # (K, n)
+    depth, width = 0.5 * unit.depth_m, 0.5 * unit.width_m
+    ac, as_ = np.abs(c), np.abs(s)
+    separated = (np.abs(dx) > half + depth * ac + width * as_) | (np.abs(dy) > half + depth * as_ + width * ac) | (
+        np.abs(dx * c + dy * s) > depth + half * (ac + as_)) | (np.abs(-dx * s + dy * c) > width + half * (ac + as_))
+    return ~separated

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_models.cleaning_unit import CleaningUnit, cells_under_unit, covered_fraction
 from cleanbot_models.grid import GridGeometry
 
 GRID = GridGeometry(0.10, 40, 30)
@@ -70,3 +70,24 @@ def test_a_turn_on_the_spot_sweeps_the_disc_of_the_unit_once_however_it_is_stepp
         total += fractions.sum() * GRID.resolution_m**2
     # (the bar under the unit at the start is covered again as the turn ends: the same rectangle, turned by pi)
     assert total == pytest.approx(np.pi * 0.15**2, rel=0.05)
+
+
+def test_the_unit_is_over_a_cell_exactly_while_any_part_of_it_overlaps():
+    """A unit turning on the spot 1.5 cm beside a cell's edge never leaves it (its half depth is 2.5 cm), though at
+    some headings it covers none of the cell's 4 x 4 area samples; 3 cm beyond its half width it is over no cell."""
+    grid = GridGeometry(0.1, 3, 3)
+    unit = CleaningUnit()
+    headings = np.linspace(-np.pi, np.pi, 181)
+    poses = np.column_stack([np.full(181, 0.15), np.full(181, 0.085), headings])   # 1.5 cm below cell (1, 1)
+    assert cells_under_unit(grid, unit, poses, [1], [1]).all()
+    sampled = [(1, 1) in set(zip(*covered_fraction(grid, unit, [p, p])[:2])) for p in poses]
+    assert not all(sampled)                 # what area samples said: the unit left the cell between its sweeps
+    far = cells_under_unit(grid, unit, [(0.15, -0.3 - 0.03, np.pi / 2)], [0, 1, 2], [1, 1, 1])
+    assert not far.any()
+    # Rotated squares and rectangles: agrees with dense sampling wherever the overlap is not a sliver.
+    rng = np.random.default_rng(3)
+    poses = np.column_stack([rng.uniform(-0.1, 0.4, 400), rng.uniform(-0.1, 0.4, 400), rng.uniform(-np.pi, np.pi, 400)])
+    exact = cells_under_unit(grid, unit, poses, [1], [1])[:, 0]
+    fine = np.array([(1, 1) in set(zip(*covered_fraction(grid, unit, [p, p], samples_per_axis=40)[:2]))
+                     for p in poses])
+    assert (exact | ~fine).all() and (exact != fine).mean() < 0.03   # exact never misses what samples see

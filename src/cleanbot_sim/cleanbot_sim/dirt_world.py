@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cleanbot_models.cleaning_unit import CleaningUnit, covered_fraction
+from cleanbot_models.cleaning_unit import CleaningUnit, cells_under_unit, covered_fraction
 from cleanbot_models.dirt_actuator import pass_over
 from cleanbot_models.grid import GridGeometry
 from cleanbot_models.scenario import Scenario
@@ -92,12 +92,11 @@ class DirtWorld:
             self.last_cleaned_s[rows, cols] = stamp_s
             removed_total = int(removed.sum())
         # Cells the unit has left: the pass is over, and their dirt may be offered again on the next one.
-        under_rows, under_cols, _ = covered_fraction(self.grid, unit, [poses[-1], poses[-1]])
-        still = np.zeros(self.grid.shape, dtype=bool)
-        still[under_rows, under_cols] = True
-        ended = (self._passed_fraction > 0) & ~still
-        self._passed_fraction[ended] = 0.0
-        self._passed_specks[ended] = 0
+        in_pass_rows, in_pass_cols = np.nonzero(self._passed_fraction > 0)
+        if in_pass_rows.size:
+            left = ~cells_under_unit(self.grid, unit, poses[-1], in_pass_rows, in_pass_cols)[0]
+            self._passed_fraction[in_pass_rows[left], in_pass_cols[left]] = 0.0
+            self._passed_specks[in_pass_rows[left], in_pass_cols[left]] = 0
         return removed_total
 
     def sense(self, removed: int) -> int:

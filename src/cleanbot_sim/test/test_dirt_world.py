@@ -61,3 +61,4 @@ def test_dirt_keeps_falling_while_the_robot_drives():
     far = world.dirt[0, 0]
     added = world.settle(100.0)
     assert world.dirt[0, 0] >= far and added > 0 and world.settle(100.0) == 0   # drawn once up to a time
+
