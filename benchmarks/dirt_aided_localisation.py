@@ -14,8 +14,9 @@ alpha1..4 = --odometry-alpha; it follows its route on the true pose, so that bot
 run has its own seed (the true dirt, the odometry and scan noise, the filters' draws).
 
 Writes <out>/fig_7_7.json (per run the two error series; the mean error per step; a paired t-test of the per-run
-mean errors) and fig_7_7.png (the mean error per step of both filters, and the share of runs per step). The thesis:
-with the dirt sensor the error is lower on average (significantly, at 5 %), most where the robot enters dirt.
+mean errors, and the Wilcoxon signed-rank test and medians, as a few lost runs dominate the means) and fig_7_7.png
+(the mean error per step of both filters, and the share of runs per step). The thesis: with the dirt sensor the
+error is lower on average (significantly, at 5 %), most where the robot enters dirt.
 """
 from __future__ import annotations
 
@@ -63,12 +64,18 @@ def summarise(runs: list[dict]) -> dict:
     with_dirt = np.array([np.mean(r["with_dirt"]) for r in runs])
     without = np.array([np.mean(r["without_dirt"]) for r in runs])
     test = stats.ttest_rel(with_dirt, without) if len(runs) > 1 else None
+    # A few runs where the narrow scan loses the robot dominate the means: the signed-rank test and the medians
+    # say how the typical run compares.
+    ranks = stats.wilcoxon(with_dirt, without) if len(runs) > 1 and (with_dirt != without).any() else None
     return {"runs": len(runs), "mean_error_with_dirt_m": float(with_dirt.mean()),
             "mean_error_without_dirt_m": float(without.mean()),
             "relative_change": float(with_dirt.mean() / without.mean() - 1.0),
             "runs_lower_with_dirt": int((with_dirt < without).sum()),
             "paired_t_statistic": None if test is None else float(test.statistic),
             "paired_t_p_value": None if test is None else float(test.pvalue),
+            "median_error_with_dirt_m": float(np.median(with_dirt)),
+            "median_error_without_dirt_m": float(np.median(without)),
+            "wilcoxon_p_value": None if ranks is None else float(ranks.pvalue),
             "steps_per_run": float(np.mean([len(r["with_dirt"]) for r in runs]))}
 
 
@@ -101,7 +108,10 @@ def report(summary: dict) -> None:
     print(f"{summary['runs']} runs, {summary['steps_per_run']:.0f} filter steps each on average: mean error of the "
           f"most likely particle {summary['mean_error_without_dirt_m'] * 100:.2f} cm without the dirt sensor, "
           f"{summary['mean_error_with_dirt_m'] * 100:.2f} cm with it ({summary['relative_change'] * 100:+.1f} %; "
-          f"lower in {summary['runs_lower_with_dirt']} runs; paired t-test p {summary['paired_t_p_value']})")
+          f"lower in {summary['runs_lower_with_dirt']} runs; paired t-test p {summary['paired_t_p_value']:.3g}); "
+          f"medians over the runs {summary['median_error_without_dirt_m'] * 100:.2f} / "
+          f"{summary['median_error_with_dirt_m'] * 100:.2f} cm, Wilcoxon signed-rank p "
+          f"{summary['wilcoxon_p_value']:.3g}")
 
 
 def write(out: Path, payload: dict, runs: list[dict]) -> None:
