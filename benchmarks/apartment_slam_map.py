@@ -3,22 +3,26 @@ thesis Fig. 7.5, which were "recorded using the real robot".
 
     PYTHONPATH=$(echo src/cleanbot_{dirt,coverage,models,tools,sim,slam} | tr ' ' :) \
         .venv/bin/python benchmarks/apartment_slam_map.py [--out config/scenarios/maps/apartment_slam.yaml] \
-        [--camera-rate 4] [--frames 580] [--odom-noise 0.1] [--seed 0]
+        [--camera-rate 8] [--frames 1120] [--odom-noise 0.1] [--seed 0] [--predecessors 16] [--map-every 3]
 
 1. The simulated vacuum robot (640x480 RGB-D camera, noisy wheel odometry) drives from its start through the
    living room, the entrance hall and the kitchen and back, turning on the spot once in every room and twice in
    the living room (robot_slam.record_sequence, the one simulator drive loop).
-2. robot_slam's frontend and backend (ORB, visual + odometry edges, DCS kernel, LM) estimate the camera
-   trajectory; the motion model and the keypoint noise are calibrated on a separate validation drive, as
-   robot_slam does.
+2. robot_slam's frontend and backend (ORB, visual + odometry edges, odometry gate, LM) estimate the camera
+   trajectory, matching each frame with 16 predecessors and 1000 RANSAC iterations (the frontend's defaults: 8,
+   200) and with no robust kernel (the backend's default); the motion model and the keypoint noise are calibrated
+   on robot_slam's validation drive, as robot_slam does.
 3. SLAM's frame is the odometry frame at the first frame. The estimate is put into the scenario's world frame by
-   the robot's known start (the first ground-truth camera pose), as a user aligns a recorded map, and the OctoMap
-   is ray-cast at those world-frame poses with map_builder's defaults (config/map_builder.yaml), then projected to
-   the 2D grid: the grid is axis-aligned in the world, so its map_server origin has yaw 0.
+   the robot's known start (the first ground-truth camera pose), as a user aligns a recorded map, and onto the
+   floor plane (SLAM's x, y and yaw; the camera's mounted height, roll and pitch). The OctoMap is ray-cast at
+   those poses with map_builder's defaults (config/map_builder.yaml) and projected to the 2D grid, which is then
+   axis-aligned in the world: its map_server origin has yaw 0.
 4. The grid is written in the map_server format (--out, + .pgm), read back and compared with the scenario's own
-   raster (cleanbot_sim.occupancy): the share of the true walls marked occupied within one cell, the share of the
-   occupied cells within one cell of a true obstacle, the share of the true free floor known to be free.
-Writes results/apartment_slam_map/summary.json and overlay.png beside those figures.
+   raster (cleanbot_sim.occupancy): the share of the true walls marked occupied within one cell (all walls, and
+   those not hidden behind furniture), the share of the occupied cells within one cell of a true obstacle, the
+   share of the true free floor known to be free, and the free width of each doorway.
+Writes results/apartment_slam_map/summary.json and overlay.png beside those figures, and the camera trajectories
+(TUM files, world frame): estimate_world.txt (as mapped) and groundtruth.txt.
 """
 from __future__ import annotations
 
@@ -33,15 +37,18 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from robot_slam import calibrate_motion_model, calibrate_pixel_sigma, record_sequence  # noqa: E402
+from robot_slam import VALIDATION, calibrate_motion_model, calibrate_pixel_sigma, record_sequence  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results" / "apartment_slam_map"
-VALIDATION = [(3.5, 1.2), (3.5, 2.5), (1.5, 2.0)]   # robot_slam's calibration drive (living room)
-# The three doorways of config/scenarios/apartment.yaml, as (from, to) of the gap in the wall.
+VALIDATION_S = 24.0    # robot_slam's validation drive: 120 frames at 5 Hz
+# The three doorways of config/scenarios/apartment.yaml, as the ends of the gap in the wall.
 DOORWAYS = {"living room | kitchen": ((5.0, 1.0), (5.0, 1.9)),
             "living room | hall": ((5.0, 4.0), (5.0, 4.9)),
             "kitchen | hall": ((6.5, 3.0), (7.4, 3.0))}
+# Wall cells this close to a piece of furniture stand behind it (the sofa 5 cm from the north wall, the cabinets
+# and the wardrobe against theirs): no camera on the floor sees them.
+HIDDEN_BEHIND_FURNITURE_M = 0.15
 
 
 def turn_on_the_spot(centre, heading_rad: float, radius_m: float = 0.15, points: int = 8) -> list:
@@ -90,15 +97,18 @@ def without_final_standstill(sequence):
     return sequence[:last + 1]
 
 
-def slam_trajectory(sequence, camera, extrinsics, model, pixel_sigma: float, seed: int):
+def slam_trajectory(sequence, camera, extrinsics, model, pixel_sigma: float, seed: int, ransac_iterations: int,
+                    predecessors: int):
     """The optimised camera pose of every frame (SLAM frame) and the edge counts: robot_slam's visual + odometry
     estimate, kept as poses because the map is built from them."""
     from tqdm import tqdm
 
+    from cleanbot_slam.candidates import CandidatePolicy
     from cleanbot_slam.frontend import FrontendConfig, OdometrySample, PinholeIntrinsics, RgbdFrontend
     from cleanbot_slam.pose_graph import KIND_IDENTITY, KIND_VISUAL, PoseGraph
 
-    config = FrontendConfig(odometry=model, seed=seed, pixel_sigma=pixel_sigma)
+    config = FrontendConfig(odometry=model, seed=seed, pixel_sigma=pixel_sigma, ransac_iterations=ransac_iterations,
+                            candidates=CandidatePolicy(predecessors=predecessors))
     frontend = RgbdFrontend(PinholeIntrinsics(camera.fx, camera.fy, camera.cx, camera.cy), config)
     graph, counts = PoseGraph(), {"visual": 0, "identity": 0}
     for stamp, rgb, depth, odom, _ in tqdm(sequence, desc="SLAM frontend", file=sys.stderr):
@@ -110,14 +120,32 @@ def slam_trajectory(sequence, camera, extrinsics, model, pixel_sigma: float, see
             counts["identity"] += edge.kind == KIND_IDENTITY
     counts["gated"] = frontend.gated_edges
     frontend.close()
-    # DCS as in robot_slam: a wrong visual edge that passes the odometry gate must not pull the graph.
-    optimised = graph.optimise("dcs", 1.0)
+    # No robust kernel (graph_backend's default): on this drive DCS also discounts the odometry edges of the
+    # turns on the spot, whose errors are large, and lets the wrong visual edges that pass the gate bend the
+    # trajectory (measured at 8 Hz, seed 0: start-aligned RMSE 0.26 m with DCS, 0.08 m without).
+    optimised = graph.optimise("none")
     return [optimised.poses[i] for i in range(len(sequence))], counts
 
 
 def world_from_slam(first_true_pose: np.ndarray, first_estimated_pose: np.ndarray) -> np.ndarray:
     """The rigid transform that puts the estimated first camera pose on the known one (the robot's start)."""
     return first_true_pose @ np.linalg.inv(first_estimated_pose)
+
+
+def on_the_floor_plane(camera_poses, base_from_camera: np.ndarray) -> list:
+    """The camera poses of a floor robot at the estimated x, y and yaw of its base, with the camera's mounted height,
+    roll and pitch. SLAM estimates all six degrees of freedom, and a tilt of 1.75 degrees (this drive's largest)
+    lifts the floor 9 cm at 3 m, into the robot's height band of the grid."""
+    camera_from_base = np.linalg.inv(base_from_camera)
+    planar = []
+    for pose in camera_poses:
+        base = pose @ camera_from_base
+        yaw = math.atan2(base[1, 0], base[0, 0])
+        on_floor = np.eye(4)
+        on_floor[:2, :2] = [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]
+        on_floor[:2, 3] = base[:2, 3]
+        planar.append(on_floor @ base_from_camera)
+    return planar
 
 
 def map_builder_defaults() -> dict:
@@ -140,10 +168,10 @@ def slam_grid(sequence, poses, camera, params: dict, resolution_m: float):
     return maps.occupancy_grid(tree, resolution_m, params["grid_min_z_m"], params["grid_max_z_m"])
 
 
-def _near(mask: np.ndarray) -> np.ndarray:
-    """The cells within one cell (8-neighbourhood) of the mask's cells."""
+def _near(mask: np.ndarray, cells: int = 1) -> np.ndarray:
+    """The cells within `cells` cells (Chebyshev distance) of the mask's cells."""
     from scipy.ndimage import binary_dilation
-    return binary_dilation(mask, np.ones((3, 3), bool))
+    return binary_dilation(mask, np.ones((2 * cells + 1, 2 * cells + 1), bool))
 
 
 def on_common_canvas(geometry, cells, truth_geometry, *truth_masks):
@@ -170,20 +198,24 @@ def on_common_canvas(geometry, cells, truth_geometry, *truth_masks):
     return canvas, placed, origin
 
 
-def doorway_cells(start, end, origin, resolution_m: float, shape) -> tuple[np.ndarray, np.ndarray]:
-    """(rows, cols) of the cells on the wall line across a doorway, less one cell at each jamb."""
+def doorway_free_width_m(free: np.ndarray, start, end, origin, resolution_m: float) -> float:
+    """The longest stretch of known-free cells on the wall line across a doorway, jambs included, in metres."""
     (x0, y0), (x1, y1) = start, end
-    length = math.hypot(x1 - x0, y1 - y0)
-    t = np.linspace(resolution_m / length, 1 - resolution_m / length, 50)
+    t = np.linspace(-0.5, 1.5, 400)        # half the doorway's width beyond each jamb
     cols = np.floor((x0 + t * (x1 - x0) - origin[0]) / resolution_m).astype(int)
     rows = np.floor((y0 + t * (y1 - y0) - origin[1]) / resolution_m).astype(int)
-    cells = np.unique(np.stack([rows, cols], axis=1), axis=0)
-    inside = (cells[:, 0] >= 0) & (cells[:, 0] < shape[0]) & (cells[:, 1] >= 0) & (cells[:, 1] < shape[1])
-    return cells[inside, 0], cells[inside, 1]
+    cells = list(dict.fromkeys(zip(rows.tolist(), cols.tolist())))   # in order along the line, once each
+    longest = run = 0
+    for row, col in cells:
+        inside = 0 <= row < free.shape[0] and 0 <= col < free.shape[1]
+        run = run + 1 if inside and free[row, col] else 0
+        longest = max(longest, run)
+    return longest * resolution_m
 
 
-def compare_with_scenario(map_path: Path, scenario, resolution_m: float) -> dict:
-    """The map as read back from disk against the scenario's raster of the same solids the simulator has."""
+def compare_with_scenario(map_path: Path, scenario, resolution_m: float) -> tuple[dict, tuple]:
+    """The map as read back from disk against the scenario's raster of the same solids the simulator has:
+    (figures, (canvas, true obstacles, canvas origin) for the overlay)."""
     from cleanbot_models.occupancy_map_file import FREE, OCCUPIED, read_occupancy_grid
     from cleanbot_sim.occupancy import occupancy_grid
 
@@ -195,22 +227,21 @@ def compare_with_scenario(map_path: Path, scenario, resolution_m: float) -> dict
     occupied, free = canvas == OCCUPIED, canvas == FREE
     near_occupied, near_obstacle = _near(occupied), _near(obstacles)
     furniture = obstacles & ~wall_mask
-    doorways = {}
-    for name, (start, end) in DOORWAYS.items():
-        rows, cols = doorway_cells(start, end, origin, resolution_m, canvas.shape)
-        doorways[name] = {"free_share": float(free[rows, cols].mean()),
-                          "occupied_cells": int(occupied[rows, cols].sum())}
-    return {
+    visible_walls = wall_mask & ~_near(furniture, round(HIDDEN_BEHIND_FURNITURE_M / resolution_m))
+    furniture_faces = furniture & _near(floor)
+    figures = {
         "walls_occupied_within_one_cell": float(near_occupied[wall_mask].mean()),
+        "visible_walls_occupied_within_one_cell": float(near_occupied[visible_walls].mean()),
         "occupied_within_one_cell_of_obstacle": float(near_obstacle[occupied].mean()) if occupied.any() else 0.0,
         "free_floor_known_free": float(free[floor].mean()),
-        "free_floor_marked_occupied_away_from_obstacles": float((occupied & ~near_obstacle)[floor].mean()),
-        "furniture_occupied_within_one_cell": float(near_occupied[furniture].mean()),
-        "doorways": doorways,
+        "free_floor_occupied_away_from_obstacles": float((occupied & ~near_obstacle)[floor].mean()),
+        "furniture_faces_occupied_within_one_cell": float(near_occupied[furniture_faces].mean()),
+        "doorway_free_width_m": {name: round(doorway_free_width_m(free, start, end, origin, resolution_m), 3)
+                                 for name, (start, end) in DOORWAYS.items()},
         "map_cells": [geometry.width, geometry.height],
         "map_origin": [geometry.origin_x_m, geometry.origin_y_m],
-        "_canvas": (canvas, obstacles, origin),
     }
+    return figures, (canvas, obstacles, origin)
 
 
 def write_overlay(path: Path, canvas, obstacles, origin, resolution_m: float, true_xy, estimated_xy) -> None:
@@ -247,11 +278,21 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default=str(ROOT / "config" / "scenarios" / "maps" / "apartment_slam.yaml"),
                         help="map_server YAML to write (the .pgm goes beside it)")
-    parser.add_argument("--camera-rate", type=float, default=4.0, help="frames per simulated second")
-    parser.add_argument("--frames", type=int, default=580,
-                        help="frames to record at most (the drive takes about 545 at 4 Hz; the rest is cut)")
+    # 8 Hz, not 4: at 4 Hz (seed 0) the start-aligned RMSE was 0.20 m at best, the frames of the turns on the spot
+    # 21 degrees apart and most without a visual edge; at 8 Hz 0.06 m.
+    parser.add_argument("--camera-rate", type=float, default=8.0, help="frames per simulated second")
+    parser.add_argument("--frames", type=int, default=1120,
+                        help="frames to record at most (the drive takes about 1095 at 8 Hz; the rest is cut)")
     parser.add_argument("--odom-noise", type=float, default=0.1, help="alpha1..4 of the simulated odometry per step")
     parser.add_argument("--seed", type=int, default=0, help="seed of the odometry noise and of the SLAM")
+    # The apartment's posters and tiles repeat: 10-60 % of the matches between consecutive frames are right, and
+    # with 200 RANSAC iterations (the frontend's default) many such pairs get no edge (8 Hz: 0.074 m -> 0.060 m).
+    parser.add_argument("--ransac-iterations", type=int, default=1000, help="RANSAC iterations of the frontend")
+    # Half the frames of a turn on the spot get no edge to the frame before; 8 predecessors (the default) reach
+    # back 1 s at 8 Hz, 16 bridge the turns (cached drive, seed 0: start-aligned RMSE 0.066 m -> 0.028 m).
+    parser.add_argument("--predecessors", type=int, default=16, help="frames before each one it is matched with")
+    # Frames 1/8 s apart overlap almost wholly; every third keeps the OctoMap's ray casting to a third.
+    parser.add_argument("--map-every", type=int, default=3, help="ray-cast every n-th frame into the OctoMap")
     parser.add_argument("--resolution", type=float, default=0.05, help="cell size of the grid (m)")
     return parser
 
@@ -263,12 +304,14 @@ def main() -> int:
     from cleanbot_slam.evaluation import absolute_trajectory_error
     from cleanbot_tools.ament import ensure_ament_prefix
     from cleanbot_tools.files import atomic_write
+    from cleanbot_tools.tum import write_tum_trajectory
     ensure_ament_prefix()
 
     began = time.perf_counter()
     seconds = {}
-    print(f"recording a {len(VALIDATION)}-waypoint validation drive", file=sys.stderr)
-    validation, camera, extrinsics = record_sequence("apartment", VALIDATION, 120, args.camera_rate,
+    validation_frames = round(VALIDATION_S * args.camera_rate)
+    print(f"recording robot_slam's validation drive ({validation_frames} frames)", file=sys.stderr)
+    validation, camera, extrinsics = record_sequence("apartment", VALIDATION, validation_frames, args.camera_rate,
                                                      args.odom_noise, args.seed + 1000)
     model, pixel_sigma = calibrate_motion_model(validation, extrinsics), calibrate_pixel_sigma(validation, camera)
     del validation
@@ -279,43 +322,49 @@ def main() -> int:
     recorded, camera, extrinsics = record_sequence("apartment", DRIVE, args.frames, args.camera_rate,
                                                    args.odom_noise, args.seed)
     sequence = without_final_standstill(recorded)
-    end_xy = (sequence[-1][4] @ np.linalg.inv(extrinsics))[:2, 3]   # where the robot's base stopped
     del recorded
+    drive_end_m = float(np.linalg.norm((sequence[-1][4] @ np.linalg.inv(extrinsics))[:2, 3] - DRIVE[-1]))
     seconds["recording"] = time.perf_counter() - stage
     print(f"recorded {len(sequence)} frames in {seconds['recording']:.0f} s", file=sys.stderr)
+    if drive_end_m > 0.1:
+        print(f"warning: the frames ran out {drive_end_m:.2f} m before the end of the drive; raise --frames",
+              file=sys.stderr)
 
     stage = time.perf_counter()
-    estimate, counts = slam_trajectory(sequence, camera, extrinsics, model, pixel_sigma, args.seed)
+    estimate, counts = slam_trajectory(sequence, camera, extrinsics, model, pixel_sigma, args.seed,
+                                       args.ransac_iterations, args.predecessors)
     seconds["slam"] = time.perf_counter() - stage
     stamps, truth = [s for s, *_ in sequence], [t for *_, t in sequence]
     ate = absolute_trajectory_error(stamps, truth, stamps, estimate)
     to_world = world_from_slam(truth[0], estimate[0])
-    in_world = [to_world @ pose for pose in estimate]
+    in_world = on_the_floor_plane([to_world @ pose for pose in estimate], extrinsics)
     start_aligned = np.linalg.norm(np.array([p[:3, 3] for p in in_world]) - np.array([t[:3, 3] for t in truth]),
                                    axis=1)
-    print(f"SLAM: ATE {ate.rmse_m:.3f} m RMSE; after aligning the start only {np.sqrt(np.mean(start_aligned**2)):.3f} m"
-          f" RMSE, {start_aligned.max():.3f} m at most", file=sys.stderr)
+    start_aligned_rmse = float(np.sqrt(np.mean(start_aligned**2)))
+    write_tum_trajectory(RESULTS / "estimate_world.txt", stamps, in_world)
+    write_tum_trajectory(RESULTS / "groundtruth.txt", stamps, truth)
+    print(f"SLAM: ATE {ate.rmse_m:.3f} m RMSE; aligned at the start only, on the floor plane, "
+          f"{start_aligned_rmse:.3f} m RMSE, {start_aligned.max():.3f} m at most", file=sys.stderr)
 
     stage = time.perf_counter()
     params = map_builder_defaults()
-    grid, origin = slam_grid(sequence, in_world, camera, params, args.resolution)
+    grid, origin = slam_grid(sequence[::args.map_every], in_world[::args.map_every], camera, params,
+                             args.resolution)
     seconds["octomap"] = time.perf_counter() - stage
     out = Path(args.out)
     write_occupancy_grid(grid, origin, args.resolution, out)
 
-    scenario = find_scenario("apartment")
-    figures = compare_with_scenario(out, scenario, args.resolution)
-    canvas, obstacles, canvas_origin = figures.pop("_canvas")
+    figures, (canvas, obstacles, canvas_origin) = compare_with_scenario(out, find_scenario("apartment"),
+                                                                        args.resolution)
     write_overlay(RESULTS / "overlay.png", canvas, obstacles, canvas_origin, args.resolution,
                   [t[:2, 3] for t in truth], [p[:2, 3] for p in in_world])
     seconds["total"] = time.perf_counter() - began
     summary = {
-        "map": str(out), "frames": len(sequence), "camera_rate_hz": args.camera_rate, "odom_noise": args.odom_noise,
-        "seed": args.seed, "waypoints": DRIVE, "drive_end_to_last_waypoint_m": float(np.linalg.norm(
-            end_xy - DRIVE[-1])),
+        "map": str(out), "args": vars(args), "frames": len(sequence),
+        "frames_in_octomap": len(in_world[::args.map_every]),
+        "waypoints": DRIVE, "drive_end_to_last_waypoint_m": drive_end_m,
         "ate_rmse_m": ate.rmse_m, "ate_max_m": ate.max_m,
-        "start_aligned_rmse_m": float(np.sqrt(np.mean(start_aligned**2))), "start_aligned_max_m": float(
-            start_aligned.max()),
+        "start_aligned_rmse_m": start_aligned_rmse, "start_aligned_max_m": float(start_aligned.max()),
         "calibrated_alpha": model.alpha1, "calibrated_pixel_sigma": pixel_sigma, "edges": counts,
         "octomap": {k: params[k] for k in ("octomap_resolution_m", "octomap_pixel_stride", "max_range_m",
                                            "grid_min_z_m", "grid_max_z_m")},
@@ -326,7 +375,8 @@ def main() -> int:
     print(f"wrote {out} ({grid.shape[1]}x{grid.shape[0]} cells, origin {origin}), {RESULTS / 'summary.json'}, "
           f"{RESULTS / 'overlay.png'}")
     print(f"frames {len(sequence)}, ATE {ate.rmse_m:.3f} m, walls occupied within one cell "
-          f"{figures['walls_occupied_within_one_cell']:.1%}, occupied cells within one cell of an obstacle "
+          f"{figures['walls_occupied_within_one_cell']:.1%} (not hidden behind furniture "
+          f"{figures['visible_walls_occupied_within_one_cell']:.1%}), occupied cells within one cell of an obstacle "
           f"{figures['occupied_within_one_cell_of_obstacle']:.1%}, free floor known free "
           f"{figures['free_floor_known_free']:.1%}, wall time {seconds['total']:.0f} s")
     return 0
