@@ -146,6 +146,33 @@ def test_scan_camera_and_map_match_the_known_apartment(ros_graph, config_dir):
     assert cells[60, 0] == 100 and cells[40, 50] == 0
 
 
+def test_a_recorded_map_is_what_the_robot_gets_on_map_while_the_walls_stay_true(ros_graph, config_dir):
+    """apartment_recorded: /map is the grid our SLAM recorded (its own geometry, unknown cells kept), the laser
+    still measures the scenario's true walls."""
+    from cleanbot_models.occupancy_map_file import UNKNOWN, read_occupancy_grid
+    from cleanbot_models.scenario import find_scenario
+    ros_graph.start_node("cleanbot_sim", "sim", params_file=config_dir / "sim.yaml",
+                         params={"scenario": "apartment_recorded", "scan_noise_m": 0.005})
+    node = ros_graph.context.node("map_probe")
+    scans, maps = [], []
+    node.create_subscription(LaserScan, "/scan", scans.append, qos_profile_sensor_data)
+    node.create_subscription(OccupancyGrid, "/map", maps.append, LATCHED)
+    ros_graph.wait_for(lambda: scans and maps, 60, "scan and map")
+    geometry, cells = read_occupancy_grid(find_scenario("apartment_recorded").robot_map)
+    info = maps[-1].info
+    assert (info.width, info.height) == (geometry.width, geometry.height)
+    assert info.resolution == pytest.approx(geometry.resolution_m)
+    assert (info.origin.position.x, info.origin.position.y) == pytest.approx((geometry.origin_x_m,
+                                                                             geometry.origin_y_m))
+    received = np.array(maps[-1].data, np.int8).reshape(info.height, info.width)
+    np.testing.assert_array_equal(received, cells)
+    assert (received == UNKNOWN).any()
+    scan = scans[-1]
+    angles = scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges))
+    west = np.array(scan.ranges)[np.argmin(np.abs(np.angle(np.exp(1j * (angles - math.pi)))))]
+    assert west == pytest.approx(0.95, abs=0.02)          # the true west wall, 0.95 m from the start
+
+
 def test_dirt_is_removed_with_p_clean_and_the_sensor_counts_it(ros_graph, config_dir):
     """Statistical check over seeded passes: fully covered cells lose p_clean of their dirt (binomial), the
     sensor's counts have the removed amount as mean (Poisson), cells never driven over keep their dirt."""
