@@ -43,7 +43,7 @@ from common import machine, versions  # noqa: E402
 from high_confidence_cleaning import reachable_cells  # noqa: E402
 from sweeps import run_sweep  # noqa: E402
 
-from cleanbot_tools.files import atomic_write  # noqa: E402
+from cleanbot_tools.files import atomic_write, save_figure_png  # noqa: E402
 
 MAPS = ("open_rectangle", "office", "apartment_spots", "apartment_recorded")
 STRATEGIES = ("replanning", "no_replanning", "systematic", "random_bounce")
@@ -179,10 +179,7 @@ def plot(table: dict, path: Path, title: str) -> None:
     axes[0].legend(fontsize=8)
     figure.suptitle(title)
     figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.png")
-    figure.savefig(tmp, dpi=90)
-    tmp.replace(path)
+    save_figure_png(figure, path, dpi=90)
 
 
 def write(out: Path, payload: dict, trials: list[dict]) -> None:

@@ -37,7 +37,7 @@ from high_confidence_cleaning import LAMBDAS, reachable_cells  # noqa: E402
 from sweeps import run_sweep  # noqa: E402
 
 from cleanbot_sim.laser import ScanGeometry  # noqa: E402
-from cleanbot_tools.files import atomic_write  # noqa: E402
+from cleanbot_tools.files import atomic_write, save_figure_png  # noqa: E402
 
 XTION = ScanGeometry(beams=640, fov_rad=math.radians(58.0), max_range_m=4.0)   # config/sim_xtion.yaml
 
@@ -98,10 +98,7 @@ def plot(runs: list[dict], summary: dict, path: Path) -> None:
     bottom.set_ylabel("runs")
     bottom.set_xlabel("filter step (10 Hz)")
     figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.png")
-    figure.savefig(tmp, dpi=90)
-    tmp.replace(path)
+    save_figure_png(figure, path, dpi=90)
 
 
 def report(summary: dict) -> None:

@@ -41,7 +41,7 @@ from sweeps import run_sweep  # noqa: E402
 
 from cleanbot_models.grid import GridGeometry  # noqa: E402
 from cleanbot_models.scenario import find_scenario  # noqa: E402
-from cleanbot_tools.files import atomic_write  # noqa: E402
+from cleanbot_tools.files import atomic_write, save_figure_png  # noqa: E402
 
 STRATEGIES = ("replanning", "no_replanning", "systematic", "random_bounce", "roomba")
 LAMBDAS = (10.0, 15.0, 20.0, 25.0)
@@ -142,10 +142,7 @@ def plot(tables: dict, path: Path, d_max: float) -> None:
         ax.legend(fontsize=7)
     figure.suptitle("Table 7.1 in the simulator: replanning against the baselines")
     figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.png")
-    figure.savefig(tmp, dpi=90)
-    tmp.replace(path)
+    save_figure_png(figure, path, dpi=90)
 
 
 def on_learned_map(path: Path, area, p_clean: float, particles: int, seed: int, out: Path,
