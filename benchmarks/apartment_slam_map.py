@@ -351,6 +351,7 @@ def main() -> int:
     grid, origin = slam_grid(sequence[::args.map_every], in_world[::args.map_every], camera, params,
                              args.resolution)
     seconds["octomap"] = time.perf_counter() - stage
+    origin = (round(origin[0], 9), round(origin[1], 9))   # whole cells; the YAML need not say -0.30000000000000004
     out = Path(args.out)
     write_occupancy_grid(grid, origin, args.resolution, out)
 

@@ -1,7 +1,7 @@
 image: apartment_slam.pgm
 mode: trinary
 resolution: 0.05
-origin: [-0.05, -0.30000000000000004, 0.0]
+origin: [-0.05, -0.3, 0.0]
 negate: 0
 occupied_thresh: 0.65
 free_thresh: 0.196
