@@ -58,7 +58,6 @@ class Replanner:
             raise ValueError(f"the confidence 1 - delta must lie in (0, 1), got {confidence}")
         self.tours, self.d_max, self.confidence = tours, float(d_max), float(confidence)
         self._route_cells: set[Cell] = set()     # cells the current route still visits
-        self.away_m = AWAY_M
         self.path_changes = 0
 
     def policy(self, belief: np.ndarray, held: np.ndarray) -> tuple[list[Cell], list[Cell]]:
@@ -105,7 +104,7 @@ class Replanner:
         again: a held cell is never in the policy, so nothing else would send the robot over it."""
         cells, unreachable, held_due = self._rule(belief, held)
         if route_done and not cells and held_due:
-            tour = self.tours.away_and_back(robot_xy, self.away_m)
+            tour = self.tours.away_and_back(robot_xy, AWAY_M)
             self._route_cells = set()
             self.path_changes += 1
             return Replan((), True, tour, tuple(unreachable), tuple(held_due))

@@ -18,7 +18,7 @@ from cleanbot_dirt.cleaning_plan import (
 )
 from cleanbot_dirt.cleaning_tours import CleaningTourPlanner
 from cleanbot_dirt.floor_paths import FloorRoadmap, UnreachableError
-from cleanbot_dirt.replanning import Replanner
+from cleanbot_dirt.replanning import AWAY_M, Replanner
 from cleanbot_models.grid import GridGeometry
 
 RES = 0.05
@@ -285,6 +285,6 @@ def test_a_robot_standing_on_the_only_cells_due_drives_off_them_and_back_to_the_
     away = replanner.replan(dirty, held, DOCK, route_done=True)
     assert away.changed and not away.finished and replanner.path_changes == 1
     route = away.tour.route_xy
-    assert np.linalg.norm(route - DOCK, axis=1).max() >= replanner.away_m - 0.1
+    assert np.linalg.norm(route - DOCK, axis=1).max() >= AWAY_M - 0.1
     assert np.linalg.norm(route[0] - DOCK) < 0.1 and np.linalg.norm(route[-1] - DOCK) < 0.1
     assert away.tour.length_m == pytest.approx(np.linalg.norm(np.diff(route, axis=0), axis=1).sum(), rel=1e-6)

@@ -72,3 +72,14 @@ def on_parameters_set(node: Node, apply: dict[str, Callable[[object], str]],
 
     node.add_on_set_parameters_callback(validate)
     node.add_post_set_parameters_callback(after)
+
+
+def declare_dirt_grid(node: Node) -> tuple[float, int, int, float, float]:
+    """The dirt map's grid, declared alike by every node that makes one (dirt_map, dirt_spots), with the apartment's
+    8 m x 6 m at 0.1 m as the default: (resolution_m, width_cells, height_cells, origin_x_m, origin_y_m), the
+    arguments of cleanbot_models.grid.GridGeometry."""
+    return (declare(node, "resolution_m", 0.10, "edge length of a dirt-map cell", (0.01, 2.0)),
+            declare(node, "width_cells", 80, "cells along x", (1, 100000)),
+            declare(node, "height_cells", 60, "cells along y", (1, 100000)),
+            declare(node, "origin_x_m", 0.0, "x of the corner of cell (0, 0) in the map frame", (-1e6, 1e6)),
+            declare(node, "origin_y_m", 0.0, "y of the corner of cell (0, 0) in the map frame", (-1e6, 1e6)))

@@ -58,7 +58,7 @@ from cleanbot_msgs.srv import ExportMap
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
-from cleanbot_tools.parameters import declare
+from cleanbot_tools.parameters import declare, declare_dirt_grid
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import stamp_to_s
 
@@ -80,11 +80,7 @@ class DirtMapNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("dirt_map", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        resolution = p("resolution_m", 0.10, "edge length of a dirt-map cell", (0.01, 2.0))
-        width = p("width_cells", 80, "cells along x", (1, 100000))
-        height = p("height_cells", 60, "cells along y", (1, 100000))
-        origin_x = p("origin_x_m", 0.0, "x of the corner of cell (0, 0) in the map frame", (-1e6, 1e6))
-        origin_y = p("origin_y_m", 0.0, "y of the corner of cell (0, 0) in the map frame", (-1e6, 1e6))
+        grid = GridGeometry(*declare_dirt_grid(self))
         self._unit = CleaningUnit(p("cleaning_width_m", 0.30, "width of the cleaning unit", (0.01, 5.0)),
                                   p("cleaning_depth_m", 0.05, "depth of the cleaning unit along travel", (0.001, 5.0)),
                                   p("cleaning_offset_m", 0.0, "unit centre ahead of the robot centre", (-2.0, 2.0)))
@@ -109,7 +105,6 @@ class DirtMapNode(GuardedNode):
                                 "time",
                                 (0.0, 1e12))
 
-        grid = GridGeometry(resolution, width, height, origin_x, origin_y)
         self._map = PoissonDirtMap(grid, epsilon)
         if self._map_file and Path(self._map_file).is_file():
             loaded = PoissonDirtMap.load(self._map_file)

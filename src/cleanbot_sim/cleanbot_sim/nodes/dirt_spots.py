@@ -6,11 +6,11 @@ that says so (lambda_0 on the spot's cell, 0 elsewhere) published latched on `di
         [-p spots:="2.05,1.55,10 2.55,2.25,15"] [-p seed:=5] [-p spread:=false]
 
 Parameters (config/dirt_spots.yaml): spots ("x,y,lambda_0" in the map frame, metres, one after another with spaces
-or semicolons between), the dirt grid (dirt_map's
-names and defaults: the apartment's 8 m x 6 m at 0.1 m), seed, spread (false: only the prior, for a robot whose
-floor is dirty already), spread_service. A spot off the grid, a negative or non-finite lambda_0 or two spots on one
-cell end the node at start with the reason (status 2); a refused spread is logged and nothing is published. It
-keeps running so that late subscribers get the latched prior; Ctrl-C ends it.
+or semicolons between), the dirt grid (dirt_map's names and defaults: the apartment's 8 m x 6 m at 0.1 m), seed,
+spread (false: only the prior, for a robot whose floor is dirty already), spread_service. A spot off the grid, a
+negative or non-finite lambda_0 or two spots on one cell end the node at start with the reason (status 2); a
+refused spread is logged and nothing is published. It keeps running so that late subscribers get the latched
+prior; Ctrl-C ends it.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from cleanbot_tools.errors import UserError
 from cleanbot_tools.grid_messages import dirt_grid_msg
 from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
-from cleanbot_tools.parameters import declare
+from cleanbot_tools.parameters import declare, declare_dirt_grid
 from cleanbot_tools.qos import LATCHED
 
 # Five cell centres in the apartment's living room, lambda_0 10..25 (Table 7.1's values): config/dirt_spots.yaml.
@@ -41,13 +41,13 @@ def parse_spots(texts: str, grid: GridGeometry) -> dict[tuple[int, int], float]:
         if not text:
             continue
         try:
-            x, y, rate = (float(v) for v in str(text).split(","))
+            x, y, rate = (float(v) for v in text.split(","))
         except ValueError:
             raise UserError(f"a spot is 'x,y,lambda_0' (metres, metres, specks), got '{text}'") from None
         if not (math.isfinite(rate) and rate >= 0):
             raise UserError(f"spot '{text}': lambda_0 must be a finite number >= 0")
-        row, col = (int(v) for v in grid.cell_of(x, y))
-        if not (0 <= row < grid.height and 0 <= col < grid.width) or not (math.isfinite(x) and math.isfinite(y)):
+        row, col = (int(v) for v in grid.cell_of(x, y)) if math.isfinite(x) and math.isfinite(y) else (-1, -1)
+        if not (0 <= row < grid.height and 0 <= col < grid.width):
             raise UserError(f"spot '{text}' is off the dirt grid ({grid.origin_x_m:g}, {grid.origin_y_m:g}) + "
                             f"{grid.width} x {grid.height} cells of {grid.resolution_m:g} m")
         if (row, col) in spots:
@@ -62,11 +62,7 @@ class DirtSpotsNode(GuardedNode):
     def __init__(self, **node_options):
         super().__init__("dirt_spots", **node_options)
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        self.grid = GridGeometry(p("resolution_m", 0.10, "edge length of a dirt-map cell", (0.01, 2.0)),
-                                 p("width_cells", 80, "cells along x", (1, 100000)),
-                                 p("height_cells", 60, "cells along y", (1, 100000)),
-                                 p("origin_x_m", 0.0, "x of the corner of cell (0, 0) in the map frame", (-1e6, 1e6)),
-                                 p("origin_y_m", 0.0, "y of the corner of cell (0, 0) in the map frame", (-1e6, 1e6)))
+        self.grid = GridGeometry(*declare_dirt_grid(self))
         self.spots = parse_spots(p("spots", DEFAULT_SPOTS, "dirty spots: 'x,y,lambda_0' in the map frame (m, m, "
                                    "specks), spaces or semicolons between"), self.grid)
         self._rng = np.random.default_rng(p("seed", 0, "seed of the Poisson draws of the true dirt", (0, 2**31 - 1)))
@@ -76,13 +72,15 @@ class DirtSpotsNode(GuardedNode):
         self._publisher = self.create_publisher(DirtMap, "dirt_map", LATCHED)
         self._client = self.create_client(SpreadDirt, service) if self._spread else None
         self._pending = None
-        self._done = False
         self._timer = self.create_timer(0.2, self._step)
         self.get_logger().info(f"{len(self.spots)} spots, lambda_0 {sorted(set(self.spots.values()))}; "
                                + (f"spreading their dirt through {service}" if self._spread else "prior only"))
 
+    def _finish(self) -> None:
+        self._timer.cancel()       # the latched prior stays for late subscribers; nothing more to do
+
     def _step(self) -> None:
-        if self._done or self._pending is not None:
+        if self._pending is not None:
             return
         if self._client is None:
             self._publish_prior()
@@ -100,7 +98,7 @@ class DirtSpotsNode(GuardedNode):
     def _on_spread(self, future, cells, amounts) -> None:
         response = future.result()
         if response is None or not response.success:
-            self._done = True
+            self._finish()
             self.get_logger().error(f"the simulator refused the dirt: {getattr(response, 'message', 'no answer')}; "
                                     "published no prior")
             return
@@ -115,7 +113,7 @@ class DirtSpotsNode(GuardedNode):
         now_s = self.get_clock().now().nanoseconds * 1e-9
         self._publisher.publish(dirt_grid_msg(self.grid, np.zeros(self.grid.shape), expected,
                                               np.full(self.grid.shape, np.nan), now_s, 0.0, self._frame_id))
-        self._done = True
+        self._finish()
         self.get_logger().info(f"published the prior on {self._publisher.topic_name} (latched) at {now_s:.1f} s")
 
 
