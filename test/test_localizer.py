@@ -150,11 +150,13 @@ def test_bad_input_is_refused_with_its_reason_and_the_filter_goes_on(ros_graph):
     publishers["scan"].publish(blind)
     ros_graph.wait_for(lambda: sum(e.header.stamp == blind.header.stamp for e in estimates) >= 2, 10,
                        "the estimate of the blind scan")
-    # An odometry teleport half a second ahead of the simulator's (its own odometry until then comes late and
-    # is ignored), then the simulator's back where it was: two breaks; neither moves the particles.
+    # An odometry teleport 2 s ahead of the simulator's (its own odometry until then comes late and is ignored),
+    # then the simulator's back where it was: two breaks; neither moves the particles. The lead is on the probe's
+    # copy of the odometry, which lags the localizer's on a loaded machine: half a second (a quarter second of wall
+    # time at the real-time factor 2) was once behind the localizer's newest, and the teleport was ignored as late.
     teleport = Odometry()
     teleport.header.frame_id, teleport.child_frame_id = "odom", "base_link"
-    teleport.header.stamp = s_to_stamp(odometry[-1] + 0.5)
+    teleport.header.stamp = s_to_stamp(odometry[-1] + 2.0)
     teleport.pose.pose.position.x, teleport.pose.pose.orientation.w = 50.0, 1.0
     publishers["odom"].publish(teleport)
     localizer.wait_for_output("odometry broke off (the odometry jumped", 10)
