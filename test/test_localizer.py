@@ -81,15 +81,19 @@ def test_the_localizer_tracks_a_12_m_drive_and_recovers_from_a_kidnapping(ros_gr
     localizer.wait_for_output("re-initialised at (1.00, 1.00, 0.00)", 10)
     after = len(estimates)
     _drive(ros_graph, [3.0, 1.0], "drive_after_kidnapping")
-    ros_graph.wait_for(lambda: len(estimates) > after + 10, 10, "estimates after the kidnapping")
+    # The filter followed the robot to where it was sent: an estimate comes near the goal, within the follower's
+    # goal tolerance (5 cm), the distance the robot may drive after it (update_min_d, 5 cm) and the estimate's
+    # error (MEAN_ERROR_BOUND_M). CI once measured 10.8 cm here (4.9 cm goal, 3.2 cm estimate error). Under load
+    # the filter runs behind the drive (CI once read its last estimate 0.5 m short, the drive just ended), so it
+    # is given time to catch up; the estimates' errors against the truth of their own stamps are checked below.
+    def near_the_goal():
+        x, y, _ = pose_to_xy_yaw(estimates[-1].pose.pose)
+        return math.hypot(x - 3.0, y - 1.0) < 0.05 + 0.05 + MEAN_ERROR_BOUND_M
+    ros_graph.wait_for(lambda: len(estimates) > after + 10 and near_the_goal(), 20,
+                       "an estimate near the goal after the kidnapping")
     late = _errors(estimates[after:], truths)
     print(f"after the kidnapping: mean error {late.mean() * 100:.1f} cm, last {late[-1] * 100:.1f} cm")
     assert late.mean() < MEAN_ERROR_BOUND_M and late[-1] < MEAN_ERROR_BOUND_M, late
-    # The filter followed the robot to where it was sent: the last estimate is near the goal within the
-    # follower's goal tolerance (5 cm), the distance the robot may drive after it (update_min_d, 5 cm) and the
-    # estimate's error (MEAN_ERROR_BOUND_M). CI once measured 10.8 cm here (4.9 cm goal, 3.2 cm estimate error).
-    x, y, _ = pose_to_xy_yaw(estimates[-1].pose.pose)
-    assert math.hypot(x - 3.0, y - 1.0) < 0.05 + 0.05 + MEAN_ERROR_BOUND_M, (x, y)
 
 
 def test_bad_input_is_refused_with_its_reason_and_the_filter_goes_on(ros_graph):
