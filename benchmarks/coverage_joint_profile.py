@@ -69,14 +69,14 @@ def measure(profile, plan, near_straight_rad: float) -> dict:
 
 def second_stage_cost(graph, arm, plan, patch_samples, cost_function: str, arm_collision) -> float:
     """The plan's poses, joints chosen anew by Fig. 4.5 over patch_samples: the surface cost in the plan's units."""
-    velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
+    velocity, continuous = plan.options.task_time_velocities(arm), arm.limits.continuous
 
     def cost(a, b):
         return joint_cost(cost_function, a, b, velocity, continuous)
 
     paths = [ComponentPath(path.poses, joints_along_poses(graph, arm, path.poses, patch_samples, cost, arm_collision))
              for path in plan.surface_paths if len(path.poses) > 1]
-    profile = joint_profile(graph, arm, paths)
+    profile = joint_profile(graph, arm, paths, velocity)
     return float(profile.displacement_rad.sum() if cost_function == "effort" else profile.leg_time_s.sum())
 
 
@@ -162,7 +162,8 @@ def main() -> None:
                                                  seed=seed, beta=args.beta)
                         plan = plan_on_graph(graph, arm, options, scene=scene,
                                              home_configuration=scenario.pr2.arm_start, patch_samples=patch_samples)
-                        profiles[method] = joint_profile(graph, arm, plan.surface_paths)
+                        profiles[method] = joint_profile(graph, arm, plan.surface_paths,
+                                                         options.task_time_velocities(arm))
                         row = {"seed": seed, **measure(profiles[method], plan, args.near_straight)}
                         if second is not None:
                             row["second_stage_cost"] = second_stage_cost(graph, arm, plan, second, args.cost,

@@ -15,6 +15,7 @@
     time_limit_s: 0.0
     gtsp_restarts: 1
     curvature_beta: 0.9
+    task_time_joint_speed_rad_s: 2.0
     object_scan_service: /sim/scan_object
     object_scan_timeout_s: 10.0
     execute: false

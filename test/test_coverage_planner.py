@@ -52,7 +52,11 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     assert {f.feedback.stage for f in feedback} >= {"patches", "graph", "solving", "execution"}
     figures = result.figures
     assert 0 < figures.reachable_patch_count <= figures.patch_count and figures.task_time_s > 0
-    assert figures.colliding_pose_count == 0 and 0 < figures.surface_task_time_s < figures.task_time_s
+    # The executed motion runs at the URDF limits: it takes longer than the surface path timed there (it adds the
+    # dense legs and transfers); the table figure is timed at the thesis's 2 rad/s, below every PR2 arm limit
+    # (2.08-3.6 rad/s).
+    assert figures.colliding_pose_count == 0 and 0 < figures.surface_task_time_urdf_s < figures.task_time_s
+    assert figures.surface_task_time_s > figures.surface_task_time_urdf_s
 
     # The node's own count of the touched planned patches, and its collision verdict.
     touched = re.search(r"(\d+) of (\d+) reachable", result.message)

@@ -56,6 +56,7 @@ def figures_msg(figures) -> CoverageFigures:
                            reachable_patch_count=int(figures.reachable_patch_count),
                            surface_distance_m=finite(figures.surface_distance_m),
                            surface_task_time_s=finite(figures.surface_task_time_s),
+                           surface_task_time_urdf_s=finite(figures.surface_task_time_urdf_s),
                            surface_effort_rad=finite(figures.surface_effort_rad),
                            motion_time_s=finite(figures.motion_time_s),
                            planned_patch_count=int(figures.planned_patch_count),

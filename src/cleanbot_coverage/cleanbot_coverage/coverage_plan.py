@@ -16,16 +16,27 @@ Methods (METHODS, the table of planners by name):
                   direction and the joints come from the layered shortest path over the IK samples (Fig. 4.5),
                   as the thesis does for this baseline ("in the same way as for the Curvature-GTSP").
   curvature_gtsp  Sec. 4.2: an E-GTSP whose clusters are the patches and whose nodes are the sponge poses at the
-                  ends of the patch's edges (x along the edge), with the Eq. 4.6 cost between poses of adjacent
-                  patches; then the layered shortest path over the IK samples of each pose along that order.
+                  ends of the patch's edges (x along the edge), with the Eq. 4.6 cost from a pose to the poses of
+                  the patch it heads to; then the layered shortest path over the IK samples of each pose along
+                  that order.
   joint_gtsp      Sec. 4.1.3: an E-GTSP whose clusters are the patches and whose nodes are the IK samples of every
-                  edge-end pose, with the Eq. 4.2 or 4.3 cost between samples of adjacent patches (Eq. 4.4).
+                  edge-end pose, with the Eq. 4.2 or 4.3 cost from a sample to the samples of the patch its pose
+                  heads to (Eq. 4.4). With more IK samples than first_step_ik_samples its solver starts from
+                  the hierarchical plan (below), which it can only improve on.
   hierarchical_joint_gtsp
                   not in the thesis: Sec. 4.2's two steps with the Joint-GTSP as the first one. The Joint-GTSP
                   over first_step_ik_samples samples (default 1: the non-redundant arm of Sec. 4.4, seconds) gives
                   the poses, the layered shortest path over ik_samples samples the joints. Here Eq. 4.6 ordered
                   the poses poorly (docs/results.md#sec-4-2-steps); this first step measures the joints instead.
-In all of them the costs between non-adjacent nodes are infinite (Eq. 4.4) and the graph is completed by all-pairs
+The sponge travels where it points (the heading rule): a GTSP node "on patch i, heading to k" has arcs only into
+the nodes of patch k, so the graph is directed and every row of a GTSP plan points along the move to the next row,
+as for the TSP (ch. 4 intro: the end effector is "orthogonal to the direction of travel"; Sec. 4.1.3:
+"constraining the end effector orientation to the travel direction along the edge"; Sec. 4.2: Eq. 4.6's rotation
+term is "the curvature of the path"). Eq. 4.4 read alone would join every node of i to every node of every
+neighbour j, and let a row keep a heading towards k while the path leaves for j: measured on the chair and toy car
+that left the sponge 70-90 degrees off its motion on average and let the Joint-GTSP choose the wrist roll freely
+(issue 16; heading_travel_angles_deg measures it on any plan).
+In all of them the costs between nodes that no arc joins are infinite (Eq. 4.4) and the graph is completed by all-pairs
 shortest paths (Sec. 4.1.3, Floyd-Warshall there, Dijkstra from every node here: same distances, sparse graph); a
 tour leg that takes such a shortcut is expanded back into the path through the intermediate patches, so the sponge
 moves only along collision-checked edges.
@@ -45,7 +56,10 @@ Choices the thesis leaves open:
   rotation about the sponge's normal; a patch whose sampling finds nothing keeps the graph's own IK solution.
 - Eq. 4.1 wraps only the continuous joints (see joint_costs); the joint trajectory is unwrapped on those joints so
   that interpolating between consecutive rows moves the short way, and times_s gives each leg the Eq. 4.3 time
-  at the URDF velocity limits.
+  at the URDF velocity limits (what the arm can execute).
+- Eq. 4.3's omega: the planners' task-time cost and the table figure surface_task_time_s take the thesis's
+  omega = 2 rad/s for every joint (Sec. 4.4; options.joint_speed_rad_s, None: the URDF limits);
+  surface_task_time_urdf_s is the same paths timed at the URDF limits, beside it.
 
 calculation_time_s is the thesis's "time needed for solving for a coverage path given the Euclidean graph" (Sec.
 4.4): IK sampling, cost construction, the tour solver and the layered shortest path, for every component, not the
@@ -56,6 +70,7 @@ execution of the plan on the arm (the coverage_planner node).
 """
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -81,17 +96,25 @@ from cleanbot_models.scenario import Scenario
 STAGES = ("patches", "graph", "inverse_kinematics", "solving", "trajectory")
 # csgraph drops explicit zeros of a sparse matrix as "no edge": costs are floored at this so every edge stays one.
 _SMALLEST_EDGE_COST = 1e-12
-# The g-tour improver alone: as good as LKH on the transformed GTSP in half the time: docs/results.md#gtsp-backend
-DEFAULT_GTSP_BACKEND = "lns"
+# "auto": LKH on the transformed GTSP (then the improver) up to AUTO_LKH_MAX_NODES nodes, the improver alone above.
+# The heading rule makes the GTSPs directed; there the improver alone ended 4-7 % above LKH on the chair's
+# Curvature-GTSP, and LKH's time grows steeply with the nodes: docs/results.md#gtsp-backend
+DEFAULT_GTSP_BACKEND = "auto"
+AUTO_LKH_MAX_NODES = 1200
 # One run of the GTSP improver: more changed the figures by under 6 % at 3.5x the time: docs/results.md#gtsp-restarts
 DEFAULT_GTSP_RESTARTS = 1
 # Improver iterations per cluster (the layer's 25 is tuned on GTSPLIB): docs/results.md#gtsp-iterations-per-cluster
 DEFAULT_GTSP_ITERATIONS_PER_CLUSTER = 10
-# IK samples of the hierarchical Joint-GTSP's first step: docs/results.md#first-step-ik-samples
+# IK samples of the hierarchical Joint-GTSP's first step, and of the Joint-GTSP's warm start:
+# docs/results.md#first-step-ik-samples
 DEFAULT_FIRST_STEP_IK_SAMPLES = 1
+# The share of a Joint-GTSP's time budget (when it has one) that its warm start may take.
+WARM_START_BUDGET_SHARE = 0.2
 # Most nodes of one component's Joint-GTSP: its all-pairs distances (float64) and predecessors (int32) take 12 bytes
 # a pair, 0.77 GB at 8000 nodes; the toy car at 20 IK samples has 4160 (60 s of Dijkstra here).
 DEFAULT_MAX_GTSP_NODES = 8000
+# Sec. 4.4: "we assume a maximum velocity of omega = 2 for each joint" in the task time (Eq. 4.3).
+THESIS_JOINT_SPEED_RAD_S = 2.0
 
 
 Progress = Callable[[str, float], None]
@@ -107,12 +130,16 @@ class PlannerOptions:
 
     method: a name of METHODS. cost_function: "effort" (Eq. 4.2) or "task_time" (Eq. 4.3). ik_samples: null-space
     IK samples per patch (the Joint-GTSP's nodes, the layers of Fig. 4.5); for the hierarchical Joint-GTSP those of
-    its second step, first_step_ik_samples those of its first. seed: the set cover's tie-breaking, the IK restarts
-    and sampling, and the solver. time_limit_s: the tour solver's budget over all components, shared by their size
-    (None: the solver's own). gtsp_backend, gtsp_restarts: the solver layer's GTSP backend (tsp.GTSP_BACKENDS) and
-    independent runs of its improver. beta: the Curvature-GTSP's weight of rotation against distance in Eq. 4.6
-    (distances in metres). motion_parameters: how the executed motion is built and checked (arm_motion); a plan
-    keeps them, and its execution is judged at them."""
+    its second step, first_step_ik_samples those of its first (and of the Joint-GTSP's warm start). seed: the set
+    cover's tie-breaking, the IK restarts and sampling, and the solver. time_limit_s: the tour solver's budget over
+    all components, shared by their size (None: the solver's own). gtsp_backend, gtsp_restarts,
+    gtsp_iterations_per_cluster: the solver layer's GTSP backend (tsp.GTSP_BACKENDS, or "auto": by the node
+    count, DEFAULT_GTSP_BACKEND), independent runs of its
+    improver and its iterations per cluster (at least 200 in all). beta: the Curvature-GTSP's weight of rotation
+    against distance in Eq. 4.6 (distances in metres). joint_speed_rad_s: Eq. 4.3's omega for every joint in the
+    planners' task-time cost and the table figures (the thesis's 2 rad/s; None: the URDF velocity limits).
+    motion_parameters: how the executed motion is built and checked (arm_motion); a plan keeps them, and its
+    execution is judged at them."""
     method: str
     cost_function: str = "task_time"
     ik_samples: int = 3
@@ -121,9 +148,11 @@ class PlannerOptions:
     time_limit_s: float | None = None
     gtsp_backend: str = DEFAULT_GTSP_BACKEND
     gtsp_restarts: int = DEFAULT_GTSP_RESTARTS
+    gtsp_iterations_per_cluster: int = DEFAULT_GTSP_ITERATIONS_PER_CLUSTER
     beta: float = DEFAULT_BETA
     motion_parameters: MotionParameters = MotionParameters()
     max_gtsp_nodes: int = DEFAULT_MAX_GTSP_NODES
+    joint_speed_rad_s: float | None = THESIS_JOINT_SPEED_RAD_S
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -132,21 +161,32 @@ class PlannerOptions:
             raise CoveragePlanningError(f"unknown cost function '{self.cost_function}' "
                                         f"(known: {', '.join(COST_FUNCTIONS)})")
         for name, least in (("ik_samples", 1), ("first_step_ik_samples", 1), ("gtsp_restarts", 1), ("seed", 0),
-                            ("max_gtsp_nodes", 2)):
+                            ("max_gtsp_nodes", 2), ("gtsp_iterations_per_cluster", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
                 raise CoveragePlanningError(f"{name} must be a whole number of at least {least}, got {value!r}")
         if self.time_limit_s is not None and not self.time_limit_s > 0:
             raise CoveragePlanningError(f"time_limit_s must be positive (None: the solver's own), "
                                         f"got {self.time_limit_s!r}")
-        if self.gtsp_backend not in GTSP_BACKENDS:
+        if self.gtsp_backend not in GTSP_BACKENDS + ("auto",):
             raise CoveragePlanningError(f"unknown GTSP backend '{self.gtsp_backend}' "
-                                        f"(known: {', '.join(GTSP_BACKENDS)})")
+                                        f"(known: auto, {', '.join(GTSP_BACKENDS)})")
         if not 0.0 < self.beta < 1.0:   # Eq. 4.6 is a metric only for beta in (0, 1) (Sec. 4.2)
             raise CoveragePlanningError(f"beta must lie in (0, 1) for Eq. 4.6 to be a metric, got {self.beta!r}")
+        if self.joint_speed_rad_s is not None and not (isinstance(self.joint_speed_rad_s, (int, float, np.floating))
+                                                       and math.isfinite(self.joint_speed_rad_s)
+                                                       and self.joint_speed_rad_s > 0):
+            raise CoveragePlanningError(f"joint_speed_rad_s must be a positive number of rad/s (None: the URDF "
+                                        f"limits), got {self.joint_speed_rad_s!r}")
         if not isinstance(self.motion_parameters, MotionParameters):
             raise CoveragePlanningError(f"motion_parameters must be MotionParameters, got "
                                         f"{type(self.motion_parameters).__name__}")
+
+    def task_time_velocities(self, arm: Pr2RightArm) -> np.ndarray:
+        """Eq. 4.3's omega_m per joint for these options: joint_speed_rad_s for all, or the arm's URDF limits."""
+        if self.joint_speed_rad_s is None:
+            return np.asarray(arm.limits.velocity_rad_s, float)
+        return np.full(len(arm.limits.velocity_rad_s), float(self.joint_speed_rad_s))
 
 
 @dataclass
@@ -170,7 +210,8 @@ class CoverageFigures:
     component_count: int = 0
     planned_component_count: int = 0
     surface_distance_m: float = 0.0
-    surface_task_time_s: float = 0.0
+    surface_task_time_s: float = 0.0        # at options.joint_speed_rad_s (the thesis's omega = 2 rad/s)
+    surface_task_time_urdf_s: float = 0.0   # the same paths at the URDF velocity limits
     surface_effort_rad: float = 0.0
     transfer_task_time_s: float = 0.0
     transfer_effort_rad: float = 0.0
@@ -229,11 +270,12 @@ def arm_for_scenario(scenario: Scenario) -> Pr2RightArm:
 
 
 def cloud_graph(points: np.ndarray, scenario: Scenario, arm: Pr2RightArm, seed: int, viewpoint=None,
-                progress: Progress | None = None) -> tuple[EuclideanGraph, CollisionScene]:
+                progress: Progress | None = None, parameters: GraphParameters = GraphParameters()
+                ) -> tuple[EuclideanGraph, CollisionScene]:
     """The surface patches of a cloud (Sec. 4.1.1; normals towards viewpoint, default the PR2 head camera) and
     their Euclidean graph (Sec. 4.1.2), checked against the scenario's scene; returns the graph and that scene.
-    seed drives the set cover's tie-breaking and the IK restarts. What plan_coverage plans on, and the common
-    input of the benchmarks and the planner tests."""
+    seed drives the set cover's tie-breaking and the IK restarts; parameters: the graph's (k, radius, checks).
+    What plan_coverage plans on, and the common input of the benchmarks and the planner tests."""
     report = _reporter(progress)
     if viewpoint is None:
         viewpoint = arm.head_camera_position(scenario.pr2.head_pan_tilt)
@@ -246,7 +288,7 @@ def cloud_graph(points: np.ndarray, scenario: Scenario, arm: Pr2RightArm, seed: 
     report("patches", 1.0)
     report("graph", 0.0)
     scene = CollisionScene.from_scenario(scenario)
-    graph = build_euclidean_graph(patches, arm, scene, rng=rng)
+    graph = build_euclidean_graph(patches, arm, scene, parameters, rng=rng)
     report("graph", 1.0)
     return graph, scene
 
@@ -335,7 +377,8 @@ class ComponentProblem:
 
     def cost(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """The options' joint cost between configurations (Eq. 4.2 effort or Eq. 4.3 task time)."""
-        return joint_cost(self.options.cost_function, a, b, self.arm.limits.velocity_rad_s, self.arm.limits.continuous)
+        return joint_cost(self.options.cost_function, a, b, self.options.task_time_velocities(self.arm),
+                          self.arm.limits.continuous)
 
 
 def component_path(problem: ComponentProblem, component, time_limit_s: float | None) -> ComponentPath:
@@ -423,9 +466,10 @@ def _is_travel_direction(graph: EuclideanGraph, patch: int, direction: np.ndarra
 @dataclass(frozen=True)
 class EdgeEndPoses:
     """The nodes of the Curvature-GTSP (Sec. 4.2, Fig. 4.3c): for every edge {i, j} of the component, the sponge on
-    patch i with x towards j, and on j with x towards i. patch[k], direction[k], rotation[k] (3x3, world) describe
-    node k; clusters[c] holds the nodes of the component's c-th patch."""
+    patch i with x towards j, and on j with x towards i. patch[k], toward[k] (the patch it heads to), direction[k],
+    rotation[k] (3x3, world) describe node k; clusters[c] holds the nodes of the component's c-th patch."""
     patch: np.ndarray
+    toward: np.ndarray
     direction: np.ndarray
     rotation: np.ndarray
     clusters: list[np.ndarray]
@@ -435,18 +479,19 @@ class EdgeEndPoses:
     def of(graph: EuclideanGraph, component) -> EdgeEndPoses:
         members = set(int(p) for p in component)
         edges = np.array([e for e in graph.edges if int(e[0]) in members and int(e[1]) in members], int).reshape(-1, 2)
-        patch, direction, rotation = [], [], []
+        patch, toward, direction, rotation = [], [], [], []
         centres = graph.patches.centres
         for i, j in edges:
             for here, there in ((i, j), (j, i)):
                 travel = centres[there] - centres[here]
                 patch.append(int(here))
+                toward.append(int(there))
                 direction.append(travel)
                 rotation.append(graph.tool_pose(int(here), travel)[:3, :3])
         patch = np.array(patch, int)
         clusters = [np.flatnonzero(patch == p) for p in component if np.any(patch == p)]
-        return EdgeEndPoses(patch, np.array(direction).reshape(-1, 3), np.array(rotation).reshape(-1, 3, 3),
-                            clusters, edges)
+        return EdgeEndPoses(patch, np.array(toward, int), np.array(direction).reshape(-1, 3),
+                            np.array(rotation).reshape(-1, 3, 3), clusters, edges)
 
     def by_patch(self) -> dict[int, np.ndarray]:
         return {int(self.patch[c[0]]): c for c in self.clusters}
@@ -454,24 +499,23 @@ class EdgeEndPoses:
 
 def curvature_gtsp_path(graph: EuclideanGraph, nodes: EdgeEndPoses, beta: float, seed: int,
                         time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND,
-                        restarts: int = DEFAULT_GTSP_RESTARTS) -> list[tuple[int, np.ndarray]]:
-    """Sec. 4.2, first step: the E-GTSP over the edge-end poses with the Eq. 4.6 cost between poses of adjacent
-    patches (infinite otherwise, Eq. 4.4, then completed by shortest paths); the poses along its open path."""
-    by_patch = nodes.by_patch()
+                        restarts: int = DEFAULT_GTSP_RESTARTS,
+                        iterations_per_cluster: int = DEFAULT_GTSP_ITERATIONS_PER_CLUSTER
+                        ) -> list[tuple[int, np.ndarray]]:
+    """Sec. 4.2, first step: the E-GTSP over the edge-end poses with the Eq. 4.6 cost from each pose to the poses
+    of the patch it heads to (the heading rule, module docstring; infinite otherwise, Eq. 4.4, then completed by
+    shortest paths); the poses along its open path."""
     centres = graph.patches.centres
-    rows, cols, weights = [], [], []
-    for i, j in nodes.edges:
-        a, b = by_patch[int(i)], by_patch[int(j)]
-        d = curvature_cost(centres[i], nodes.rotation[a][:, None], centres[j], nodes.rotation[b][None, :], beta)
-        d = np.maximum(d, _SMALLEST_EDGE_COST)
-        aa, bb = np.meshgrid(a, b, indexing="ij")
-        rows += [aa.ravel(), bb.ravel()]
-        cols += [bb.ravel(), aa.ravel()]
-        weights += [d.ravel(), d.ravel()]   # Eq. 4.6 is symmetric
-    distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
-                                         len(nodes.patch))
+
+    def cost(a, b):
+        return curvature_cost(centres[nodes.patch[a]][:, None], nodes.rotation[a][:, None],
+                              centres[nodes.patch[b]][None, :], nodes.rotation[b][None, :], beta)
+    rows, cols, weights = _travel_arcs(nodes, [np.array([k]) for k in range(len(nodes.patch))], nodes.by_patch(),
+                                       cost)
+    distances, predecessors = _all_pairs(rows, cols, weights, len(nodes.patch))
     tour = solve_gtsp(distances, [list(c) for c in nodes.clusters], closed=False, time_limit_s=time_limit_s,
-                      backend=backend, restarts=restarts, improvement_iterations=_gtsp_iterations(nodes.clusters),
+                      backend=_gtsp_backend(backend, len(distances)), restarts=restarts,
+                      improvement_iterations=_gtsp_iterations(nodes.clusters, iterations_per_cluster),
                       seed=seed)
     return [(int(nodes.patch[k]), nodes.direction[k]) for k in _expand(tour.order, predecessors)]
 
@@ -480,9 +524,13 @@ def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses
                     patch_samples: Mapping[int, np.ndarray], cost: Callable, seed: int,
                     time_limit_s: float | None, backend: str = DEFAULT_GTSP_BACKEND,
                     restarts: int = DEFAULT_GTSP_RESTARTS, arm_collision: ArmCollision | None = None,
-                    max_nodes: int = DEFAULT_MAX_GTSP_NODES) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
+                    max_nodes: int = DEFAULT_MAX_GTSP_NODES, warm_start: ComponentPath | None = None,
+                    iterations_per_cluster: int = DEFAULT_GTSP_ITERATIONS_PER_CLUSTER
+                    ) -> tuple[list[tuple[int, np.ndarray]], np.ndarray]:
     """Sec. 4.1.3: the E-GTSP whose nodes are the IK samples of every edge-end pose (clusters: patches) with the
-    joint cost (Eq. 4.2 or 4.3) between samples of adjacent patches (Eq. 4.4); poses and joints along its path.
+    joint cost (Eq. 4.2 or 4.3) from each sample to the samples of the patch its pose heads to (Eq. 4.4 with the
+    heading rule, module docstring); poses and joints along its path. warm_start: a path over the same edge-end
+    poses (the hierarchical plan over fewer samples) whose rows start the solver, so that the tour is no costlier.
     CoveragePlanningError when it would have more than max_nodes nodes (before any large matrix is made)."""
     node_count = sum(len(patch_samples[int(p)]) for p in nodes.patch)
     if node_count > max_nodes:
@@ -505,22 +553,69 @@ def joint_gtsp_path(graph: EuclideanGraph, arm: Pr2RightArm, nodes: EdgeEndPoses
     samples_of_pose = [np.flatnonzero(pose_of == k) for k in range(len(nodes.patch))]
     by_patch = nodes.by_patch()
     samples_of_patch = {p: np.concatenate([samples_of_pose[k] for k in poses]) for p, poses in by_patch.items()}
-    rows, cols, weights = [], [], []
-    for i, j in nodes.edges:
-        a, b = samples_of_patch[int(i)], samples_of_patch[int(j)]
-        d = np.maximum(cost(configuration[a][:, None], configuration[b][None, :]), _SMALLEST_EDGE_COST)
-        aa, bb = np.meshgrid(a, b, indexing="ij")
-        rows += [aa.ravel(), bb.ravel()]
-        cols += [bb.ravel(), aa.ravel()]
-        weights += [d.ravel(), d.ravel()]   # Eqs. 4.2 and 4.3 are symmetric
-    distances, predecessors = _all_pairs(np.concatenate(rows), np.concatenate(cols), np.concatenate(weights),
-                                         len(configuration))
+    rows, cols, weights = _travel_arcs(nodes, samples_of_pose, samples_of_patch,
+                                       lambda a, b: cost(configuration[a][:, None], configuration[b][None, :]))
+    distances, predecessors = _all_pairs(rows, cols, weights, len(configuration))
     clusters = [list(samples_of_patch[int(nodes.patch[c[0]])]) for c in nodes.clusters]
-    tour = solve_gtsp(distances, clusters, closed=False, time_limit_s=time_limit_s, backend=backend,
-                      restarts=restarts, improvement_iterations=_gtsp_iterations(clusters), seed=seed)
+    initial = None
+    if warm_start is not None:
+        initial = [_node_of_row(nodes, samples_of_pose, configuration, patch, direction, q)
+                   for (patch, direction), q in zip(warm_start.poses, warm_start.joints)]
+    tour = solve_gtsp(distances, clusters, closed=False, time_limit_s=time_limit_s,
+                      backend=_gtsp_backend(backend, len(distances)),
+                      restarts=restarts, improvement_iterations=_gtsp_iterations(clusters, iterations_per_cluster),
+                      seed=seed,
+                      initial_tour=initial)
     path = _expand(tour.order, predecessors)
     poses = [(int(nodes.patch[pose_of[v]]), nodes.direction[pose_of[v]]) for v in path]
     return poses, configuration[path]
+
+
+def _node_of_row(nodes: EdgeEndPoses, samples_of_pose: list[np.ndarray], configuration: np.ndarray, patch: int,
+                 direction: np.ndarray, q: np.ndarray) -> int:
+    """The Joint-GTSP node of a path row: the edge-end pose of that patch and direction, its sample nearest to q."""
+    poses = np.flatnonzero((nodes.patch == patch) & np.all(np.isclose(nodes.direction, direction), axis=1))
+    if len(poses) == 0:
+        raise ValueError(f"no edge-end pose on patch {patch} along {direction}")
+    candidates = samples_of_pose[int(poses[0])]
+    return int(candidates[np.argmin(np.abs(configuration[candidates] - q).sum(axis=1))])
+
+
+def _travel_arcs(nodes: EdgeEndPoses, of_pose: list[np.ndarray], of_patch: Mapping[int, np.ndarray],
+                 cost: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The GTSP's arcs under the heading rule (module docstring): the graph nodes of_pose[k] of the edge-end pose k
+    ("on patch i, heading to j") are joined to every graph node of_patch[j], weighted cost(a, b) (an (|a|, |b|)
+    matrix), and to nothing else. Returns rows, cols and weights of the directed graph."""
+    rows, cols, weights = [], [], []
+    for k, target in enumerate(nodes.toward):
+        a, b = of_pose[k], of_patch[int(target)]
+        if len(a) == 0:
+            continue
+        d = np.maximum(np.asarray(cost(a, b), float).reshape(len(a), len(b)), _SMALLEST_EDGE_COST)
+        aa, bb = np.meshgrid(a, b, indexing="ij")
+        rows.append(aa.ravel())
+        cols.append(bb.ravel())
+        weights.append(d.ravel())
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+
+
+def heading_travel_angles_deg(graph: EuclideanGraph, poses: list[tuple[int, np.ndarray]]) -> np.ndarray:
+    """The angle (degrees) between each row's sponge heading and its move to the next row's patch, both projected
+    into the row's patch tangent plane; one per move between distinct patches (issue 16: near 0 when the sponge
+    travels where it points)."""
+    centres, normals = graph.patches.centres, graph.patches.normals
+    angles = []
+    for (patch, direction), (following, _) in zip(poses, poses[1:]):
+        if patch == following:
+            continue
+        heading = graph.tool_pose(patch, direction)[:3, 0]     # the sponge's x: its travel direction
+        move = centres[following] - centres[patch]
+        move = move - (move @ normals[patch]) * normals[patch]
+        if np.linalg.norm(move) < 1e-9:     # straight along the normal: no direction in the plane
+            continue
+        cosine = heading @ move / max(np.linalg.norm(heading) * np.linalg.norm(move), 1e-12)
+        angles.append(math.degrees(math.acos(min(1.0, max(-1.0, float(cosine))))))
+    return np.array(angles)
 
 
 # --- Sec. 4.2, second step: the layered source-to-sink graph of Fig. 4.5 ------------------------------------------
@@ -606,28 +701,41 @@ def _plan_curvature_gtsp(problem: ComponentProblem, component, time_limit_s: flo
     """Sec. 4.2: the Eq. 4.6 E-GTSP over the edge-end poses, then Fig. 4.5 along its poses."""
     options = problem.options
     poses = curvature_gtsp_path(problem.graph, EdgeEndPoses.of(problem.graph, component), options.beta, options.seed,
-                                time_limit_s, options.gtsp_backend, options.gtsp_restarts)
+                                time_limit_s, options.gtsp_backend, options.gtsp_restarts,
+                                options.gtsp_iterations_per_cluster)
     return _layered_joints(problem, poses)
 
 
 def _plan_joint_gtsp(problem: ComponentProblem, component, time_limit_s: float | None) -> ComponentPath:
-    """Sec. 4.1.3: the E-GTSP over the IK samples of the edge-end poses; its nodes are the joints."""
+    """Sec. 4.1.3: the E-GTSP over the IK samples of the edge-end poses; its nodes are the joints. With more samples
+    than the first step's, the solver starts from the hierarchical plan (the Joint-GTSP over the first-step samples,
+    then Fig. 4.5 over these), so more samples never give a costlier tour than that plan: from a cold start the
+    directed problem's search ended above it (chair, 3 samples, seed 0: 42.5 s against 41.0 s; issue 16)."""
     options = problem.options
-    poses, joints = joint_gtsp_path(problem.graph, problem.arm, EdgeEndPoses.of(problem.graph, component),
-                                    problem.patch_samples, problem.cost, options.seed, time_limit_s,
-                                    options.gtsp_backend, options.gtsp_restarts, problem.arm_collision,
-                                    options.max_gtsp_nodes)
+    nodes = EdgeEndPoses.of(problem.graph, component)
+    warm = None
+    if problem.first_step_samples is not None and problem.first_step_samples is not problem.patch_samples:
+        warm = _plan_hierarchical_joint_gtsp(problem, component, None if time_limit_s is None else
+                                             WARM_START_BUDGET_SHARE * time_limit_s, nodes)
+        time_limit_s = None if time_limit_s is None else (1 - WARM_START_BUDGET_SHARE) * time_limit_s
+    poses, joints = joint_gtsp_path(problem.graph, problem.arm, nodes, problem.patch_samples, problem.cost,
+                                    options.seed, time_limit_s, options.gtsp_backend, options.gtsp_restarts,
+                                    problem.arm_collision, options.max_gtsp_nodes, warm,
+                                    options.gtsp_iterations_per_cluster)
     return ComponentPath(poses, np.asarray(joints))
 
 
-def _plan_hierarchical_joint_gtsp(problem: ComponentProblem, component, time_limit_s: float | None) -> ComponentPath:
+def _plan_hierarchical_joint_gtsp(problem: ComponentProblem, component, time_limit_s: float | None,
+                                  nodes: EdgeEndPoses | None = None) -> ComponentPath:
     """Sec. 4.2's two steps with the Joint-GTSP over the first-step samples as the first: its poses, then Fig. 4.5
-    over the patch samples."""
+    over the patch samples. nodes: the component's edge-end poses, when the caller has them."""
     options = problem.options
     first_step = problem.patch_samples if problem.first_step_samples is None else problem.first_step_samples
-    poses, _ = joint_gtsp_path(problem.graph, problem.arm, EdgeEndPoses.of(problem.graph, component), first_step,
+    nodes = EdgeEndPoses.of(problem.graph, component) if nodes is None else nodes
+    poses, _ = joint_gtsp_path(problem.graph, problem.arm, nodes, first_step,
                                problem.cost, options.seed, time_limit_s, options.gtsp_backend, options.gtsp_restarts,
-                               problem.arm_collision, options.max_gtsp_nodes)
+                               problem.arm_collision, options.max_gtsp_nodes,
+                               iterations_per_cluster=options.gtsp_iterations_per_cluster)
     return _layered_joints(problem, poses)
 
 
@@ -650,7 +758,7 @@ def _entry_by_joint_cost(problem: ComponentProblem) -> Callable[[ComponentPath, 
 # The planners by name (module docstring); its keys are the method names every caller and the node accept.
 METHODS: Mapping[str, CoverageMethod] = MappingProxyType({
     "euclidean_tsp": CoverageMethod(_plan_euclidean_tsp, _entry_by_centre_distance),
-    "joint_gtsp": CoverageMethod(_plan_joint_gtsp, _entry_by_joint_cost),
+    "joint_gtsp": CoverageMethod(_plan_joint_gtsp, _entry_by_joint_cost, samples_first_step=True),
     "curvature_gtsp": CoverageMethod(_plan_curvature_gtsp, _entry_by_joint_cost),
     "hierarchical_joint_gtsp": CoverageMethod(_plan_hierarchical_joint_gtsp, _entry_by_joint_cost,
                                               samples_first_step=True),
@@ -658,8 +766,15 @@ METHODS: Mapping[str, CoverageMethod] = MappingProxyType({
 
 
 # --- shared helpers ------------------------------------------------------------------------------------------
-def _gtsp_iterations(clusters) -> int:
-    return max(200, DEFAULT_GTSP_ITERATIONS_PER_CLUSTER * len(clusters))
+def _gtsp_backend(backend: str, node_count: int) -> str:
+    """The solver layer's backend for a GTSP of node_count nodes: "auto" picks by size (DEFAULT_GTSP_BACKEND)."""
+    if backend != "auto":
+        return backend
+    return "lkh" if node_count <= AUTO_LKH_MAX_NODES else "lns"
+
+
+def _gtsp_iterations(clusters, per_cluster: int = DEFAULT_GTSP_ITERATIONS_PER_CLUSTER) -> int:
+    return max(200, per_cluster * len(clusters))
 
 
 _ALL_PAIRS_BLOCK = 64
@@ -712,10 +827,12 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, o
     # The figures of the thesis's tables are those of the solver's paths over the surface (surface_*), every
     # component's whether or not the motion reaches it, so that every method is measured on the same patches; the
     # others are those of the whole executed motion: dense legs plus transfers.
-    surface_s = surface_rad = surface_m = 0.0
+    surface_s = surface_urdf_s = surface_rad = surface_m = 0.0
+    omega = options.task_time_velocities(arm)
     for path in paths:
         if len(path.joints) > 1:
-            surface_s += float(task_time(path.joints[:-1], path.joints[1:], velocity, continuous).sum())
+            surface_s += float(task_time(path.joints[:-1], path.joints[1:], omega, continuous).sum())
+            surface_urdf_s += float(task_time(path.joints[:-1], path.joints[1:], velocity, continuous).sum())
             surface_rad += float(effort(path.joints[:-1], path.joints[1:], continuous).sum())
             order = [p for p, _ in path.poses]
             surface_m += float(np.linalg.norm(np.diff(centres[order], axis=0), axis=1).sum())
@@ -728,6 +845,7 @@ def _assemble(graph: EuclideanGraph, arm: Pr2RightArm, builder: MotionBuilder, o
                               planned_patch_count=len(set(patch_order)),
                               component_count=len(graph.components), planned_component_count=planned_components,
                               surface_distance_m=surface_m, surface_task_time_s=surface_s,
+                              surface_task_time_urdf_s=surface_urdf_s,
                               surface_effort_rad=surface_rad,
                               transfer_task_time_s=float(leg_s[transfer[1:]].sum()),
                               transfer_effort_rad=float(legs_rad[transfer[1:]].sum()),

@@ -7,7 +7,7 @@ turns about as far as the sponge does (wrist_roll_per_sponge_rotation near 1). I
 its wrist to hold the sponge still: near the wrist's straight pose (wrist flex near 0) the forearm roll and the
 wrist roll turn against each other while the sponge keeps its orientation, which Eq. 4.6 counts as free.
 
-    profile = joint_profile(graph, arm, plan.surface_paths)
+    profile = joint_profile(graph, arm, plan.surface_paths, plan.options.task_time_velocities(arm))
     profile.effort_by_joint()          Eq. 4.2 split by joint (rad)
     profile.time_by_joint()            Eq. 4.3 split by the joint that limits each leg (s)
     profile.cumulative_displacement()  Fig. 4.4's curves
@@ -69,11 +69,14 @@ class JointProfile:
         return float(self.displacement_rad[np.ix_(near, rolls)].sum()), float(self.sponge_rotation_rad[near].sum())
 
 
-def joint_profile(graph: EuclideanGraph, arm: Pr2RightArm, paths: list[ComponentPath]) -> JointProfile:
-    """The legs of `paths` (a plan's surface_paths) measured joint by joint."""
+def joint_profile(graph: EuclideanGraph, arm: Pr2RightArm, paths: list[ComponentPath],
+                  velocity_rad_s: np.ndarray | None = None) -> JointProfile:
+    """The legs of `paths` (a plan's surface_paths) measured joint by joint; the time at velocity_rad_s per joint
+    (Eq. 4.3's omega: a plan's options.task_time_velocities(arm); None: the URDF limits)."""
     names = tuple(arm.joint_names)
     flex = names.index(WRIST_FLEX_JOINT)
-    velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
+    continuous = arm.limits.continuous
+    velocity = arm.limits.velocity_rad_s if velocity_rad_s is None else np.asarray(velocity_rad_s, float)
     displacement, rotation, distance, wrist_flex = [], [], [], []
     centres = graph.patches.centres
     for path in paths:

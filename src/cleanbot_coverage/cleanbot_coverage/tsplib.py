@@ -124,6 +124,36 @@ def coordinate_distances(coordinates: np.ndarray, weight_type: str) -> np.ndarra
     return distances.astype(np.int64)
 
 
+def gtsplib_clusters(costs: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The GTSPLIB clustering of a TSP instance (Fischetti, Salazar-Gonzalez, Toth 1997; the rule of
+    ../shared/data/gtsplib/README.md): m = (n + 4) div 5 centres, the first the node farthest from node 1, each next
+    the one farthest from the centres chosen so far (ties to the lowest node); every node joins its nearest centre
+    (ties to the earliest chosen). Set k holds the nodes of the k-th centre, 0-based."""
+    costs = np.asarray(costs)
+    n = len(costs)
+    count = (n + 4) // 5
+    centres = [int(np.argmax(costs[0]))]          # argmax takes the lowest index of a tie
+    nearest = costs[centres[0]].astype(float).copy()
+    for _ in range(count - 1):
+        candidate = np.where(np.isin(np.arange(n), centres), -np.inf, nearest)
+        centres.append(int(np.argmax(candidate)))
+        nearest = np.minimum(nearest, costs[centres[-1]])
+    owner = np.argmin(costs[centres], axis=0)     # rows in choice order: a tie goes to the earliest chosen
+    owner[centres] = np.arange(count)
+    return tuple(np.flatnonzero(owner == k) for k in range(count))
+
+
+def random_euclidean_gtsp(n: int, rng: np.random.Generator, side: float = 10_000.0, name: str | None = None
+                          ) -> Instance:
+    """A GTSPLIB-style instance: n points uniform on a side x side square (EUC_2D distances), clustered by
+    gtsplib_clusters; named like GTSPLIB's '<m>rand<n>' unless given a name."""
+    coordinates = np.round(rng.uniform(0.0, side, (n, 2)), 1)
+    costs = coordinate_distances(coordinates, "EUC_2D")
+    clusters = gtsplib_clusters(costs)
+    return Instance(name or f"{len(clusters)}rand{n}", "GTSP", costs, clusters, coordinates, "EUC_2D",
+                    "random uniform points, GTSPLIB clustering rule")
+
+
 def _geo_distances(xy: np.ndarray) -> np.ndarray:
     # Coordinates are DDD.MM (degrees, minutes); the integer part is taken by truncation as in the TSPLIB
     # reference code (and Concorde, LKH), with TSPLIB's PI and earth radius.

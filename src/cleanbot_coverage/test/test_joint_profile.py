@@ -29,7 +29,7 @@ def test_the_joints_split_the_plans_effort_and_task_time(chair_piece, method):
     arm, graph, scene, home = chair_piece
     plan = plan_on_graph(graph, arm, PlannerOptions(method=method, cost_function="effort", ik_samples=1), scene=scene,
                          home_configuration=home)
-    profile = joint_profile(graph, arm, plan.surface_paths)
+    profile = joint_profile(graph, arm, plan.surface_paths, plan.options.task_time_velocities(arm))
     assert len(profile.leg_time_s) == len(plan.surface_paths[0].poses) - 1
     assert profile.effort_by_joint().sum() == pytest.approx(plan.figures.surface_effort_rad)
     assert profile.time_by_joint().sum() == pytest.approx(plan.figures.surface_task_time_s)

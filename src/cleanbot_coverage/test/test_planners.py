@@ -16,6 +16,7 @@ from cleanbot_coverage.coverage_plan import (
     PlannerOptions,
     arm_for_scenario,
     cloud_graph,
+    heading_travel_angles_deg,
     joints_along_poses,
     layered_shortest_path,
     plan_coverage,
@@ -81,19 +82,20 @@ def test_joint_gtsp_on_a_small_graph_matches_brute_force(chair):
     small = small_component(graph, 4)
     samples = patch_ik_samples(small, arm, 2, np.random.default_rng(1), small.components[0])
     plan = plan_on(scenario, small, arm, "joint_gtsp", samples, cost_function="task_time", ik_samples=2)
-    # Brute force: the same nodes (edge-end poses x IK samples), Eq. 4.4 costs completed by Floyd-Warshall, every
-    # order of the patches and every choice of one node per patch.
+    # Brute force: the same nodes (edge-end poses x IK samples), Eq. 4.4 costs from a node to the nodes of the patch
+    # its pose heads to (the sponge travels where it points), at the thesis's omega = 2 rad/s, completed by
+    # Floyd-Warshall; every order of the patches and every choice of one node per patch.
     nodes = EdgeEndPoses.of(small, small.components[0])
-    configuration, patch_of = [], []
+    configuration, patch_of, toward = [], [], []
     for k, patch in enumerate(nodes.patch):
         turned = arm.rotate_about_tool_z(samples[int(patch)], small.yaw_of(int(patch), nodes.direction[k]))
         configuration += list(turned)
         patch_of += [int(patch)] * len(turned)
-    configuration, patch_of = np.array(configuration), np.array(patch_of)
-    adjacency = small.adjacency()
-    costs = task_time(configuration[:, None], configuration[None, :], arm.limits.velocity_rad_s,
-                      arm.limits.continuous)
-    costs[~adjacency[np.ix_(patch_of, patch_of)]] = np.inf
+        toward += [int(nodes.toward[k])] * len(turned)
+        assert np.allclose(nodes.direction[k], small.patches.centres[nodes.toward[k]] - small.patches.centres[patch])
+    configuration, patch_of, toward = np.array(configuration), np.array(patch_of), np.array(toward)
+    costs = task_time(configuration[:, None], configuration[None, :], np.full(7, 2.0), arm.limits.continuous)
+    costs[toward[:, None] != patch_of[None, :]] = np.inf
     completed = floyd_warshall(costs)
     patches = [int(p) for p in small.components[0]]
     best = np.inf
@@ -148,6 +150,39 @@ def test_hierarchical_joint_gtsp_keeps_the_first_steps_poses_and_its_second_step
         PlannerOptions(method="hierarchical_joint_gtsp", first_step_ik_samples=0)
 
 
+@pytest.mark.parametrize("method", ["curvature_gtsp", "joint_gtsp", "hierarchical_joint_gtsp"])
+def test_in_every_gtsp_plan_each_rows_heading_points_along_the_move_to_the_next_row(chair, method):
+    # Issue 16: the sponge travels where it points (ch. 4 intro, Sec. 4.1.3, 4.2). Measured in the row's tangent
+    # plane; before the heading rule the rows were 70-90 degrees off their move on average.
+    scenario, arm, graph, _ = chair
+    small = small_component(graph, 20)
+    plan = plan_on(scenario, small, arm, method, ik_samples=2, first_step_ik_samples=1)
+    (path,) = plan.surface_paths
+    centres, normals = small.patches.centres, small.patches.normals
+    moves = 0
+    for (patch, direction), (following, _) in zip(path.poses, path.poses[1:]):
+        heading = small.tool_pose(patch, direction)[:3, 0]
+        move = centres[following] - centres[patch]
+        move -= (move @ normals[patch]) * normals[patch]
+        assert np.degrees(np.arccos(np.clip(heading @ move / np.linalg.norm(move), -1, 1))) < 1e-3
+        moves += 1
+    assert moves >= len(small.components[0]) - 1
+    assert heading_travel_angles_deg(small, path.poses) == pytest.approx(np.zeros(moves), abs=1e-3)
+    # The measure sees a heading that does not follow the path: every row at its patch's reference tangent.
+    fixed = [(patch, small.reference_tangents[patch]) for patch, _ in path.poses]
+    assert heading_travel_angles_deg(small, fixed).mean() > 20
+
+
+def test_the_joint_gtsp_with_more_samples_costs_no_more_than_the_hierarchical_plan_it_starts_from(chair):
+    scenario, arm, graph, _ = chair
+    small = small_component(graph, 20)
+    samples = patch_ik_samples(small, arm, 3, np.random.default_rng(0), small.components[0])
+    joint = plan_on(scenario, small, arm, "joint_gtsp", samples, ik_samples=3, first_step_ik_samples=1)
+    hierarchical = plan_on(scenario, small, arm, "hierarchical_joint_gtsp", samples, ik_samples=3,
+                           first_step_ik_samples=1)
+    assert joint.figures.surface_task_time_s <= hierarchical.figures.surface_task_time_s + 1e-9
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_plans_cover_the_component_with_joints_that_reach_the_poses_within_velocity_limits(chair, method):
     scenario, arm, graph, _ = chair
@@ -193,9 +228,11 @@ def test_surface_figures_of_every_method_are_measured_over_every_component(chair
     for method, plan in one_sample_plans.items():
         planned = [{p for p, _ in path.poses} for path in plan.surface_paths]
         assert planned == [set(int(p) for p in component) for component in graph.components], method
-        velocity, continuous = arm.limits.velocity_rad_s, arm.limits.continuous
-        assert plan.figures.surface_task_time_s == pytest.approx(sum(
-            task_time(path.joints[:-1], path.joints[1:], velocity, continuous).sum() for path in plan.surface_paths))
+        continuous = arm.limits.continuous
+        for figure, velocity in ((plan.figures.surface_task_time_s, np.full(7, 2.0)),   # Sec. 4.4's omega
+                                 (plan.figures.surface_task_time_urdf_s, arm.limits.velocity_rad_s)):
+            assert figure == pytest.approx(sum(task_time(path.joints[:-1], path.joints[1:], velocity,
+                                                         continuous).sum() for path in plan.surface_paths))
         # The executed motion visits no patch outside the plan, and the calculation leaves the motion out.
         assert set(plan.patch_order) <= set(int(p) for p in np.concatenate(graph.components))
         assert plan.figures.calculation_time_s > 0 and plan.figures.motion_time_s > 0
@@ -258,6 +295,8 @@ def test_unreachable_object_and_unknown_requests_raise_a_clear_error(chair):
     ({"method": "joint_gtsp", "time_limit_s": 0.0}, "time_limit_s must be positive"),
     ({"method": "joint_gtsp", "gtsp_backend": "concorde"}, "unknown GTSP backend 'concorde'"),
     ({"method": "curvature_gtsp", "beta": 1.0}, "beta must lie in (0, 1)"),
+    ({"method": "joint_gtsp", "joint_speed_rad_s": 0.0}, "joint_speed_rad_s must be a positive number"),
+    ({"method": "joint_gtsp", "joint_speed_rad_s": float("nan")}, "joint_speed_rad_s must be a positive number"),
     ({"method": "joint_gtsp", "motion_parameters": {"check_step_rad": 0.01}}, "motion_parameters must be"),
 ])
 def test_planner_options_say_what_is_wrong_when_made(options, message):
@@ -271,6 +310,7 @@ def test_every_method_of_the_table_is_a_valid_option_and_the_defaults_are_the_th
     for method in METHODS:
         options = PlannerOptions(method=method)
         assert (options.cost_function, options.ik_samples, options.beta) == ("task_time", 3, 0.9)
+        assert options.joint_speed_rad_s == 2.0     # Sec. 4.4: "a maximum velocity of omega = 2 for each joint"
         assert options.motion_parameters == MotionParameters()
 
 

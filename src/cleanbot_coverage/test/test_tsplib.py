@@ -2,7 +2,14 @@
 import numpy as np
 import pytest
 
-from cleanbot_coverage.tsplib import TsplibFormatError, coordinate_distances, parse_tsplib, read_tsplib
+from cleanbot_coverage.tsplib import (
+    TsplibFormatError,
+    coordinate_distances,
+    gtsplib_clusters,
+    parse_tsplib,
+    random_euclidean_gtsp,
+    read_tsplib,
+)
 
 HEADER = ["NAME : tiny", "TYPE : TSP", "DIMENSION : 3", "EDGE_WEIGHT_TYPE : EUC_2D", "NODE_COORD_SECTION"]
 COORDINATES = ["1 0 0", "2 3 4", "3 0 10"]
@@ -25,6 +32,24 @@ def test_every_gtsplib_file_partitions_its_nodes_into_its_sets(shared_data_dir):
         assert sorted(members) == list(range(instance.dimension)), path.name
         assert len(instance.clusters) == (instance.dimension + 4) // 5 == int(path.name.split(next(
             c for c in path.name if c.isalpha()))[0]), path.name
+
+
+def test_the_gtsplib_clustering_rule_gives_every_shared_instances_sets_in_their_order(shared_data_dir):
+    # The generated large instances of benchmarks/tsp_solvers.py rest on this rule (issue 16, item 7).
+    files = sorted((shared_data_dir / "gtsplib").glob("*.gtsp"))
+    assert len(files) >= 21
+    for path in files:
+        instance = read_tsplib(path)
+        mine = gtsplib_clusters(instance.costs)
+        assert [sorted(c.tolist()) for c in mine] == [sorted(c.tolist()) for c in instance.clusters], path.name
+
+
+def test_a_random_gtsplib_style_instance_partitions_its_points_into_n_over_5_sets():
+    instance = random_euclidean_gtsp(103, np.random.default_rng(0))
+    assert instance.name == "21rand103" and instance.costs.shape == (103, 103)
+    assert len(instance.clusters) == 21
+    assert sorted(np.concatenate(instance.clusters).tolist()) == list(range(103))
+    assert (np.diag(instance.costs) == 0).all() and (instance.costs == instance.costs.T).all()
 
 
 def test_gtsplib_costs_equal_the_tsplib_costs_of_the_same_nodes(shared_data_dir):

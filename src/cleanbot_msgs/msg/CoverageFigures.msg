@@ -9,9 +9,12 @@ float64 effort_rad
 float64 calculation_time_s
 uint32 patch_count
 uint32 reachable_patch_count
-# Of the solver's paths over the surface, every component (the thesis's table rows):
+# Of the solver's paths over the surface, every component (the thesis's table rows); the task time at the
+# planner's joint speed (Eq. 4.3 with the thesis's omega = 2 rad/s for every joint unless set otherwise), and at
+# the URDF velocity limits:
 float64 surface_distance_m
 float64 surface_task_time_s
+float64 surface_task_time_urdf_s
 float64 surface_effort_rad
 # Building the executed motion after the calculation (dense IK legs, transfers, collision checks), in s.
 float64 motion_time_s

@@ -46,6 +46,7 @@ from cleanbot_coverage.coverage_plan import (
     DEFAULT_GTSP_RESTARTS,
     DEFAULT_MAX_GTSP_NODES,
     METHODS,
+    THESIS_JOINT_SPEED_RAD_S,
     CoveragePlanningError,
     PlannerOptions,
     arm_for_scenario,
@@ -101,6 +102,9 @@ class CoveragePlannerNode(GuardedNode):
                           "component (Curvature- and Joint-GTSP); more cost proportionally more time", (1, 64))
         beta = p("curvature_beta", DEFAULT_BETA, "Curvature-GTSP: weight of the rotation against the distance (in "
                  "metres) in Eq. 4.6; the thesis's 0.9", (0.001, 0.999))
+        joint_speed = p("task_time_joint_speed_rad_s", THESIS_JOINT_SPEED_RAD_S, "Eq. 4.3's omega for every joint "
+                        "in the task-time cost and figures (the thesis's 2 rad/s; 0: the URDF velocity limits); the "
+                        "executed trajectory keeps the URDF limits", (0.0, 100.0))
         self._scan_service = p("object_scan_service", "/sim/scan_object", "cleanbot_msgs/ScanObject service asked "
                                "for the cloud of a goal that names an object_name and holds no cloud")
         self._scan_timeout_s = p("object_scan_timeout_s", 10.0, "seconds to wait for the object scan service to "
@@ -119,7 +123,7 @@ class CoveragePlannerNode(GuardedNode):
             self._options = PlannerOptions(method=method, cost_function=cost_function, ik_samples=ik_samples,
                                            first_step_ik_samples=first_step_ik_samples, seed=seed,
                                            time_limit_s=time_limit_s or None, gtsp_restarts=gtsp_restarts, beta=beta,
-                                           max_gtsp_nodes=max_gtsp_nodes)
+                                           max_gtsp_nodes=max_gtsp_nodes, joint_speed_rad_s=joint_speed or None)
         except CoveragePlanningError as exc:
             raise UserError(f"parameters: {exc}") from None
         try:
