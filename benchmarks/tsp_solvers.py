@@ -1,15 +1,18 @@
 """Benchmark: the TSP/GTSP solver layer on every TSPLIB and GTSPLIB instance of the shared data, every backend.
 
-    .venv/bin/python benchmarks/tsp_solvers.py [--seed 0] [--ortools-time-limit 3] [--only tsp|gtsp]
-        [--data ../shared/data]
+    .venv/bin/python benchmarks/tsp_solvers.py [--seed 0] [--ortools-time-limit 3] [--only tsp|gtsp|generated]
+        [--generated 500 750 1000] [--data ../shared/data]
 
 TSP rows: `lkh` (the default) and `ortools` (guided local search for --ortools-time-limit seconds). GTSP rows:
-`lkh` (the default: LKH on the same-size transformation, then the g-tour improver), `lkh transform only`
-(the thesis's method, Sec. 4.1.3: LKH on the transformation and the exact node choice, no improver), `ortools`
-(the same pipeline with OR-Tools, --ortools-time-limit seconds in all) and `lns` (the improver alone from a greedy
-tour). Reference values (optima / best known) are read from the data folders' README.md. Every figure is computed
-here; the jitted code is compiled (or loaded from its cache) before the clock starts. Writes
-results/benchmarks/tsp_solvers.json.
+`default` (the g-tour improver alone from a greedy tour, tsp.DEFAULT_GTSP_RESTARTS runs), `lkh + improver (before)`
+(the default until issue 16: LKH on the same-size transformation, then four runs of 25 iterations per cluster),
+`lkh transform only` (the thesis's method, Sec. 4.1.3: LKH on the transformation and the exact node choice, no
+improver) and `ortools` (the transformation with OR-Tools, then the improver, --ortools-time-limit seconds in all).
+Reference values (optima / best known) are read from the data folders' README.md. Beside the shared files, GTSP
+instances generated here (--generated sizes; random uniform points, EUC_2D, the GTSPLIB clustering rule of
+cleanbot_coverage.tsplib.gtsplib_clusters, seeded): their reference is the best tour of this run, a `long run`
+(eight runs of the improver at 25 per cluster) among the rows. Every figure is computed here; the jitted code is
+compiled (or loaded from its cache) before the clock starts. Writes results/benchmarks/tsp_solvers.json.
 """
 from __future__ import annotations
 
@@ -39,18 +42,32 @@ def reference_values(readme: Path) -> dict[str, int]:
 
 def configurations(ortools_time_limit_s: float):
     tsp = [("lkh", {"backend": "lkh"}), ("ortools", {"backend": "ortools", "time_limit_s": ortools_time_limit_s})]
-    gtsp = [("lkh", {"backend": "lkh"}),
+    gtsp = [("default", {}),
+            ("lkh + improver (before)", {"backend": "lkh", "restarts": 4, "iterations_per_cluster": 25}),
             ("lkh transform only", {"backend": "lkh", "improvement_iterations": 0}),
-            ("ortools", {"backend": "ortools", "time_limit_s": ortools_time_limit_s}),
-            ("lns", {"backend": "lns"})]
+            ("ortools", {"backend": "ortools", "time_limit_s": ortools_time_limit_s})]
     return tsp, gtsp
+
+
+LONG_RUN = ("long run", {"backend": "lns", "restarts": 8, "iterations_per_cluster": 25})
+
+
+def gtsp_options(options: dict, clusters: int) -> dict:
+    """solve_gtsp's keywords: iterations_per_cluster becomes improvement_iterations (at least 500, as the layer)."""
+    options = dict(options)
+    per = options.pop("iterations_per_cluster", None)
+    if per is not None:
+        options["improvement_iterations"] = max(500, per * clusters)
+    return options
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--ortools-time-limit", type=float, default=3.0)
-    parser.add_argument("--only", choices=["tsp", "gtsp"])
+    parser.add_argument("--only", choices=["tsp", "gtsp", "generated"])
+    parser.add_argument("--generated", type=int, nargs="*", default=[500, 750, 1000],
+                        help="sizes of the generated GTSP instances (none: skip them)")
     parser.add_argument(
         "--data",
         default=os.environ.get("CLEANBOT_DATA", str(Path(__file__).resolve().parents[1] / ".." / "shared" / "data")),
@@ -65,7 +82,7 @@ def main() -> int:
     from tqdm import tqdm
 
     from cleanbot_coverage.tsp import DEFAULT_BACKEND, DEFAULT_GTSP_BACKEND, solve_gtsp, solve_tsp
-    from cleanbot_coverage.tsplib import read_tsplib
+    from cleanbot_coverage.tsplib import random_euclidean_gtsp, read_tsplib
 
     tsp_configs, gtsp_configs = configurations(args.ortools_time_limit)
     jobs = []
@@ -77,6 +94,10 @@ def main() -> int:
         references = reference_values(data / "gtsplib" / "README.md")
         for path in sorted((data / "gtsplib").glob("*.gtsp")):
             jobs += [("GTSP", path, references, label, options) for label, options in gtsp_configs]
+    if args.only in (None, "generated"):
+        for k, size in enumerate(args.generated):
+            instance = random_euclidean_gtsp(size, np.random.default_rng([args.seed, k]))
+            jobs += [("generated", instance, None, label, options) for label, options in gtsp_configs + [LONG_RUN]]
 
     # Compile (or load) the jitted improver before any clock runs.
     rng = np.random.default_rng(args.seed)
@@ -84,21 +105,25 @@ def main() -> int:
 
     rows = []
     for problem, path, references, label, options in tqdm(jobs, desc="instances x backends", file=sys.stderr):
-        instance = read_tsplib(path)
-        if instance.name not in references:
+        instance = path if problem == "generated" else read_tsplib(path)
+        if references is not None and instance.name not in references:
             raise SystemExit(f"tsp_solvers: no reference value for {instance.name} in {path.parent / 'README.md'}")
         if problem == "TSP":
             tour = solve_tsp(instance.costs, seed=args.seed, **options)
             assert sorted(tour.order) == list(range(instance.dimension))
         else:
-            tour = solve_gtsp(instance.costs, instance.clusters, seed=args.seed, **options)
+            tour = solve_gtsp(instance.costs, instance.clusters, seed=args.seed,
+                              **gtsp_options(options, len(instance.clusters)))
             owner = {int(v): k for k, c in enumerate(instance.clusters) for v in c}
             assert sorted(owner[v] for v in tour.order) == list(range(len(instance.clusters)))
-        reference = references[instance.name]
         rows.append({"problem": problem, "instance": instance.name, "n": instance.dimension,
                      "clusters": len(instance.clusters) if instance.clusters is not None else None,
-                     "backend": label, "reference": reference, "cost": tour.cost,
-                     "gap_percent": 100.0 * (tour.cost - reference) / reference, "seconds": tour.seconds})
+                     "backend": label, "reference": None if references is None else references[instance.name],
+                     "cost": tour.cost, "seconds": tour.seconds})
+    for row in rows:    # a generated instance's reference: the best tour found for it in this run
+        if row["reference"] is None:
+            row["reference"] = min(r["cost"] for r in rows if r["instance"] == row["instance"])
+        row["gap_percent"] = 100.0 * (row["cost"] - row["reference"]) / row["reference"]
 
     print(f"{'problem':7} {'instance':10} {'n':>4} {'m':>3} {'backend':19} {'reference':>9} {'ours':>9} "
           f"{'gap %':>6} {'s':>6}")
@@ -110,7 +135,7 @@ def main() -> int:
     print()
     print(f"{'problem':7} {'backend':19} {'instances':>9} {'mean gap %':>10} {'max gap %':>9} {'max s':>6} "
           f"{'at reference':>12}")
-    for problem, configs in (("TSP", tsp_configs), ("GTSP", gtsp_configs)):
+    for problem, configs in (("TSP", tsp_configs), ("GTSP", gtsp_configs), ("generated", gtsp_configs + [LONG_RUN])):
         for label, _ in configs:
             chosen = [r for r in rows if r["problem"] == problem and r["backend"] == label]
             if not chosen:

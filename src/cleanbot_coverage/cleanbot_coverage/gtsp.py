@@ -22,6 +22,12 @@ from cleanbot_coverage.interruption import check_interrupted
 # the start, of a thousandth of an edge at the end (on 89pcb442 0.1 beat 0.3 and 0.03, 3 seeds each).
 HOT, COLD = 0.1, 0.001
 NOISE = 1.0
+# Above this many clusters the local search re-inserts a cluster only next to its NEAR_CLUSTERS nearest clusters
+# (by the shortest arc between their nodes, either way) instead of at every position: the full scan made one
+# improver iteration cost O(m^2) and the whole search about n^3 (issue 16, item 7). The coverage GTSPs (at most a
+# few dozen patches a component) keep the full scan.
+NEAR_FROM_CLUSTERS = 100
+NEAR_CLUSTERS = 16
 
 
 @dataclass(frozen=True)
@@ -157,8 +163,10 @@ def improve_g_tour(costs: np.ndarray, g_tour, clusters: Clusters, *, iterations:
     if m <= 3:
         return best_nodes_for_cluster_order(costs, tour, clusters)
     symmetric = bool(np.allclose(costs, costs.T))
+    near = (_nearest_clusters(costs, clusters.nodes, clusters.offsets, NEAR_CLUSTERS)
+            if clusters.count > NEAR_FROM_CLUSTERS else np.zeros((0, 0), dtype=np.int64))
     _seed_numba(seed)
-    _local_search(costs, tour, m, clusters.nodes, clusters.offsets, clusters.cluster_of, symmetric)
+    _local_search(costs, tour, m, clusters.nodes, clusters.offsets, clusters.cluster_of, symmetric, near)
     best = tour.copy()
     cost = g_tour_cost(costs, tour)
     mean_edge = max(cost / m, 1e-12)
@@ -176,7 +184,7 @@ def improve_g_tour(costs: np.ndarray, g_tour, clusters: Clusters, *, iterations:
         temperature_from = hot * (cold / hot) ** progress
         temperature_to = hot * (cold / hot) ** min(1.0, progress + step_fraction)
         _lns_chunk(costs, tour, best, clusters.nodes, clusters.offsets, clusters.cluster_of, symmetric, steps,
-                   temperature_from, temperature_to)
+                   temperature_from, temperature_to, near)
         done += steps
     return best
 
@@ -233,10 +241,48 @@ def _best_insertion(d, tour, length, nodes, offsets, cluster, noise):
 
 
 @njit(cache=True)
-def _reinsert_each(d, tour, length, nodes, offsets, cluster_of):
-    """Take each cluster out and put it back at its best position with its best node, while that gains."""
+def _nearest_clusters(d, nodes, offsets, k):
+    """(clusters, k): each cluster's k nearest other clusters by the shortest arc between their nodes, either way."""
+    count = len(offsets) - 1
+    k = min(k, count - 1)
+    near = np.empty((count, k), dtype=np.int64)
+    gap = np.empty(count)
+    for c in range(count):
+        for e in range(count):
+            best = np.inf
+            if e != c:
+                for i in range(offsets[c], offsets[c + 1]):
+                    for j in range(offsets[e], offsets[e + 1]):
+                        best = min(best, d[nodes[i], nodes[j]], d[nodes[j], nodes[i]])
+            gap[e] = best
+        near[c] = np.argsort(gap)[:k]
+    return near
+
+
+@njit(cache=True)
+def _best_insertion_near(d, tour, length, nodes, offsets, cluster, near, where_is):
+    """_best_insertion restricted to the arcs on either side of the cluster's nearest clusters in the tour
+    (where_is[c]: the position of cluster c)."""
+    best_delta, best_position, best_node = np.inf, -1, -1
+    for r in range(near.shape[1]):
+        q = where_is[near[cluster, r]]
+        for i in ((q - 1) % length, q):
+            a, b = tour[i], tour[(i + 1) % length]
+            for k in range(offsets[cluster], offsets[cluster + 1]):
+                v = nodes[k]
+                delta = d[a, v] + d[v, b] - d[a, b]
+                if delta < best_delta:
+                    best_delta, best_position, best_node = delta, i, v
+    return best_position, best_node, best_delta
+
+
+@njit(cache=True)
+def _reinsert_each(d, tour, length, nodes, offsets, cluster_of, near):
+    """Take each cluster out and put it back at its best position with its best node, while that gains; with a
+    non-empty `near`, the best position next to one of its nearest clusters."""
     improved_any = False
     improved = True
+    where_is = np.empty(len(offsets) - 1, dtype=np.int64)
     while improved:
         improved = False
         for position in range(length):
@@ -244,7 +290,13 @@ def _reinsert_each(d, tour, length, nodes, offsets, cluster_of):
             before, after = tour[(position - 1) % length], tour[(position + 1) % length]
             saving = d[before, v] + d[v, after] - d[before, after]
             length = _remove_at(tour, length, position)
-            where, node, delta = _best_insertion(d, tour, length, nodes, offsets, cluster_of[v], 0.0)
+            if near.shape[1] > 0 and length > 1:
+                for i in range(length):
+                    where_is[cluster_of[tour[i]]] = i
+                where, node, delta = _best_insertion_near(d, tour, length, nodes, offsets, cluster_of[v], near,
+                                                          where_is)
+            else:
+                where, node, delta = _best_insertion(d, tour, length, nodes, offsets, cluster_of[v], 0.0)
             if delta < saving - 1e-9 * (abs(saving) + 1.0):
                 length = _insert_after(tour, length, where, node)
                 improved = improved_any = True
@@ -341,9 +393,9 @@ def _cluster_optimise(d, tour, length, nodes, offsets, cluster_of):
 
 
 @njit(cache=True)
-def _local_search(d, tour, length, nodes, offsets, cluster_of, symmetric):
+def _local_search(d, tour, length, nodes, offsets, cluster_of, symmetric, near):
     while True:
-        changed = _reinsert_each(d, tour, length, nodes, offsets, cluster_of)
+        changed = _reinsert_each(d, tour, length, nodes, offsets, cluster_of, near)
         if symmetric:
             changed = _two_opt(d, tour, length) or changed
         changed = _cluster_optimise(d, tour, length, nodes, offsets, cluster_of) or changed
@@ -352,7 +404,8 @@ def _local_search(d, tour, length, nodes, offsets, cluster_of, symmetric):
 
 
 @njit(cache=True)
-def _lns_chunk(d, current, best, nodes, offsets, cluster_of, symmetric, steps, temperature_from, temperature_to):
+def _lns_chunk(d, current, best, nodes, offsets, cluster_of, symmetric, steps, temperature_from, temperature_to,
+               near):
     m = len(current)
     current_cost = _cost(d, current, m)
     best_cost = _cost(d, best, m)
@@ -405,7 +458,7 @@ def _lns_chunk(d, current, best, nodes, offsets, cluster_of, symmetric, steps, t
         for r in range(count):
             where, node, delta = _best_insertion(d, candidate, length, nodes, offsets, removed[r], noise)
             length = _insert_after(candidate, length, where, node)
-        _local_search(d, candidate, m, nodes, offsets, cluster_of, symmetric)
+        _local_search(d, candidate, m, nodes, offsets, cluster_of, symmetric, near)
         candidate_cost = _cost(d, candidate, m)
         if candidate_cost < current_cost or np.random.random() < np.exp(-(candidate_cost - current_cost) / temperature):
             current[:] = candidate

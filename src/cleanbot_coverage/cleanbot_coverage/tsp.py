@@ -10,11 +10,12 @@ are dropped, new ones inserted where cheapest), a time budget and a trial budget
 Backends (licences in `backends.py`): `lkh` (LKH-3 through elkai; research and non-commercial use only) and
 `ortools` (Apache-2.0). The default is LKH, chosen by measurement (benchmarks/tsp_solvers.py, seed 0, 2-core
 Xeon): on the 21 TSPLIB instances LKH found 20 optima (lin318 +0.27%) in at most 3.5 s, OR-Tools' guided local
-search was 1.36% above the optima on average (max 5.8%) after 3 s each. For the GTSP the default is LKH on the
-same-size transformation followed by the g-tour improver of `gtsp.py`: the transformation alone was 0.44% above
-the best-known values on average (max 4.7%, 89pcb442), with the improver 20 of 21 instances reach them (89pcb442
-+0.38%, 6.3 s). The OR-Tools pipeline hit all 21 with seed 0 but on 89pcb442 over seeds 0-3 reached the
-best-known value 2 times (max +0.97%) against LKH's 3 (max +0.38%).
+search was 1.36% above the optima on average (max 5.8%) after 3 s each. For the GTSP the default is the g-tour
+improver of `gtsp.py` alone from a greedy tour (`lns`), DEFAULT_GTSP_RESTARTS runs of
+DEFAULT_GTSP_ITERATIONS_PER_CLUSTER iterations per cluster: LKH on the same-size transformation first, then four
+runs of 25 per cluster (the default until issue 16) took 20-360 s on 400-1032 nodes, about n^3; the figures of both
+on the shared GTSPLIB files and on generated instances of 500-1000 nodes are in docs/results.md#tsp-solvers. LKH
+on the transformation alone was 0.44% above the best-known values on average (max 4.7%, 89pcb442).
 
 Integer weights: LKH and OR-Tools read integers. Costs that are integers already and fit the solver's range are
 passed unchanged (TSPLIB distances stay exact); others are scaled so the largest becomes MAX_INTEGER_WEIGHT,
@@ -38,7 +39,9 @@ MAX_INTEGER_WEIGHT = 10_000_000
 BACKENDS = backends.BACKENDS
 DEFAULT_BACKEND = "lkh"
 GTSP_BACKENDS = BACKENDS + ("lns",)      # lns: no TSP solver, the g-tour improver alone from a greedy start
-DEFAULT_GTSP_BACKEND = "lkh"
+DEFAULT_GTSP_BACKEND = "lns"
+DEFAULT_GTSP_RESTARTS = 2
+DEFAULT_GTSP_ITERATIONS_PER_CLUSTER = 10
 BRUTE_FORCE_MAX_NODES = 8
 
 
@@ -118,7 +121,8 @@ def solve_tsp(costs, closed: bool = True, start: int | None = None, runs: int = 
 
 def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *, initial_tour=None,
                time_limit_s: float | None = None, max_trials: int | None = None,
-               improvement_iterations: int | None = None, restarts: int = 4, backend: str = DEFAULT_GTSP_BACKEND,
+               improvement_iterations: int | None = None, restarts: int = DEFAULT_GTSP_RESTARTS,
+               backend: str = DEFAULT_GTSP_BACKEND,
                seed: int = 0) -> Tour:
     """A short tour through exactly one node of every cluster (E-GTSP, thesis Sec. 2.4, 4.1.3).
 
@@ -126,8 +130,9 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
     begins at (its cluster is then visited there). backend `lkh`/`ortools`: that solver on the same-size
     GTSP -> ATSP transformation (Behzad and Modarres [8]), then the g-tour improver; `lns`: the improver alone.
     max_trials: LKH trials (default: the node count); improvement_iterations: of each of `restarts` runs of the
-    improver (default 25 per cluster, at least 500; 0 switches it off); time_limit_s bounds the whole call;
-    initial_tour: a previous g-tour (it seeds the backend and the first run of the improver).
+    improver (default DEFAULT_GTSP_ITERATIONS_PER_CLUSTER per cluster, at least 500; 0 switches it off);
+    time_limit_s bounds the whole call; initial_tour: a previous g-tour (it seeds the backend and the first run of
+    the improver).
     """
     begin = time.perf_counter()
     costs = _check_costs(costs)
@@ -167,7 +172,8 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
     elif backend in BACKENDS:
         g_tour = _g_tour_through_transformation(work, sub, g_tour, backend, max_trials, deadline, seed)
         used = backend
-    iterations = max(500, 25 * sub.count) if improvement_iterations is None else int(improvement_iterations)
+    iterations = (max(500, DEFAULT_GTSP_ITERATIONS_PER_CLUSTER * sub.count) if improvement_iterations is None
+                  else int(improvement_iterations))
     if sub.count > 7 and iterations > 0:
         # Independent restarts beat one long search: on 89pcb442 single searches end in distinct local optima
         # 0.4-1% above the best-known value whatever their length; the first restart starts at the backend's tour.

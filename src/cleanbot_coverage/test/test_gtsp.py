@@ -156,3 +156,37 @@ def test_invalid_clusters_are_rejected():
         solve_gtsp(costs, [[0], []])
     with pytest.raises(ValueError, match="no cluster"):
         solve_gtsp(costs, [[0, 1], [2]], start=5)
+
+
+def test_each_clusters_nearest_clusters_are_those_of_the_shortest_arcs_either_way():
+    costs, clusters = _instance("asymmetric", 12, 30, 10)
+    index = gtsp.Clusters.from_lists(clusters, len(costs))
+    near = gtsp._nearest_clusters(np.ascontiguousarray(costs, float), index.nodes, index.offsets, 4)
+    for c in range(index.count):
+        gaps = [np.inf if e == c else min(costs[np.ix_(clusters[c], clusters[e])].min(),
+                                          costs[np.ix_(clusters[e], clusters[c])].min())
+                for e in range(index.count)]
+        assert sorted(np.array(gaps)[near[c]]) == pytest.approx(sorted(gaps)[:4])
+        assert c not in near[c]
+
+
+def test_above_a_hundred_clusters_the_improver_searches_near_clusters_and_stays_as_good():
+    # A GTSPLIB-style instance of 130 clusters: the improver's local search re-inserts a cluster only beside its
+    # nearest clusters there (gtsp.NEAR_FROM_CLUSTERS); its tours are valid and as short as the full scan's.
+    from cleanbot_coverage.tsplib import random_euclidean_gtsp
+
+    instance = random_euclidean_gtsp(650, np.random.default_rng(3))
+    assert len(instance.clusters) > gtsp.NEAR_FROM_CLUSTERS
+    costs = instance.costs.astype(float)
+    index = gtsp.Clusters.from_lists(instance.clusters, len(costs))
+    start = [int(members[0]) for members in instance.clusters]
+    near = gtsp.improve_g_tour(costs, start, index, iterations=300, seed=0)
+    assert _g_tour_is_valid(near, instance.clusters)
+    limit = gtsp.NEAR_FROM_CLUSTERS
+    try:
+        gtsp.NEAR_FROM_CLUSTERS = 10 ** 9
+        full = gtsp.improve_g_tour(costs, start, index, iterations=300, seed=0)
+    finally:
+        gtsp.NEAR_FROM_CLUSTERS = limit
+    assert gtsp.g_tour_cost(costs, near) <= 1.01 * gtsp.g_tour_cost(costs, full)
+    assert gtsp.g_tour_cost(costs, near) < 0.5 * gtsp.g_tour_cost(costs, start)
