@@ -26,12 +26,15 @@ ratio thesis / ours. Then every cell as a ratio to the Joint-GTSP(1) of the same
 (our objects, arm and units differ; the ratios carry over), the claims of Sec. 4.4's text judged on the paired
 seeds (t-test p-values), and the paired test of the last claim (100 samples against the Joint-GTSP's largest
 count). --radius / --neighbours change the graph's neighbourhood (issue 16, item 6: the toy car's components).
-Writes results/benchmarks/<--out, default coverage_tables>.json.
+Writes results/benchmarks/<--out, default coverage_tables>.json. --summarise a.json b.json prints and writes the
+same from the runs of earlier results, e.g. the chair and the toy car run side by side (--objects chair --out
+coverage_tables_chair, and the same for toy_car).
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
@@ -362,10 +365,24 @@ def main() -> None:
                              "default's gap")
     parser.add_argument("--out", default="coverage_tables", help="result name under results/benchmarks/")
     parser.add_argument("--quick", action="store_true", help="one repetition with 1 and 3 samples (development)")
+    parser.add_argument("--summarise", nargs="+", metavar="JSON",
+                        help="the tables again from the runs of these results (e.g. one per object, run side by side)")
     args = parser.parse_args()
     parameters = GraphParameters(k=args.neighbours, radius_m=args.radius)
     if args.quick:
         args.repetitions, args.samples = 1, [1, 3]
+    if args.summarise:
+        runs, sources = [], []
+        for source in args.summarise:
+            loaded = json.loads(Path(source).read_text())
+            runs += loaded["runs"]
+            sources.append({"file": source, "arguments": loaded["arguments"]})
+        args.objects = [name for name in ("chair", "toy_car") if any(r["object"] == name for r in runs)]
+        args.radius, args.neighbours = (sources[0]["arguments"].get(key, default) for key, default in
+                                        (("radius", args.radius), ("neighbours", args.neighbours)))
+        sample_counts = {name: sorted({r["samples"] for r in runs if r["object"] == name}) for name in args.objects}
+        report(runs, args, sample_counts, {"sources": sources})
+        return
     sample_counts = {name: args.samples or list(THESIS_SAMPLES[name]) for name in args.objects}
     scenario = find_scenario(DEFAULT_PR2_SCENARIO)
     arm = arm_for_scenario(scenario)
@@ -376,6 +393,12 @@ def main() -> None:
         for name in args.objects:
             runs += run_object(scenario, arm, name, args.repetitions, sample_counts[name],
                                args.joint_max_samples, args.beta, bar, parameters, args.solver_gap_seeds)
+    report(runs, args, sample_counts, {"machine": machine(),
+                                       "versions": versions("numpy", "scipy", "pin", "coal", "elkai", "numba")})
+
+
+def report(runs: list, args: argparse.Namespace, sample_counts: dict, provenance: dict) -> None:
+    """Print every table, ratio, claim and test of the runs and write them with the runs to results/benchmarks."""
     tables = {}
     for name in args.objects:
         for cost_function in ("task_time", "effort"):
@@ -400,16 +423,14 @@ def main() -> None:
             for cost_function in ("task_time", "effort"):
                 tests += print_hundred_against_joint(runs, name, cost_function, max(few))
     gaps = print_solver_gaps(runs)
-    sizes = {name: sorted({tuple(r["component_sizes"]) for r in runs if r["object"] == name}) for name in args.objects}
+    sizes = {name: sorted({tuple(r.get("component_sizes", ())) for r in runs if r["object"] == name})
+             for name in args.objects}
     for name, found in sizes.items():
         shown = "; ".join(", ".join(str(n) for n in sizes_) for sizes_ in found[:3])
         print(f"{name}: components of the graph (radius {args.radius} m, k {args.neighbours}) over the seeds: "
               f"{shown}{' ...' if len(found) > 3 else ''}")
     path = write_result(args.out, {"tables": tables, "ratios": ratios, "claims": claims, "hundred_vs_joint": tests,
-                                   "solver_gaps": gaps,
-                                   "runs": runs, "arguments": vars(args),
-                                            "machine": machine(),
-                                            "versions": versions("numpy", "scipy", "pin", "coal", "elkai", "numba")})
+                                   "solver_gaps": gaps, "runs": runs, "arguments": vars(args), **provenance})
     print(f"\nwrote {path}")
 
 
