@@ -110,11 +110,11 @@ def thesis_calc_s(name: str, cost_function: str, method: str, samples: int) -> t
 LONG_RUN = {"gtsp_restarts": 4, "gtsp_iterations_per_cluster": 100}
 
 
-def run_object(scenario, arm, name: str, repetitions: int, sample_counts, joint_max: int, beta: float,
+def run_object(scenario, arm, name: str, seeds, sample_counts, joint_max: int, beta: float,
                bar, parameters: GraphParameters, gap_seeds: int = 0) -> list:
     runs = []
     cloud = sample_object_cloud(scenario, name, arm.head_camera_position(scenario.pr2.head_pan_tilt))
-    for seed in range(repetitions):
+    for seed in seeds:
         graph, scene = cloud_graph(cloud, scenario, arm, seed, parameters=parameters)
         for samples in sample_counts:
             started = time.perf_counter()
@@ -350,6 +350,8 @@ def thesis_claims(runs: list, name: str, cost_function: str, sample_counts, join
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repetitions", type=int, default=10)
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="seeds first-seed .. first-seed + repetitions - 1 (to split a run over processes)")
     parser.add_argument("--objects", nargs="+", default=["chair", "toy_car"], choices=["chair", "toy_car"])
     parser.add_argument("--samples", type=int, nargs="+", default=None,
                         help="IK samples per pose (default: the thesis's, chair 1 3 100, toy car 1 9 100)")
@@ -391,7 +393,8 @@ def main() -> None:
     runs = []
     with tqdm(total=total, file=sys.stderr) as bar:
         for name in args.objects:
-            runs += run_object(scenario, arm, name, args.repetitions, sample_counts[name],
+            runs += run_object(scenario, arm, name, range(args.first_seed, args.first_seed + args.repetitions),
+                               sample_counts[name],
                                args.joint_max_samples, args.beta, bar, parameters, args.solver_gap_seeds)
     report(runs, args, sample_counts, {"machine": machine(),
                                        "versions": versions("numpy", "scipy", "pin", "coal", "elkai", "numba")})
