@@ -57,6 +57,7 @@ from cleanbot_coverage.euclidean_graph import GraphParameters, patch_ik_samples 
 from cleanbot_coverage.joint_costs import COST_FUNCTIONS, DEFAULT_BETA  # noqa: E402
 from cleanbot_models.scenario import DEFAULT_PR2_SCENARIO, find_scenario  # noqa: E402
 from cleanbot_sim.object_scanner import sample_object_cloud  # noqa: E402
+from cleanbot_tools.files import atomic_write  # noqa: E402
 
 # Tables 4.1/4.2: THESIS_TABLES[object][cost function][samples][method] = (Eucl. distance m, task time s or effort,
 # calc. time s), means over the thesis's 10 runs; no Joint-GTSP row with 100 samples (the thesis had none).
@@ -400,6 +401,64 @@ def main() -> None:
                                        "versions": versions("numpy", "scipy", "pin", "coal", "elkai", "numba")})
 
 
+def markdown(tables: dict, ratios: dict, claims: list, tests: list, gaps: list, objects, sample_counts) -> str:
+    """The tables, ratios, claims and tests as Markdown (for docs/results.md)."""
+    lines = []
+    for name in objects:
+        for cost_function in ("task_time", "effort"):
+            unit = "task time s (2 rad/s)" if cost_function == "task_time" else "effort rad"
+            lines += [f"**{name}, {cost_function}**: distance m / {unit} / calc s (thesis calc s, thesis / ours); "
+                      "heading-travel angle deg", "",
+                      "| samples | " + " | ".join(SHORT[m] for m in TABLE_ORDER) + " |",
+                      "|---:|" + "---|" * len(TABLE_ORDER)]
+            for samples in sample_counts[name]:
+                rows = {r["method"]: r for r in tables[f"{name}/{cost_function}/{samples}"]}
+                cells = []
+                for method in TABLE_ORDER:
+                    r = rows.get(method)
+                    if r is None:
+                        cells.append("not run")
+                        continue
+                    cost = r[cost_key(cost_function)]
+                    cell = (f"{r['surface_distance_m'][0]:.2f} / {cost[0]:.2f} ± {cost[1]:.2f} / "
+                            f"{r['calculation_time_s'][0]:.2f}")
+                    if r["thesis_calc_s"] is not None:
+                        cell += f" ({r['thesis_calc_s']:.2f}, {r['thesis_calc_s'] / r['calculation_time_s'][0]:.0f}x)"
+                    cells.append(cell + f"; {r['heading_travel_deg'][0]:.1f}")
+                lines.append(f"| {samples} | " + " | ".join(cells) + " |")
+            lines += ["", f"{name}, {cost_function}: ratios to the Joint-GTSP(1) of the same seed", "",
+                      "| cell | cost ours | cost thesis | distance ours | distance thesis |",
+                      "|---|---:|---:|---:|---:|"]
+            for row in ratios[f"{name}/{cost_function}"]:
+                label = f"{SHORT[row['method']]}({row['samples']})"
+                if row["thesis_samples"] not in (None, row["samples"]):
+                    label += f" ~ thesis ({row['thesis_samples']})"
+                thesis_cost = "—" if row["thesis_cost_ratio"] is None else f"{row['thesis_cost_ratio']:.2f}"
+                thesis_m = "—" if row["thesis_distance_ratio"] is None else f"{row['thesis_distance_ratio']:.2f}"
+                lines.append(f"| {label} | {row['cost_ratio'][0]:.2f} ± {row['cost_ratio'][1]:.2f} | {thesis_cost} | "
+                             f"{row['distance_ratio'][0]:.2f} ± {row['distance_ratio'][1]:.2f} | {thesis_m} |")
+            lines.append("")
+    lines += ["| object, cost | claim of Sec. 4.4 | holds | paired mean difference | lower on | t-test p |",
+              "|---|---|---|---|---|---:|"]
+    for c in claims:
+        lines.append(f"| {c['object']}, {c['cost_function']} | {c['claim']} | {'yes' if c['holds'] else '**no**'} | "
+                     f"{c['mean']:+.2f} ({100 * c['relative']:+.1f} %) | {c['lower']} of {c['seeds']} | "
+                     f"{c['t_p']:.2g} |")
+    lines += ["", "| comparison | object, cost | difference | lower on | t-test p | Wilcoxon p |",
+              "|---|---|---|---|---:|---:|"]
+    for t in tests:
+        lines.append(f"| {SHORT[t['method']]}(100) - Joint-GTSP({t['joint_samples']}) | {t['object']}, "
+                     f"{t['cost_function']} | {t['mean']:+.2f} ± {t['std']:.2f} ({100 * t['relative']:+.1f} %) | "
+                     f"{t['lower']} of {t['seeds']} | {t['t_p']:.2g} | {t['wilcoxon_p']:.2g} |")
+    if gaps:
+        lines += ["", "| object | cell | gap to the long run | largest | s | long run s |",
+                  "|---|---|---:|---:|---:|---:|"]
+        for g in gaps:
+            lines.append(f"| {g['object']} | {SHORT[g['method']]}({g['samples']}) | {100 * g['gap_mean']:+.2f} % | "
+                         f"{100 * g['gap_max']:+.2f} % | {g['seconds']:.1f} | {g['long_run_seconds']:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
 def report(runs: list, args: argparse.Namespace, sample_counts: dict, provenance: dict) -> None:
     """Print every table, ratio, claim and test of the runs and write them with the runs to results/benchmarks."""
     tables = {}
@@ -434,7 +493,9 @@ def report(runs: list, args: argparse.Namespace, sample_counts: dict, provenance
               f"{shown}{' ...' if len(found) > 3 else ''}")
     path = write_result(args.out, {"tables": tables, "ratios": ratios, "claims": claims, "hundred_vs_joint": tests,
                                    "solver_gaps": gaps, "runs": runs, "arguments": vars(args), **provenance})
-    print(f"\nwrote {path}")
+    with atomic_write(path.with_suffix(".md")) as handle:
+        handle.write(markdown(tables, ratios, claims, tests, gaps, args.objects, sample_counts))
+    print(f"\nwrote {path} and {path.with_suffix('.md')}")
 
 
 if __name__ == "__main__":
