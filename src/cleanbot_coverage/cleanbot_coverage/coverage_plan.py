@@ -134,10 +134,10 @@ class PlannerOptions:
     cover's tie-breaking, the IK restarts and sampling, and the solver. time_limit_s: the tour solver's budget over
     all components, shared by their size (None: the solver's own). gtsp_backend, gtsp_restarts,
     gtsp_iterations_per_cluster: the solver layer's GTSP backend (tsp.GTSP_BACKENDS, or "auto": by the node
-    count, DEFAULT_GTSP_BACKEND), independent runs of its
-    improver and its iterations per cluster (at least 200 in all). beta: the Curvature-GTSP's weight of rotation
-    against distance in Eq. 4.6 (distances in metres). joint_speed_rad_s: Eq. 4.3's omega for every joint in the
-    planners' task-time cost and the table figures (the thesis's 2 rad/s; None: the URDF velocity limits).
+    count, DEFAULT_GTSP_BACKEND), independent runs of its improver and its iterations per cluster (at least 200 in
+    all). beta: the Curvature-GTSP's weight of rotation against distance in Eq. 4.6 (distances in metres).
+    joint_speed_rad_s: Eq. 4.3's omega for every joint in the planners' task-time cost and the table figures (the
+    thesis's 2 rad/s; None: the URDF velocity limits).
     motion_parameters: how the executed motion is built and checked (arm_motion); a plan keeps them, and its
     execution is judged at them."""
     method: str
