@@ -53,11 +53,13 @@ LONG_RUN = ("long run", {"backend": "lns", "restarts": 8, "iterations_per_cluste
 
 
 def gtsp_options(options: dict, clusters: int) -> dict:
-    """solve_gtsp's keywords: iterations_per_cluster becomes improvement_iterations (at least 500, as the layer)."""
+    """solve_gtsp's keywords: iterations_per_cluster becomes improvement_iterations by the layer's own rule."""
+    from cleanbot_coverage.tsp import improvement_iterations_for
+
     options = dict(options)
     per = options.pop("iterations_per_cluster", None)
     if per is not None:
-        options["improvement_iterations"] = max(500, per * clusters)
+        options["improvement_iterations"] = improvement_iterations_for(clusters, per)
     return options
 
 

@@ -589,8 +589,6 @@ def _travel_arcs(nodes: EdgeEndPoses, of_pose: list[np.ndarray], of_patch: Mappi
     rows, cols, weights = [], [], []
     for k, target in enumerate(nodes.toward):
         a, b = of_pose[k], of_patch[int(target)]
-        if len(a) == 0:
-            continue
         d = np.maximum(np.asarray(cost(a, b), float).reshape(len(a), len(b)), _SMALLEST_EDGE_COST)
         aa, bb = np.meshgrid(a, b, indexing="ij")
         rows.append(aa.ravel())

@@ -172,7 +172,7 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
     elif backend in BACKENDS:
         g_tour = _g_tour_through_transformation(work, sub, g_tour, backend, max_trials, deadline, seed)
         used = backend
-    iterations = (max(500, DEFAULT_GTSP_ITERATIONS_PER_CLUSTER * sub.count) if improvement_iterations is None
+    iterations = (improvement_iterations_for(sub.count) if improvement_iterations is None
                   else int(improvement_iterations))
     if sub.count > 7 and iterations > 0:
         # Independent restarts beat one long search: on 89pcb442 single searches end in distinct local optima
@@ -196,6 +196,11 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
         order = order[1:]
     order = [int(nodes[v]) for v in order]
     return Tour(tuple(order), tour_cost(costs, order, closed), closed, time.perf_counter() - begin, used)
+
+
+def improvement_iterations_for(clusters: int, per_cluster: int = DEFAULT_GTSP_ITERATIONS_PER_CLUSTER) -> int:
+    """The improver's iterations per run for a GTSP of `clusters` clusters: per_cluster each, at least 500."""
+    return max(500, int(per_cluster) * int(clusters))
 
 
 def _g_tour_through_transformation(work, sub, initial, backend, max_trials, deadline, seed):
