@@ -22,3 +22,4 @@
     approach_speed_fraction: 0.5
     execution_time_scale: 1.001
     execution_timeout_s: 1800.0
+    execution_record_timeout_s: 120.0

@@ -61,6 +61,9 @@ def test_curvature_gtsp_plan_executed_on_the_pr2_touches_95_percent_of_the_reach
     # The node's own count of the touched planned patches, and its collision verdict.
     touched = re.search(r"(\d+) of (\d+) reachable", result.message)
     assert touched, result.message
+    # Every state heard, to the plan's end: lost states leave chords that miss patches and cut into the object.
+    assert "gaps in the joint states" not in result.message and "had not reached" not in result.message, \
+        result.message
     assert int(touched.group(2)) == figures.reachable_patch_count, result.message
     assert int(touched.group(1)) >= 0.95 * figures.reachable_patch_count, result.message
     assert "no collision of the sponge" in result.message, result.message

@@ -111,3 +111,30 @@ def after_approach(recorded: np.ndarray, first_configuration: np.ndarray, tolera
     recorded = np.asarray(recorded, float).reshape(-1, 7)
     near_start = np.flatnonzero(np.abs(wrapped_difference(recorded, first_configuration)).max(axis=1) < tolerance_rad)
     return recorded[near_start[0]:] if len(near_start) else recorded
+
+
+@dataclass(frozen=True)
+class RecordGaps:
+    """Gaps in a recorded stream of stamped states: count intervals longer than gap_factor times the median
+    interval, the longest of which lasted longest_s."""
+    count: int
+    longest_s: float
+    median_s: float
+
+    def describe(self) -> str:
+        return (f"{self.count} gaps in the joint states (longest {self.longest_s:.3f} s, the stream's interval "
+                f"{self.median_s:.4f} s): states were lost on the way, and the motion across a gap is judged as "
+                f"one straight joint-space line")
+
+
+def record_gaps(stamps_s: np.ndarray, gap_factor: float = 3.0) -> RecordGaps:
+    """The gaps of a recorded state stream (stamps in seconds, in the order heard). A subscriber that falls behind
+    a keep-last publisher loses the states its history overwrote; the chord the judge draws across such a gap
+    cuts corners, so it can miss patches and cut into the object."""
+    intervals = np.diff(np.asarray(stamps_s, float))
+    intervals = intervals[intervals > 0]
+    if len(intervals) == 0:
+        return RecordGaps(0, 0.0, 0.0)
+    median = float(np.median(intervals))
+    long = intervals[intervals > gap_factor * median]
+    return RecordGaps(int(len(long)), float(intervals.max()), median)

@@ -10,7 +10,7 @@ from cleanbot_coverage.arm_kinematics import Pr2RightArm, surface_tool_pose
 from cleanbot_coverage.arm_motion import MotionParameters
 from cleanbot_coverage.collision_scene import CollisionScene
 from cleanbot_coverage.euclidean_graph import GraphParameters
-from cleanbot_coverage.executed_motion import TouchTargets, after_approach, judge_executed_motion
+from cleanbot_coverage.executed_motion import TouchTargets, after_approach, judge_executed_motion, record_gaps
 from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_coverage.touch import densify_joint_path
 from cleanbot_models.scenario import ObjectPart, load_scenario
@@ -92,3 +92,16 @@ def test_the_approach_is_left_out_of_the_judged_motion():
     wrapped[2, 4] += 2 * np.pi
     assert np.array_equal(after_approach(wrapped, first), wrapped[2:])
     assert np.array_equal(after_approach(recorded[:2], first), recorded[:2])   # never arrived: all of it
+
+
+def test_states_lost_on_the_way_are_named_as_gaps_in_the_record():
+    stamps = np.arange(0.0, 10.0, 0.0025)                  # 400 Hz
+    assert record_gaps(stamps).count == 0
+    lost = np.delete(stamps, np.r_[100:500, 2000:2003])     # 1 s and 10 ms lost
+    gaps = record_gaps(lost)
+    assert gaps.count == 2 and gaps.longest_s == pytest.approx(1.0025) and gaps.median_s == pytest.approx(0.0025)
+    assert gaps.describe().startswith("2 gaps in the joint states (longest 1.00")
+    # A jittery stream (a state twice as late as the median now and then) has no gaps; an empty one neither.
+    jitter = stamps.copy()
+    jitter[1::50] += 0.002
+    assert record_gaps(jitter).count == 0 and record_gaps(np.array([])).count == 0

@@ -25,6 +25,13 @@ from pathlib import Path
 import pytest
 
 DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / "cleanbot-ros-domains"
+# A fresh service client waits this long after wait_for_service, and a repeatable request is sent again after
+# ANSWER_RETRY_S without an answer (RosTestContext.call says why).
+CLIENT_SETTLE_S = 0.2
+ANSWER_RETRY_S = 3.0
+# Services whose request may be sent twice: the parameter services and the reads of ours.
+REPEATABLE_SERVICES = frozenset({"SetParameters", "GetParameters", "DescribeParameters", "ListParameters",
+                                 "GetParameterTypes", "SetParametersAtomically", "GetDirtMap"})
 
 
 def wait_for(predicate: Callable[[], bool], timeout_s: float, what: str, on_timeout: Callable[[], str] | None = None):
@@ -94,16 +101,34 @@ class RosTestContext:
         self.executor.add_node(node)
         return node
 
-    def call(self, node, service_type, name: str, request, timeout_s: float = 10.0):
-        """Call a service from `node` and return the response; fail with a clear message on time-out."""
+    def call(self, node, service_type, name: str, request, timeout_s: float = 10.0, idempotent: bool | None = None):
+        """Call a service from `node` and return the response; fail with a clear message on time-out.
+
+        wait_for_service sees the server from the client's side only: the server may not yet have matched a fresh
+        client's response reader, and then drops its answer (rclpy logs "failed to send response (timeout)"). A
+        fresh client therefore settles for CLIENT_SETTLE_S first, and a request that is safe to repeat (idempotent:
+        by default the parameter services) is sent again every ANSWER_RETRY_S until timeout_s."""
         key = (node.get_name(), name)
-        if key not in self._clients:
+        fresh = key not in self._clients
+        if fresh:
             self._clients[key] = node.create_client(service_type, name)
         client = self._clients[key]
         wait_for(lambda: client.wait_for_service(timeout_sec=0.05), timeout_s, f"service {name}")
-        future = client.call_async(request)
-        wait_for(future.done, timeout_s, f"the answer of {name}")
-        return future.result()
+        if fresh:
+            time.sleep(CLIENT_SETTLE_S)
+        if idempotent is None:
+            idempotent = service_type.__name__ in REPEATABLE_SERVICES
+        deadline = time.monotonic() + timeout_s
+        while True:
+            future = client.call_async(request)
+            attempt_s = min(ANSWER_RETRY_S, deadline - time.monotonic()) if idempotent else timeout_s
+            try:
+                wait_for(future.done, max(0.1, attempt_s), f"the answer of {name}")
+                return future.result()
+            except AssertionError:
+                client.remove_pending_request(future)
+                if not idempotent or time.monotonic() >= deadline:
+                    raise
 
     def shutdown(self) -> None:
         import rclpy

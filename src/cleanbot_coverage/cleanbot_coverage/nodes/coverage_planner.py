@@ -23,7 +23,9 @@ by a joint-space approach from the arm's current /joint_states. The joint states
 judged as the planner judged its own motion (cleanbot_coverage.executed_motion, at the plan's MotionParameters):
 which patches the sponge face touched, counted against the planned patches and against all reachable patches (the
 coverage target, the reachable surface of Sec. 4.1.2), and whether a sponge pose or an arm link along that motion
-entered the object or the scene; the message reports both.
+entered the object or the scene; the message reports both. The record ends at the first state heard at the plan's
+last configuration (a loaded machine delivers them late; up to execution_record_timeout_s after the arm's result),
+and the message names any gaps in it (states lost on the way, across which the judge draws one straight line).
 """
 from __future__ import annotations
 
@@ -52,7 +54,7 @@ from cleanbot_coverage.coverage_plan import (
     arm_for_scenario,
     plan_coverage,
 )
-from cleanbot_coverage.executed_motion import after_approach, judge_executed_motion
+from cleanbot_coverage.executed_motion import after_approach, judge_executed_motion, record_gaps
 from cleanbot_coverage.interruption import PlanInterrupted, check_interrupted, interruptible
 from cleanbot_coverage.joint_costs import DEFAULT_BETA
 from cleanbot_coverage.sponge_sweep import SpongeSweep
@@ -119,6 +121,10 @@ class CoveragePlannerNode(GuardedNode):
                              "the nanosecond rounding of time_from_start from pushing one over", (1.0, 100.0))
         self._execution_timeout_s = p("execution_timeout_s", 1800.0, "wall seconds to wait for the arm to finish "
                                       "beyond the trajectory's own duration", (1.0, 86400.0))
+        self._record_timeout_s = p("execution_record_timeout_s", 120.0, "wall seconds to wait, after the arm's "
+                                   "result, for the joint states still on their way (a loaded machine hears them "
+                                   "late): the record ends at the first state at the plan's last configuration",
+                                   (0.0, 3600.0))
         try:
             self._options = PlannerOptions(method=method, cost_function=cost_function, ik_samples=ik_samples,
                                            first_step_ik_samples=first_step_ik_samples, seed=seed,
@@ -144,6 +150,7 @@ class CoveragePlannerNode(GuardedNode):
         self._joint_lock = threading.Lock()
         self._latest_arm: np.ndarray | None = None
         self._recorded: list[np.ndarray] | None = None
+        self._recorded_stamps: list[float] = []
         # A deep queue: the executed motion is judged on every state, and a state lost while the callbacks fall
         # behind on a loaded machine leaves a chord that misses patches. 20 000 states are 50 s at the execution
         # test's 400 Hz (its plans take about 20 s), a few MB.
@@ -174,6 +181,7 @@ class CoveragePlannerNode(GuardedNode):
             self._latest_arm = q
             if self._recorded is not None:
                 self._recorded.append(q)
+                self._recorded_stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     # --- the action -----------------------------------------------------------------------------
     def _on_goal_request(self, _goal) -> GoalResponse:
@@ -314,17 +322,41 @@ class CoveragePlannerNode(GuardedNode):
         q = np.asarray(plan.joint_positions, float)
         with self._joint_lock:
             start = self._latest_arm.copy()
-            self._recorded = [start]
+            self._recorded, self._recorded_stamps = [], []
         times = self._execution_times(start, q, np.asarray(plan.times_s, float))
         try:
             self._feedback(goal_handle, "execution", 0.0)
-            outcome = self._run_on_arm(goal_handle, joint_trajectory(plan.joint_names, times, q), times[-1])
+            outcome, arm_result = self._run_on_arm(goal_handle, joint_trajectory(plan.joint_names, times, q),
+                                                   times[-1])
+            heard_end = outcome is None and self._wait_for_state_near(
+                q[-1], max(1e-3, 2.0 * arm_result.max_position_error_rad), self._record_timeout_s)
         finally:
             with self._joint_lock:
-                recorded, self._recorded = np.array(self._recorded), None
+                recorded, self._recorded = np.array([start, *self._recorded]), None
+                stamps = np.array(self._recorded_stamps)
         if outcome is not None:
             return False, outcome
-        return True, self._execution_report(plan, recorded)
+        report = self._execution_report(plan, recorded)
+        gaps = record_gaps(stamps)
+        if gaps.count:
+            report += f"; {gaps.describe()}"
+        if not heard_end:
+            report += (f"; the joint states had not reached the plan's last configuration "
+                       f"{self._record_timeout_s:g} s after the arm's result: judged on the {len(recorded)} heard")
+        return True, report
+
+    def _wait_for_state_near(self, configuration: np.ndarray, tolerance_rad: float, timeout_s: float) -> bool:
+        """Wait until a recorded state lies within tolerance_rad of configuration in every joint. The states
+        arrive in order, so that state comes after every state of the motion before it."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            with self._joint_lock:
+                last = self._recorded[-1] if self._recorded else None
+            if last is not None and np.abs(wrapped_difference(last, configuration)).max() < tolerance_rad:
+                return True
+            if time.monotonic() > deadline or self.stop_requested.is_set():
+                return False
+            time.sleep(0.05)
 
     def _execution_times(self, start: np.ndarray, q: np.ndarray, plan_times_s: np.ndarray) -> np.ndarray:
         """The plan's times behind an approach from the current arm positions at approach_speed_fraction of the
@@ -333,13 +365,14 @@ class CoveragePlannerNode(GuardedNode):
         approach_s = max(0.5, float(np.max(delta / (self._approach_speed_fraction * self._arm.limits.velocity_rad_s))))
         return approach_s + self._time_scale * (plan_times_s - plan_times_s[0])
 
-    def _run_on_arm(self, goal_handle, trajectory, duration_s: float) -> str | None:
-        """Send the trajectory and wait for its result; None on success, else what went wrong."""
+    def _run_on_arm(self, goal_handle, trajectory, duration_s: float):
+        """Send the trajectory and wait for its result: (None, the arm's result) on success, else (what went
+        wrong, None)."""
         answered = threading.Event()
         goal_future = self._arm_client.send_goal_async(ExecuteTrajectory.Goal(trajectory=trajectory))
         goal_future.add_done_callback(lambda _f: answered.set())
         if not answered.wait(10.0) or not goal_future.result().accepted:
-            return "not executed: the arm did not accept the trajectory"
+            return "not executed: the arm did not accept the trajectory", None
         arm_goal = goal_future.result()
         finished = threading.Event()
         result_future = arm_goal.get_result_async()
@@ -351,11 +384,11 @@ class CoveragePlannerNode(GuardedNode):
                 raise PlanInterrupted()
             if time.monotonic() > deadline:
                 arm_goal.cancel_goal_async()
-                return f"execution timed out after {duration_s + self._execution_timeout_s:.0f} s"
+                return f"execution timed out after {duration_s + self._execution_timeout_s:.0f} s", None
         arm_result = result_future.result().result
         if not arm_result.success:
-            return f"execution failed: {arm_result.message}"
-        return None
+            return f"execution failed: {arm_result.message}", None
+        return None, arm_result
 
     def _execution_report(self, plan, recorded: np.ndarray) -> str:
         """The motion after the approach, judged as the planner judged its own (executed_motion)."""

@@ -4,6 +4,7 @@ cleanbot_sim.object_scanner; the coverage planner's input), and the right arm's 
 (arm_controller/execute_trajectory) and topic (arm_controller/command)."""
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -39,17 +40,23 @@ def _trajectory_arrays(msg: JointTrajectory):
     return msg.joint_names, times, positions
 
 
-JOINT_STATES_DEPTH = 2000
+# Seconds of /joint_states the publisher's history keeps for a reader that falls behind (reliable, keep last).
+JOINT_STATES_HISTORY_S = 60.0
+MIN_JOINT_STATES_DEPTH = 2000
 
 
 class Pr2Interface:
     def __init__(self, node, sim: ManipulationSimulation, periods: dict):
         self.node, self.sim = node, sim
         self._periodic = Periodic(periods)
-        # Deep (5 s at 400 Hz): a subscriber that judges the executed motion from every state (coverage_planner)
-        # lost states behind a 20-deep history on a loaded machine, and its chords between the states it kept cut
-        # into the object (fresh-clone run beside a benchmark: "the sponge collided at 28 of 6996 poses").
-        self._joint_pub = node.create_publisher(JointState, "/joint_states", JOINT_STATES_DEPTH)
+        # A minute of states: a subscriber that judges the executed motion from every state (coverage_planner) fell
+        # behind on a loaded machine and lost the states a shorter history overwrote (a 20-deep one; in CI a
+        # 2000-deep one at 400 Hz: 6206 of about 17 000 heard, 19 % of the patches judged touched). About 1.2 kB a
+        # state (30 joints): 24 000 at 400 Hz are some 28 MB.
+        depth = MIN_JOINT_STATES_DEPTH
+        if periods.get("joint_states"):
+            depth = max(depth, math.ceil(JOINT_STATES_HISTORY_S / periods["joint_states"]))
+        self._joint_pub = node.create_publisher(JointState, "/joint_states", depth)
         self._camera = CameraPublisher(node, sim.config.camera, HEAD_CAMERA_FRAME) if periods.get("camera") else None
         self._tf_pub = node.create_publisher(TFMessage, "/tf", 20)
         node.create_subscription(JointTrajectory, "arm_controller/command", self._on_command, 10)
