@@ -8,11 +8,11 @@ import pytest
 from cleanbot_coverage.arm_kinematics import Pr2RightArm
 from cleanbot_coverage.surface_patches import (
     PatchParameters,
-    fit_plane_ransac,
     greedy_set_cover,
     read_point_cloud,
     surface_patches,
 )
+from cleanbot_models.planes import fit_plane_ransac
 from cleanbot_models.scenario import load_scenario
 from cleanbot_sim.object_scanner import sample_object_cloud
 
