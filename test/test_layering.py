@@ -56,18 +56,23 @@ def test_planners_import_without_pybullet():
     assert done.returncode == 0, done.stderr
 
 
-# All that cleanbot_dirt may take of cleanbot_coverage: the solver layer (its cleaning tours).
+# All that cleanbot_dirt may take of cleanbot_coverage: the solver layer (its cleaning tours) and the arm's
+# kinematics with its joint-space timing (ch. 5's table cleaner wipes through the one IK in the tree); no coverage
+# planning, no surface model.
 SOLVER_LAYER = {"cleanbot_coverage", "cleanbot_coverage.tsp", "cleanbot_coverage.gtsp", "cleanbot_coverage.backends",
                 "cleanbot_coverage.interruption"}
+ARM_LAYER = {"cleanbot_coverage.arm_kinematics", "cleanbot_coverage.serial_chain", "cleanbot_coverage.joint_costs"}
 
 
-def test_the_dirt_package_takes_only_the_solver_layer_of_coverage():
+def test_the_dirt_package_takes_only_the_solver_layer_and_the_arm_kinematics_of_coverage():
     graph = grimp.build_graph(*PACKAGES)
     taken = set()
     for module in graph.find_children("cleanbot_dirt") | graph.find_descendants("cleanbot_dirt"):
         taken |= {m for m in graph.find_upstream_modules(module) if m.split(".")[0] == "cleanbot_coverage"}
     assert "cleanbot_coverage.tsp" in taken, "the cleaning tours no longer use the solver layer: check this test"
-    assert taken <= SOLVER_LAYER, f"cleanbot_dirt pulls in more of cleanbot_coverage: {sorted(taken - SOLVER_LAYER)}"
+    assert "cleanbot_coverage.arm_kinematics" in taken, "the table cleaner no longer uses the arm's IK: check this test"
+    allowed = SOLVER_LAYER | ARM_LAYER
+    assert taken <= allowed, f"cleanbot_dirt pulls in more of cleanbot_coverage: {sorted(taken - allowed)}"
 
 
 def test_the_simulator_needs_pybullet_so_the_check_above_can_fail():

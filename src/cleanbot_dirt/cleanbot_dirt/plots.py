@@ -50,3 +50,22 @@ def plot_dirt_map(path: str | Path, grid: GridGeometry, expected: np.ndarray, ti
     figure.colorbar(image, ax=axes, label="expected dirt (particles)")
     figure.tight_layout()
     return save_figure_png(figure, path)
+
+
+def draw_transition_matrix(axes, estimate: np.ndarray, class_labels=None, title: str = ""):
+    """One panel of thesis Fig. 5.5: P-hat(s' = column | s = row) of one wipe (Eq. 5.8), each entry printed."""
+    estimate = np.asarray(estimate, float)
+    k = len(estimate)
+    labels = list(class_labels) if class_labels is not None else [str(j) for j in range(k)]
+    image = axes.imshow(estimate, cmap="Blues", vmin=0.0, vmax=1.0)
+    for row in range(k):
+        for column in range(k):
+            value = estimate[row, column]
+            axes.text(column, row, f"{value:.2f}", ha="center", va="center",
+                      color="white" if value > 0.6 else "black")
+    axes.set_xticks(range(k), labels)
+    axes.set_yticks(range(k), labels)
+    axes.set_xlabel("class after the wipe")
+    axes.set_ylabel("class before")
+    axes.set_title(title)
+    return image
