@@ -43,7 +43,8 @@ from cleanbot_dirt.table_cleaning import (  # noqa: E402
 from cleanbot_dirt.table_perception import rgb_to_lab  # noqa: E402
 from cleanbot_models.pr2 import RIGHT_ARM_JOINTS  # noqa: E402
 from cleanbot_models.scenario import Scenario, load_scenario  # noqa: E402
-from cleanbot_sim.manipulation import ManipulationSimulation  # noqa: E402
+from cleanbot_sim.camera import CameraIntrinsics  # noqa: E402
+from cleanbot_sim.manipulation import ManipulationConfig, ManipulationSimulation  # noqa: E402
 from cleanbot_sim.pr2 import TrajectoryRejected  # noqa: E402
 from cleanbot_sim.table_surface import PAINT  # noqa: E402
 from cleanbot_slam.frontend import PinholeIntrinsics  # noqa: E402
@@ -52,6 +53,9 @@ from cleanbot_tools.files import atomic_write, save_figure_png  # noqa: E402
 
 SCENARIOS = ROOT / "config" / "scenarios"
 SETUPS = (("table", 2), ("table_cloth", 3))
+# The head camera at the Kinect's 640 x 480 (the sim node's default): at 320 x 240 a 1 cm speck of paint covers
+# about 3 % of a 4 cm cell's pixels, under the stop rule's 0.03, and stays.
+CAMERA = CameraIntrinsics.from_vertical_fov(640, 480, 45.6)
 # Table 5.1 and Sec. 5.2 (mean +- standard deviation over the thesis's runs; sweeping over its 132 cells).
 THESIS = {"learning_time_s": (22.8, 1.24), "execution_time_s": (93.1, 25.7), "cleaning_steps": (16.5, 7.6),
           "sweeping_time_s": (393.2, 4.3), "sweeping_steps": 132, "learning_cells": {"table": 2, "table_cloth": 4},
@@ -93,10 +97,11 @@ class SimulatedTable:
         return int((self.sim.table.classes == PAINT).sum())
 
 
-def table_scenario(name: str, seed: int, smear: float = 0.0, image_noise: float = 0.0) -> Scenario:
-    """The scenario with the table's paint drawn from `seed` (and the smearing / image-noise options)."""
+def table_scenario(name: str, seed: int | None, smear: float = 0.0, image_noise: float = 0.0) -> Scenario:
+    """The scenario with the table's paint drawn from `seed` (None: the scenario's own, as the sim node draws it)
+    and the smearing / image-noise options."""
     scenario = load_scenario(name, [SCENARIOS])
-    table = dataclasses.replace(scenario.table, seed=seed)
+    table = scenario.table if seed is None else dataclasses.replace(scenario.table, seed=seed)
     if smear or image_noise:
         table = dataclasses.replace(table, smear_probability=smear, image_noise_std=image_noise)
     return dataclasses.replace(scenario, table=table)
@@ -107,7 +112,7 @@ def run_policy(scenario: Scenario, policy: str, classes: int, seed: int,
     """One run of 'learned' (clean_table) or 'sweeping' (sweep_table) on a fresh simulator; the report and the
     ground-truth paint before and after."""
     parameters = parameters or TableCleaningParameters(classes=classes)
-    sim = ManipulationSimulation(scenario, seed=seed)
+    sim = ManipulationSimulation(scenario, ManipulationConfig(camera=CAMERA), seed=seed)
     try:
         robot = SimulatedTable(sim)
         arm = Pr2RightArm(scenario.pr2.base_xy_yaw, scenario.pr2.torso_m)

@@ -61,7 +61,9 @@ def test_planners_import_without_pybullet():
 # planning, no surface model.
 SOLVER_LAYER = {"cleanbot_coverage", "cleanbot_coverage.tsp", "cleanbot_coverage.gtsp", "cleanbot_coverage.backends",
                 "cleanbot_coverage.interruption"}
-ARM_LAYER = {"cleanbot_coverage.arm_kinematics", "cleanbot_coverage.serial_chain", "cleanbot_coverage.joint_costs"}
+# (+ the one JointTrajectory converter, cleanbot_coverage.convert, for the table_cleaner node)
+ARM_LAYER = {"cleanbot_coverage.arm_kinematics", "cleanbot_coverage.serial_chain", "cleanbot_coverage.joint_costs",
+             "cleanbot_coverage.convert"}
 
 
 def test_the_dirt_package_takes_only_the_solver_layer_and_the_arm_kinematics_of_coverage():

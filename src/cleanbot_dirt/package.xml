@@ -10,11 +10,13 @@
   <exec_depend>cleanbot_msgs</exec_depend>
   <exec_depend>cleanbot_tools</exec_depend>
   <exec_depend>cleanbot_models</exec_depend>
+  <exec_depend>cleanbot_coverage</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>

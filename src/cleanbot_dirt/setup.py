@@ -23,6 +23,7 @@ setup(
             "path_follower = cleanbot_dirt.nodes.path_follower:main",
             "cleaning_planner = cleanbot_dirt.nodes.cleaning_planner:main",
             "cleaning_days = cleanbot_dirt.nodes.cleaning_days:main",
+            "table_cleaner = cleanbot_dirt.nodes.table_cleaner:main",
         ],
     },
 )

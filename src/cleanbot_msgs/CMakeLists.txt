@@ -28,6 +28,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/PlanCleaning.srv"
   "action/PlanCoverage.action"
   "action/ExecuteTrajectory.action"
+  "action/CleanTable.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs sensor_msgs trajectory_msgs
 )
 

@@ -193,6 +193,14 @@ class Pr2RightArm:
         return q
 
     # --- forward kinematics --------------------------------------------------------------------
+    def link_pose(self, link: str) -> np.ndarray:
+        """The world pose of a URDF link the arm does not move (base_link, head links), with the torso as set: the
+        URDF's root (base_footprint, on the floor) is where base_xy_yaw puts it, base_link lies above it."""
+        if not self.model.existFrame(link):
+            raise ValueError(f"the PR2 model has no frame '{link}'")
+        pin.framesForwardKinematics(self.model, self.data, self._pin_configuration(self.middle_configuration()))
+        return self.world_from_base @ self.data.oMf[self.model.getFrameId(link)].homogeneous
+
     def forward(self, q: np.ndarray) -> np.ndarray:
         """World pose (4x4) of the sponge face at joints q (7,), or poses (N, 4, 4) at joint rows q (N, 7)."""
         return self.world_from_base @ self._chain.forward(q)

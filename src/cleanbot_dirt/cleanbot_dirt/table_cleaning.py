@@ -142,7 +142,13 @@ class _TableSession:
 
         started = time.perf_counter()
         self.park = arm.normalise(np.asarray(robot.arm_positions(), float))
-        self.motion = WipingMotion(arm, self.grid.normal, self.grid.u, self.park, parameters.motion)
+        # Stroke along the grid's axis nearer the robot's forward, away from it: the sponge's heading follows the
+        # stroke, and the wrist holds a forward heading over the whole table where a sideways or backward one runs
+        # into its limits (the grid's u may be either edge of a square table, either way round).
+        forward = arm.world_from_base[:3, 0]
+        stroke = self.grid.u if abs(self.grid.u @ forward) >= abs(self.grid.v @ forward) else self.grid.v
+        stroke = stroke if stroke @ forward >= 0 else -stroke     # away from the robot: the sponge's heading
+        self.motion = WipingMotion(arm, self.grid.normal, stroke, self.park, parameters.motion)
         self.centres = self.grid.cell_centres()
         self.reachable = np.array([self.motion.reachable(c) for c in self.centres], bool)
         self.park_position = arm.forward(self.park)[:3, 3]

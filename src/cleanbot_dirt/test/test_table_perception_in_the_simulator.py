@@ -41,8 +41,8 @@ def test_the_head_camera_finds_the_whole_table_and_the_paint_on_it(scenario_name
     plane = find_table(points, TableParameters(), rng)
     assert plane.normal[2] > 0.999 and plane.centroid[2] == pytest.approx(scenario.table.height_m, abs=0.005)
     grid = table_grid(points, plane)
-    # The 0.46 x 0.70 m table holds 11 x 17 whole 4 cm cells: all of it is in view.
-    assert grid.cell_count == 187
+    # The 0.45 x 0.49 m table holds 11 x 12 whole 4 cm cells, the thesis's 132: all of it is in view.
+    assert grid.cell_count == 132
     classes = fit_colour_classes(rgb_to_lab(colours[plane.inliers]), classes_k, rng)
     seen = observe_table(points, colours, grid, classes)
     assert seen.pixel_counts.sum(axis=1).min() > 50            # every cell is seen by many pixels

@@ -13,7 +13,8 @@ planner its collision scene, and find_scenario is the one lookup by name.
     robot: {type: pr2, base: [x, y, yaw], torso_m: 0.2, head_pan_tilt: [0.0, 0.7], arm_start: [7 joint values]}
     dock: [x, y, yaw]                               # vacuum robot: its dock, on free floor (default: robot start)
     table: {center: [x, y], size: [sx, sy], height_m: 0.6, cell_size_m: 0.02, cloth_colors: [[r, g, b], ...],
-            paint_color: [r, g, b], paint_spots: 6, spot_radius_m: 0.05, p_remove_paint: 0.93, seed: 0}
+            paint_color: [r, g, b], paint_spots: 6, spot_radius_m: 0.05, p_remove_paint: 0.93, seed: 0,
+            smear_probability: 0.0, image_noise_std: 0.0}   # the last two: noise of Fig. 5.5b (TableSetup)
     objects:                                        # solid parts of objects to cover (boxes, upright cylinders)
       - {name: seat, kind: box, center: [x, y, z], size: [sx, sy, sz], rpy: [0, 0, 0], color: [r, g, b]}
       - {name: wheel, kind: cylinder, center: [x, y, z], size: [radius, length], rpy: [1.57, 0, 0]}
@@ -108,6 +109,18 @@ class TableSetup:
     spot_radius_m: float = 0.05
     p_remove_paint: float = 0.93
     seed: int = 0
+    # The noise behind the off-diagonal entries of the learned wiping transitions (thesis Fig. 5.5b); 0 = none.
+    # smear_probability: the chance that a wipe which removes a cell's paint smears it onto one 4-neighbour that
+    # is not paint. image_noise_std: zero-mean Gaussian noise (0..255 units) on every RGB channel of every image.
+    smear_probability: float = 0.0
+    image_noise_std: float = 0.0
+
+    def __post_init__(self):
+        if not 0.0 <= self.smear_probability <= 1.0:   # also refuses NaN
+            raise ValueError(f"table smear_probability must be a probability in [0, 1], got {self.smear_probability!r}")
+        if not 0.0 <= self.image_noise_std < float("inf"):
+            raise ValueError(f"table image_noise_std must be a finite standard deviation >= 0 (0..255 units), "
+                             f"got {self.image_noise_std!r}")
 
     @property
     def top_z(self) -> float:
@@ -409,7 +422,9 @@ def _table(data: dict) -> TableSetup:
                       paint_spots=int(data.get("paint_spots", default.paint_spots)),
                       spot_radius_m=float(data.get("spot_radius_m", default.spot_radius_m)),
                       p_remove_paint=float(data.get("p_remove_paint", default.p_remove_paint)),
-                      seed=int(data.get("seed", default.seed)))
+                      seed=int(data.get("seed", default.seed)),
+                      smear_probability=float(data.get("smear_probability", default.smear_probability)),
+                      image_noise_std=float(data.get("image_noise_std", default.image_noise_std)))
 
 
 def _appearance(data: dict) -> Appearance:

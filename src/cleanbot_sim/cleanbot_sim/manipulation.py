@@ -132,10 +132,15 @@ class ManipulationSimulation:
         return progress
 
     def render(self) -> tuple[np.ndarray, np.ndarray]:
+        """The head camera's RGB (uint8, with the table's image_noise_std on every channel) and depth (metres)."""
         self._refresh_table_texture()
         rgb, depth = self.world.render(self.config.camera, self.pr2.head_camera_pose(), self.config.camera_near_m,
                                        self.config.camera_far_m)
         depth[depth < self.config.camera_near_m] = np.nan
+        noise_std = self.table.setup.image_noise_std if self.table is not None else 0.0
+        if noise_std > 0.0:   # draws nothing otherwise, so a seed's run stays as it was without noise
+            noisy = rgb + self.rng.normal(0.0, noise_std, rgb.shape)
+            rgb = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
         return rgb, depth
 
     def close(self) -> None:

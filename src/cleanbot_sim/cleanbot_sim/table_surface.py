@@ -2,7 +2,8 @@
 
 Class 0 is the paint (the dirt), classes 1.. the cloth colours. Wiping a cell changes paint to the cloth
 beneath with the probability of its class (p_change; cloth classes normally never change), which the head
-camera sees in its next image because the table-top texture is drawn from the grid.
+camera sees in its next image because the table-top texture is drawn from the grid. With the setup's
+smear_probability, the sponge carries paint it removes onto a neighbouring cell (the noise of Fig. 5.5b).
 """
 from __future__ import annotations
 
@@ -60,13 +61,32 @@ class TableSurface:
         return (np.abs(along_x) <= face_size[0] / 2) & (np.abs(along_y) <= face_size[1] / 2)
 
     def wipe(self, mask: np.ndarray) -> int:
-        """One wipe over the masked cells: each changes to its cloth with its class's probability. Returns changes."""
+        """One wipe over the masked cells: each changes to its cloth with its class's probability, and each cell
+        whose paint it removes smears, with the setup's smear_probability, onto one 4-neighbour inside the table
+        that is not paint (chosen uniformly; none when all are paint), which becomes paint.
+
+        Returns the cells whose class changed: removals plus smears, less any cell that ends the wipe as it began
+        (paint removed, then smeared back on from a neighbour)."""
+        before = self.classes.copy()
         chance = self.p_change[self.classes]
         changed = mask & (self.rng.random(mask.shape) < chance)
         self.classes[changed] = self.cloth[changed]
-        if changed.any():
+        if self.setup.smear_probability > 0.0:   # draws nothing otherwise: a seed's wipes stay as they were
+            self._smear(np.argwhere(changed & (before == PAINT)))
+        changed_cells = int((self.classes != before).sum())
+        if changed_cells:
             self.version += 1
-        return int(changed.sum())
+        return changed_cells
+
+    def _smear(self, removed: np.ndarray) -> None:
+        """Each removed cell in turn (row-major), so a cell smeared onto is paint for the cells after it."""
+        for r, c in removed:
+            if self.rng.random() >= self.setup.smear_probability:
+                continue
+            targets = [(r + dr, c + dc) for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
+                       if 0 <= r + dr < self.rows and 0 <= c + dc < self.cols and self.classes[r + dr, c + dc] != PAINT]
+            if targets:
+                self.classes[targets[self.rng.integers(len(targets))]] = PAINT
 
     def texture(self, pixels_per_cell: int = 4) -> np.ndarray:
         """RGB image of the surface, row 0 at the table's low-y edge, column 0 at its low-x edge."""

@@ -1,12 +1,19 @@
-"""The PR2 stand-in and the ch. 5 table, in-process: limits, execution, IK, wiping, and what the head camera sees."""
+"""The PR2 stand-in and the ch. 5 table, in-process: limits, execution, IK, wiping, what the head camera sees, and
+the table's ground truth."""
+import threading
 
 import numpy as np
 import pytest
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from cleanbot_models.scenario import find_scenario
+from cleanbot_models.scenario import TableSetup, find_scenario
 from cleanbot_sim.manipulation import ManipulationSimulation
+from cleanbot_sim.nodes.pr2_io import Pr2Interface, table_paint_grid
 from cleanbot_sim.pr2 import RIGHT_ARM_JOINTS, TrajectoryRejected
-from cleanbot_sim.table_surface import PAINT
+from cleanbot_sim.table_surface import PAINT, TableSurface
+from cleanbot_tools.stamps import s_to_stamp
 
 
 @pytest.fixture(scope="module")
@@ -125,3 +132,75 @@ def test_the_objects_scenario_shows_the_chair_and_the_car_where_they_stand():
             assert np.linalg.norm(rgb[v, u].astype(float) - np.array(part.rgb) * 255) < 60, name
     finally:
         sim.close()
+
+
+def _painted(grid) -> np.ndarray:
+    return np.array(grid.data, dtype=np.int8).reshape(grid.info.height, grid.info.width) == 100
+
+
+def test_the_ground_truth_grid_holds_one_cell_per_table_cell_and_follows_a_wipe():
+    # 22 x 24 cells of about 2.04 cm: the size is not a whole number of the nominal 2 cm cells.
+    table = TableSurface(TableSetup(center_xy=(0.52, -0.2), size_xy=(0.45, 0.49), cell_size_m=0.02, seed=1))
+    grid = table_paint_grid(table, s_to_stamp(1.5))
+    s = table.setup
+    assert (grid.info.width, grid.info.height) == (table.cols, table.rows) and grid.header.frame_id == "map"
+    assert grid.header.stamp.sec == 1 and grid.header.stamp.nanosec == 500_000_000
+    origin = grid.info.origin.position
+    assert np.allclose((origin.x, origin.y, origin.z),
+                       (s.center_xy[0] - s.size_xy[0] / 2, s.center_xy[1] - s.size_xy[1] / 2, s.top_z))
+    # The grid's cells are the surface's (size / cols), not cells of the nominal cell_size_m.
+    xs, _ = table.cell_centres()
+    assert np.allclose(origin.x + (np.arange(table.cols) + 0.5) * grid.info.resolution, xs[0])
+    assert set(grid.data) == {0, 100}
+    assert np.array_equal(_painted(grid), table.classes == PAINT) and _painted(grid).sum() > 20
+    table.p_change[PAINT] = 1.0
+    left = np.arange(table.cols)[None, :].repeat(table.rows, axis=0) < table.cols // 2
+    assert (left & (table.classes == PAINT)).any()
+    table.wipe(left)
+    after = _painted(table_paint_grid(table, s_to_stamp(2.0)))
+    assert after.sum() == (table.classes == PAINT).sum() < _painted(grid).sum()
+    assert not after[left].any()
+
+
+def test_a_table_whose_size_is_whole_cells_has_the_cell_size_as_resolution():
+    table = TableSurface(TableSetup(size_xy=(0.8, 0.6), cell_size_m=0.02))
+    grid = table_paint_grid(table, s_to_stamp(0.0))
+    assert (grid.info.width, grid.info.height) == (40, 30) and grid.info.resolution == pytest.approx(0.02)
+
+
+class _RecordingNode(Node):
+    """The sim node's part Pr2Interface uses: its lock, and send, here recording what is sent."""
+
+    def __init__(self, context):
+        super().__init__("pr2_io_probe", context=context)
+        self.lock, self.sent = threading.Lock(), []
+
+    def send(self, publisher, message) -> None:
+        publisher.publish(message)
+        self.sent.append((publisher.topic_name, message))
+
+
+def test_the_sim_publishes_the_table_paint_latched_at_start_and_again_after_each_change(ros_domain_id):
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    sim = ManipulationSimulation(find_scenario("table"))
+    node = _RecordingNode(context)
+    try:
+        interface = Pr2Interface(node, sim, {})
+        grids = [m for topic, m in node.sent if topic.endswith("ground_truth/table_paint")]
+        assert len(grids) == 1 and _painted(grids[0]).sum() == (sim.table.classes == PAINT).sum()
+        publisher = next(p for p in node.publishers if p.topic_name.endswith("ground_truth/table_paint"))
+        qos = publisher.qos_profile
+        assert (qos.durability, qos.reliability, qos.depth) == (DurabilityPolicy.TRANSIENT_LOCAL,
+                                                                ReliabilityPolicy.RELIABLE, 1)
+        interface.step()                  # nothing changed: nothing sent
+        assert sum(topic.endswith("table_paint") for topic, _ in node.sent) == 1
+        sim.table.p_change[PAINT] = 1.0
+        sim.table.wipe(sim.table.classes == PAINT)
+        interface.step()
+        grids = [m for topic, m in node.sent if topic.endswith("ground_truth/table_paint")]
+        assert len(grids) == 2 and not _painted(grids[-1]).any()
+    finally:
+        node.destroy_node()
+        sim.close()
+        rclpy.try_shutdown(context=context)

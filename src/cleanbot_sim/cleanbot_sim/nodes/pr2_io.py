@@ -1,13 +1,16 @@
 """The sim node's topics, services and action for the PR2: /joint_states, the head RGB-D camera, the head
 camera's object scan (~/scan_object, cleanbot_msgs/ScanObject: the cloud of a scenario object as the head sees it,
-cleanbot_sim.object_scanner; the coverage planner's input), and the right arm's trajectory action
-(arm_controller/execute_trajectory) and topic (arm_controller/command)."""
+cleanbot_sim.object_scanner; the coverage planner's input), the right arm's trajectory action
+(arm_controller/execute_trajectory) and topic (arm_controller/command), and, where the scenario has a table,
+ground_truth/table_paint (for evaluation only: nav_msgs/OccupancyGrid in map, one cell per table cell, 100 paint,
+0 cloth; latched, sent at start and whenever a wipe changes a cell)."""
 from __future__ import annotations
 
 import math
 import time
 
 import numpy as np
+from nav_msgs.msg import OccupancyGrid
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from sensor_msgs.msg import JointState
@@ -22,8 +25,10 @@ from cleanbot_sim.nodes.sim_common import CameraPublisher, Periodic
 from cleanbot_sim.object_scanner import sample_object_cloud
 from cleanbot_sim.pr2 import TrajectoryRejected
 from cleanbot_sim.robot_frames import matrix_transform
-from cleanbot_sim.table_surface import PAINT
+from cleanbot_sim.table_surface import PAINT, TableSurface
+from cleanbot_tools.grid_messages import occupancy_grid_msg
 from cleanbot_tools.point_clouds import points_to_cloud
+from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import s_to_stamp
 
 HEAD_CAMERA_FRAME = "head_camera_optical_frame"
@@ -38,6 +43,19 @@ def _trajectory_arrays(msg: JointTrajectory):
     if len(widths) > 1 or (widths and widths.pop() != len(msg.joint_names)):
         raise TrajectoryRejected(f"every point needs one position per joint ({len(msg.joint_names)})")
     return msg.joint_names, times, positions
+
+
+def table_paint_grid(table: TableSurface, stamp) -> OccupancyGrid:
+    """The table's true paint (ground_truth/table_paint): one grid cell per TableSurface cell, 100 paint, 0 cloth,
+    in map, its origin the table top's low-x low-y corner. The resolution is the surface's cell pitch along x
+    (size / cols: the setup's cell_size_m where the size is a whole number of cells; the grid must cover the
+    surface's cells, not cells of the nominal size)."""
+    s = table.setup
+    cells = np.where(table.classes == PAINT, 100, 0)
+    msg = occupancy_grid_msg(cells, s.size_xy[0] / table.cols,
+                             (s.center_xy[0] - s.size_xy[0] / 2, s.center_xy[1] - s.size_xy[1] / 2), "map", stamp)
+    msg.info.origin.position.z = float(s.top_z)
+    return msg
 
 
 # Seconds of /joint_states the publisher's history keeps for a reader that falls behind (reliable, keep last).
@@ -71,6 +89,14 @@ class Pr2Interface:
             node.get_logger().warning(f"the object scan's head camera {viewpoint.round(4).tolist()} is not the "
                                       f"rendered one {rendered.round(4).tolist()}")
         node.create_service(ScanObject, "~/scan_object", self._on_scan_object)
+        self._table_paint_pub, self._table_paint_version = None, None
+        if sim.table is not None:
+            self._table_paint_pub = node.create_publisher(OccupancyGrid, "ground_truth/table_paint", LATCHED)
+            self._send_table_paint()
+
+    def _send_table_paint(self) -> None:
+        self.node.send(self._table_paint_pub, table_paint_grid(self.sim.table, s_to_stamp(self.sim.time_s)))
+        self._table_paint_version = self.sim.table.version
 
     def describe(self) -> str:
         scenario, table = self.sim.scenario, self.sim.table
@@ -169,6 +195,8 @@ class Pr2Interface:
         sim, send = self.sim, self.node.send
         sim.step()
         stamp = s_to_stamp(sim.time_s)
+        if self._table_paint_pub is not None and sim.table.version != self._table_paint_version:
+            self._send_table_paint()
         if self._periodic.due("joint_states", sim.time_s):
             names, positions = sim.pr2.joint_states()
             msg = JointState(name=names, position=positions.tolist())

@@ -5,9 +5,11 @@ The scenario decides the robot. Vacuum robot (apartment scenarios): /clock, odom
 camera/depth/image 32FC1 metres, camera/rgb/camera_info, camera/depth/camera_info), /map and dock_pose (the
 scenario's dock, PoseStamped in map; both latched); cmd_vel in;
 services ~/reset, ~/set_seed, ~/spread_dirt, ground_truth/dirt (for evaluation only). PR2 (table, objects):
-/clock, /joint_states, the head camera on the same camera topics, the action arm_controller/execute_trajectory
-and the topic arm_controller/command. The world advances 1/rate_hz simulated seconds per step, at
-real_time_factor times wall speed (0: as fast as possible); every other node runs with use_sim_time.
+/clock, /joint_states, the head camera on the same camera topics, the action arm_controller/execute_trajectory,
+the topic arm_controller/command, the service ~/scan_object and, with a table, ground_truth/table_paint (the
+table's true paint as an OccupancyGrid in map, latched; for evaluation only). The world advances 1/rate_hz
+simulated seconds per step, at real_time_factor times wall speed (0: as fast as possible); every other node runs
+with use_sim_time.
 
 Parameters are read once at start (read-only), except those the node applies at run time: real_time_factor, and
 for the vacuum robot its speed and acceleration limits and p_clean (from the next ~/reset on). p_clean -1 (the

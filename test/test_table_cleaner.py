@@ -1,0 +1,94 @@
+"""The table_cleaner node with the simulator (thesis ch. 5), over topics and actions: on the `table` scenario it
+learns within 4 cells, stops by itself and leaves no more paint (the simulator's ground truth, which the cleaner
+never reads) than sweeping every cell, in fewer steps; it saves what it learned and reuses it; more classes than
+colours, a camera without depth and a table out of reach end the goal with the reason and leave the node serving."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+from nav_msgs.msg import OccupancyGrid
+
+from cleanbot_msgs.action import CleanTable
+from cleanbot_tools.actions import RaceFreeActionClient
+from cleanbot_tools.qos import LATCHED
+from helpers import CONFIG, ROOT
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from table_cleaning import run_policy, table_scenario  # noqa: E402
+
+# The head camera at the sim's default 640 x 480, as benchmarks/table_cleaning.py's.
+SIM = {"scenario": "table", "real_time_factor": 4.0, "camera_rate_hz": 4.0}
+
+
+def _clean(graph, client, timeout_s=300.0, **goal) -> CleanTable.Result:
+    graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the clean_table action server")
+    sent = client.send_goal_async(CleanTable.Goal(**goal))
+    graph.wait_for(sent.done, 20, "the clean_table goal to be answered")
+    assert sent.result().accepted
+    result = sent.result().get_result_async()
+    graph.wait_for(result.done, timeout_s, "the clean_table result")
+    return result.result().result
+
+
+def test_the_cleaner_learns_stops_by_itself_and_leaves_no_more_paint_than_sweeping(ros_graph, tmp_path):
+    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml", params=SIM)
+    ros_graph.start_node("cleanbot_dirt", "table_cleaner", params_file=CONFIG / "table_cleaner.yaml",
+                         params={"transitions_dir": str(tmp_path / "learned")})
+    # The same table without depth: its depth topic is one nobody publishes.
+    ros_graph.start_node("cleanbot_dirt", "table_cleaner", "-r", "__ns:=/blind",
+                         "-r", "camera/rgb/image_color:=/camera/rgb/image_color",
+                         "-r", "camera/rgb/camera_info:=/camera/rgb/camera_info",
+                         "-r", "arm_controller/execute_trajectory:=/arm_controller/execute_trajectory",
+                         name="blind_cleaner", params_file=CONFIG / "table_cleaner.yaml",
+                         params={"view_timeout_s": 3.0, "transitions_dir": str(tmp_path / "blind")})
+    node = ros_graph.context.node("table_probe")
+    paint = []
+    node.create_subscription(OccupancyGrid, "/ground_truth/table_paint",
+                             lambda m: paint.append(int((np.array(m.data) == 100).sum())), LATCHED)
+    client = RaceFreeActionClient(node, CleanTable, "/clean_table")
+    blind = RaceFreeActionClient(node, CleanTable, "/blind/clean_table")
+    ros_graph.wait_for(lambda: paint, 60, "the simulator's ground truth of the table")
+    paint_before = paint[-1]
+
+    too_many = _clean(ros_graph, client, classes=6)
+    assert not too_many.success and "colour" in too_many.message, too_many.message
+    no_depth = _clean(ros_graph, blind, classes=2)
+    assert not no_depth.success and "no depth image on camera/depth/image" in no_depth.message, no_depth.message
+
+    learned = _clean(ros_graph, client, classes=2, alpha=-1.0)
+    assert learned.success, learned.message
+    assert learned.cells == learned.reachable_cells == 132, learned.message
+    assert learned.converged and 1 <= len(learned.learning_cells) <= 4, learned.learning_cells
+    assert learned.stop_reason.startswith("the table as seen needs no more wiping"), learned.stop_reason
+    assert np.isclose(np.reshape(learned.transition, (2, 2)).sum(axis=1), 1.0).all()
+    ros_graph.wait_for(lambda: paint[-1] < paint_before, 30, "the ground truth after the cleaning")
+
+    # The baseline on the same table (the scenario's paint seed, as the sim node draws it), in-process.
+    swept, truth = run_policy(table_scenario("table", seed=None), "sweeping", 2, seed=0)
+    assert truth["paint_cells_before"] == paint_before
+    assert paint[-1] <= truth["paint_cells_after"], (paint[-1], truth)
+    assert learned.cleaning_steps < swept.cleaning_steps / 2, (learned.cleaning_steps, swept.cleaning_steps)
+
+    saved = Path(learned.transitions_file)
+    assert saved.exists() and saved.with_suffix(".png").exists()
+    again = _clean(ros_graph, client, classes=2, alpha=-1.0, reuse_learned=True)
+    assert again.success and len(again.learning_cells) == 0 and again.converged, again.message
+    assert again.cleaning_steps < swept.cleaning_steps, again.message
+    still_blind = _clean(ros_graph, blind, classes=2)    # the failed node still serves
+    assert not still_blind.success and "no depth image" in still_blind.message
+
+
+def test_a_table_out_of_reach_is_refused_with_the_reason(ros_graph, tmp_path):
+    (tmp_path / "far_table.yaml").write_text("base: table\ntable:\n  center: [1.0, -0.3]\n  size: [0.45, 0.49]\n"
+                                             "  height_m: 0.6\n  cell_size_m: 0.02\n")
+    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
+                         params={**SIM, "scenario": "far_table", "scenario_dir": str(tmp_path)})
+    ros_graph.start_node("cleanbot_dirt", "table_cleaner", params_file=CONFIG / "table_cleaner.yaml",
+                         params={"transitions_dir": str(tmp_path / "learned")})
+    client = RaceFreeActionClient(ros_graph.context.node("table_probe"), CleanTable, "/clean_table")
+    far = _clean(ros_graph, client, classes=2)
+    assert not far.success and "out of the arm's reach" in far.message, far.message
+    sweep = _clean(ros_graph, client, classes=2, policy="sweeping")
+    assert not sweep.success and "out of the arm's reach" in sweep.message, sweep.message
