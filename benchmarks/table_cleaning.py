@@ -241,7 +241,9 @@ def main(argv=None) -> int:
         result["setups"][name] = {"classes": classes, "runs": runs, "summary": summarise(runs), "matrix": matrix}
         names = class_names(table_scenario(name, args.first_seed), runs["learned"][0]["class_colours_lab"])
         result["setups"][name]["class_names"] = names
-        matrices[f"{name} (K = {classes}, seed {args.first_seed})"] = (np.array(matrix), names)
+        learned_on = len(runs["learned"][0]["learning_cells"])
+        matrices[f"{name} (K = {classes}, seed {args.first_seed}, {learned_on} learning cells)"] = (np.array(matrix),
+                                                                                               names)
         print(f"{name}: {result['setups'][name]['summary']}", file=sys.stderr)
     path = write_result(args.name, result)
     with atomic_write(RESULTS / f"{args.name}.md") as handle:

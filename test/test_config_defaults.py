@@ -20,6 +20,7 @@ NODES = [
     ("cleanbot_dirt.nodes.cleaning_planner", "CleaningPlannerNode", "cleaning_planner.yaml"),
     ("cleanbot_dirt.nodes.cleaning_days", "CleaningDaysNode", "cleaning_days.yaml"),
     ("cleanbot_dirt.nodes.table_cleaner", "TableCleanerNode", "table_cleaner.yaml"),
+    ("cleanbot_dirt.nodes.clean_table_client", "CleanTableClientNode", "clean_table_client.yaml"),
     ("cleanbot_slam.nodes.graph_backend", "GraphBackendNode", "graph_backend.yaml"),
     ("cleanbot_coverage.nodes.tour_solver", "TourSolverNode", "tour_solver.yaml"),
     ("cleanbot_coverage.nodes.coverage_planner", "CoveragePlannerNode", "coverage_planner.yaml"),

@@ -4,16 +4,20 @@ never reads) than sweeping every cell, in fewer steps; it saves what it learned 
 colours, a camera without depth and a table out of reach end the goal with the reason and leave the node serving."""
 from __future__ import annotations
 
+import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
+from action_msgs.srv import CancelGoal
 from nav_msgs.msg import OccupancyGrid
 
 from cleanbot_msgs.action import CleanTable
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.qos import LATCHED
-from helpers import CONFIG, ROOT
+from cleanbot_tools.testing import wait_for
+from helpers import CLEANBOT, CONFIG, ROOT
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from table_cleaning import run_policy, table_scenario  # noqa: E402
@@ -92,3 +96,65 @@ def test_a_table_out_of_reach_is_refused_with_the_reason(ros_graph, tmp_path):
     assert not far.success and "out of the arm's reach" in far.message, far.message
     sweep = _clean(ros_graph, client, classes=2, policy="sweeping")
     assert not sweep.success and "out of the arm's reach" in sweep.message, sweep.message
+
+
+def test_no_table_in_view_is_refused_with_the_reason(ros_graph, tmp_path):
+    (tmp_path / "head_up.yaml").write_text("base: table\nrobot: {type: pr2, base: [0.0, 0.0, 0.0], torso_m: 0.1, "
+                                           "head_pan_tilt: [0.0, -0.4], arm_start: [-2.0, 0.0, -1.5, -1.8, 0.0, "
+                                           "-1.0, 0.0]}\n")
+    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
+                         params={**SIM, "scenario": "head_up", "scenario_dir": str(tmp_path)})
+    ros_graph.start_node("cleanbot_dirt", "table_cleaner", params_file=CONFIG / "table_cleaner.yaml",
+                         params={"transitions_dir": str(tmp_path / "learned")})
+    client = RaceFreeActionClient(ros_graph.context.node("table_probe"), CleanTable, "/clean_table")
+    for _ in range(2):      # and the node still serves
+        blind = _clean(ros_graph, client, classes=2)
+        assert not blind.success and "no table in view" in blind.message, blind.message
+
+
+def test_an_arm_motion_cancelled_mid_way_is_recovered_from(ros_graph, tmp_path):
+    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml", params=SIM)
+    ros_graph.start_node("cleanbot_dirt", "table_cleaner", params_file=CONFIG / "table_cleaner.yaml",
+                         params={"transitions_dir": str(tmp_path / "learned")})
+    node = ros_graph.context.node("table_probe")
+    client = RaceFreeActionClient(node, CleanTable, "/clean_table")
+    stages = []
+    ros_graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the clean_table action server")
+    sent = client.send_goal_async(CleanTable.Goal(classes=2, alpha=-1.0), feedback_callback=lambda f: stages.append(
+        f.feedback.stage))
+    ros_graph.wait_for(lambda: "act" in stages, 120, "the cleaner's first cleaning round")
+    # A fault of the arm controller: every goal of the arm action cancelled (an empty CancelGoal request, the
+    # action protocol's "cancel all"), while the round's trajectory runs.
+    # The round's trajectory is sent once its IK is done: ask until a running goal was cancelled.
+    deadline = time.monotonic() + 60.0
+    while True:
+        cancelled = ros_graph.context.call(node, CancelGoal, "/arm_controller/execute_trajectory/_action/cancel_goal",
+                                           CancelGoal.Request())
+        if cancelled.goals_canceling or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    assert len(cancelled.goals_canceling) == 1, cancelled
+    ros_graph.wait_for(sent.done, 20, "the clean_table goal to be answered")
+    result = sent.result().get_result_async()
+    ros_graph.wait_for(result.done, 300, "the clean_table result")
+    report = result.result().result
+    assert report.success and len(report.arm_failures) == 1, report.message
+    assert "the arm did not finish the trajectory" in report.arm_failures[0], report.arm_failures
+    assert report.stop_reason.startswith("the table as seen needs no more wiping"), report.stop_reason
+
+
+def test_the_table_cleaning_graph_cleans_the_table_and_writes_the_result(ros_graph, tmp_path):
+    """`./cleanbot launch table_cleaning`, as the README gives it, with the results moved to tmp_path."""
+    graph = tmp_path / "table_cleaning.yaml"
+    text = (CONFIG / "graphs" / "table_cleaning.yaml").read_text()
+    for old in ("../", "results/table_cleaning"):
+        assert old in text, f"config/graphs/table_cleaning.yaml has no '{old}' any more: update this test"
+    graph.write_text(text.replace("../", f"{CONFIG}/").replace("results/table_cleaning", str(tmp_path / "out")))
+    launcher = ros_graph.start_command("launch", [str(CLEANBOT), "launch", str(graph), "--timeout", "240"])
+    wait_for(lambda: not launcher.is_running(), 280, "the table cleaning graph to finish", launcher.output)
+    assert launcher.process.returncode == 0, launcher.output()
+    result = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert result["success"] and result["converged"] and result["cells"] == 132, result
+    assert result["stop_reason"].startswith("the table as seen needs no more wiping"), result
+    assert (tmp_path / "out" / "wiping_transitions_k2.png").stat().st_size > 5_000
+    assert "learned P-hat (rows before, columns after)" in launcher.output()

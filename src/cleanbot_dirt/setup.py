@@ -24,6 +24,7 @@ setup(
             "cleaning_planner = cleanbot_dirt.nodes.cleaning_planner:main",
             "cleaning_days = cleanbot_dirt.nodes.cleaning_days:main",
             "table_cleaner = cleanbot_dirt.nodes.table_cleaner:main",
+            "clean_table_client = cleanbot_dirt.nodes.clean_table_client:main",
         ],
     },
 )
