@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from action_msgs.msg import GoalStatus
 from action_msgs.srv import CancelGoal
 from nav_msgs.msg import OccupancyGrid
 
@@ -120,6 +121,18 @@ def test_an_arm_motion_cancelled_mid_way_is_recovered_from(ros_graph, tmp_path):
     client = RaceFreeActionClient(node, CleanTable, "/clean_table")
     stages = []
     ros_graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the clean_table action server")
+    # A user's cancel of the cleaning itself ends the run (the arm's trajectory with it).
+    sent = client.send_goal_async(CleanTable.Goal(classes=2), feedback_callback=lambda f: stages.append(
+        f.feedback.stage))
+    ros_graph.wait_for(lambda: "learn" in stages, 120, "the cleaner's first learning action")
+    ros_graph.wait_for(sent.done, 20, "the clean_table goal to be answered")
+    cancel = sent.result().cancel_goal_async()
+    ros_graph.wait_for(cancel.done, 20, "the cancel to be answered")
+    result = sent.result().get_result_async()
+    ros_graph.wait_for(result.done, 60, "the cancelled goal's result")
+    assert result.result().status == GoalStatus.STATUS_CANCELED, result.result()
+    assert result.result().result.message.startswith("cancelled ("), result.result().result
+    stages.clear()
     sent = client.send_goal_async(CleanTable.Goal(classes=2, alpha=-1.0), feedback_callback=lambda f: stages.append(
         f.feedback.stage))
     ros_graph.wait_for(lambda: "act" in stages, 120, "the cleaner's first cleaning round")

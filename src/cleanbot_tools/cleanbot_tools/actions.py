@@ -9,10 +9,15 @@ execution test lost the simulator's answer to a trajectory goal this way ("the a
 
 RaceFreeActionClient sends and files under one lock, and its execute() waits for that lock before it looks a
 response up: a response exists only once its request was sent inside the lock, so its future is filed by then.
+
+run_goal: send one goal from a thread that may block (an action callback) and wait for its result, cancelling it
+when the caller stops or its time is up; the node's other executor threads deliver the answers.
 """
 from __future__ import annotations
 
 import threading
+import time
+from collections.abc import Callable
 
 from rclpy.action import ActionClient
 
@@ -41,3 +46,44 @@ class RaceFreeActionClient(ActionClient):
         with self._filing:
             pass
         await super().execute(taken_data)
+
+
+class GoalNotDone(RuntimeError):
+    """A goal that did not run to its result: not accepted, stopped by the caller or out of time (the message)."""
+
+
+class GoalRejected(GoalNotDone):
+    """The server did not accept the goal in time."""
+
+
+class GoalTimedOut(GoalNotDone):
+    """No result in time; the goal was cancelled."""
+
+
+class GoalStopped(GoalNotDone):
+    """The caller's stop() became true while the goal ran; the goal was cancelled."""
+
+
+def run_goal(client: ActionClient, goal, timeout_s: float, stop: Callable[[], bool] = lambda: False,
+             answer_timeout_s: float = 10.0, poll_s: float = 0.1):
+    """Send goal and return the server's result message once it ends (whatever its status; success is the
+    result's to say). Raises GoalRejected when the server does not accept it within answer_timeout_s, GoalTimedOut
+    when the result does not come within timeout_s, GoalStopped when stop() turns true first (both cancel it)."""
+    answered = threading.Event()
+    sent = client.send_goal_async(goal)
+    sent.add_done_callback(lambda _f: answered.set())
+    if not answered.wait(answer_timeout_s) or not sent.result().accepted:
+        raise GoalRejected("the goal was not accepted")
+    handle = sent.result()
+    finished = threading.Event()
+    result = handle.get_result_async()
+    result.add_done_callback(lambda _f: finished.set())
+    deadline = time.monotonic() + timeout_s
+    while not finished.wait(poll_s):
+        if stop():
+            handle.cancel_goal_async()
+            raise GoalStopped("during a goal, which was cancelled")
+        if time.monotonic() > deadline:
+            handle.cancel_goal_async()
+            raise GoalTimedOut(f"no result within {timeout_s:.0f} s; the goal was cancelled")
+    return result.result().result

@@ -61,7 +61,7 @@ from cleanbot_coverage.sponge_sweep import SpongeSweep
 from cleanbot_models.scenario import find_scenario, scenario_object_names
 from cleanbot_msgs.action import ExecuteTrajectory, PlanCoverage
 from cleanbot_msgs.srv import ScanObject
-from cleanbot_tools.actions import RaceFreeActionClient
+from cleanbot_tools.actions import GoalRejected, GoalStopped, GoalTimedOut, RaceFreeActionClient, run_goal
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
@@ -368,24 +368,16 @@ class CoveragePlannerNode(GuardedNode):
     def _run_on_arm(self, goal_handle, trajectory, duration_s: float):
         """Send the trajectory and wait for its result: (None, the arm's result) on success, else (what went
         wrong, None)."""
-        answered = threading.Event()
-        goal_future = self._arm_client.send_goal_async(ExecuteTrajectory.Goal(trajectory=trajectory))
-        goal_future.add_done_callback(lambda _f: answered.set())
-        if not answered.wait(10.0) or not goal_future.result().accepted:
+        timeout_s = duration_s + self._execution_timeout_s
+        try:
+            arm_result = run_goal(self._arm_client, ExecuteTrajectory.Goal(trajectory=trajectory), timeout_s,
+                                  lambda: goal_handle.is_cancel_requested or self.stop_requested.is_set(), poll_s=0.2)
+        except GoalStopped:
+            raise PlanInterrupted() from None
+        except GoalRejected:
             return "not executed: the arm did not accept the trajectory", None
-        arm_goal = goal_future.result()
-        finished = threading.Event()
-        result_future = arm_goal.get_result_async()
-        result_future.add_done_callback(lambda _f: finished.set())
-        deadline = time.monotonic() + duration_s + self._execution_timeout_s
-        while not finished.wait(0.2):
-            if goal_handle.is_cancel_requested or self.stop_requested.is_set():
-                arm_goal.cancel_goal_async()
-                raise PlanInterrupted()
-            if time.monotonic() > deadline:
-                arm_goal.cancel_goal_async()
-                return f"execution timed out after {duration_s + self._execution_timeout_s:.0f} s", None
-        arm_result = result_future.result().result
+        except GoalTimedOut:
+            return f"execution timed out after {timeout_s:.0f} s", None
         if not arm_result.success:
             return f"execution failed: {arm_result.message}", None
         return None, arm_result

@@ -49,7 +49,7 @@ from cleanbot_dirt.wiping_policy import DEFAULT_ALPHA, THESIS_STOP_CHANGE
 from cleanbot_dirt.wiping_transitions import THESIS_BETA, load_transitions, save_transitions
 from cleanbot_models.scenario import find_scenario
 from cleanbot_msgs.action import CleanTable, ExecuteTrajectory
-from cleanbot_tools.actions import RaceFreeActionClient
+from cleanbot_tools.actions import GoalNotDone, GoalStopped, RaceFreeActionClient, run_goal
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.files import save_figure_png
 from cleanbot_tools.guarded_node import GuardedNode
@@ -74,6 +74,8 @@ class _RosTable:
         self.node, self.goal_handle = node, goal_handle
 
     def observe(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.goal_handle.is_cancel_requested or self.node.stop_requested.is_set():
+            raise GoalStopped("before the next view")
         return self.node.fresh_view()
 
     def execute(self, trajectory) -> float:
@@ -252,25 +254,17 @@ class TableCleanerNode(GuardedNode):
             raise ArmMotionFailed("no arm_controller/execute_trajectory action server")
         # The controller starts from where the arm is: the trajectory's first row is that configuration.
         message = joint_trajectory(self._arm.joint_names, trajectory.times_s[1:], trajectory.joints[1:])
-        answered = threading.Event()
-        goal_future = self._arm_client.send_goal_async(ExecuteTrajectory.Goal(trajectory=message))
-        goal_future.add_done_callback(lambda _f: answered.set())
-        if not answered.wait(10.0) or not goal_future.result().accepted:
-            raise ArmMotionFailed("the arm did not accept the trajectory")
-        arm_goal = goal_future.result()
-        finished = threading.Event()
-        result_future = arm_goal.get_result_async()
-        result_future.add_done_callback(lambda _f: finished.set())
-        deadline = time.monotonic() + trajectory.duration_s + self._arm_timeout_s
-        while not finished.wait(0.1):
-            if goal_handle.is_cancel_requested or self.stop_requested.is_set() or time.monotonic() > deadline:
-                arm_goal.cancel_goal_async()
-                raise ArmMotionFailed("cancelled" if goal_handle.is_cancel_requested else "the arm timed out")
-        result = result_future.result()
-        if result.result is None or not result.result.success:
+        try:
+            result = run_goal(self._arm_client, ExecuteTrajectory.Goal(trajectory=message),
+                              trajectory.duration_s + self._arm_timeout_s,
+                              lambda: goal_handle.is_cancel_requested or self.stop_requested.is_set())
+        except GoalStopped:
+            raise      # the clean_table goal is cancelled or the node stops: the run ends (not an arm failure)
+        except GoalNotDone as exc:
+            raise ArmMotionFailed(f"the arm's trajectory: {exc}") from None
+        if not result.success:
             self._wait_until_settled(None)
-            raise ArmMotionFailed(f"the arm did not finish the trajectory: "
-                                  f"{result.result.message if result.result else 'no result'}")
+            raise ArmMotionFailed(f"the arm did not finish the trajectory: {result.message or 'no reason given'}")
         self._wait_until_settled(trajectory.joints[-1])
         return trajectory.duration_s
 
@@ -301,6 +295,9 @@ class TableCleanerNode(GuardedNode):
         with self._busy:
             try:
                 return self._serve(goal_handle)
+            except GoalStopped as exc:
+                why = "cancelled" if goal_handle.is_cancel_requested else "aborted: the node is stopping"
+                message = f"{why} ({exc})"
             except (TableNotFound, ValueError, ViewUnavailable, ArmMotionFailed) as exc:
                 message = f"cannot clean the table: {exc}"
             except Exception as exc:   # noqa: BLE001 - a goal never ends the node
