@@ -5,11 +5,11 @@ colours, a camera without depth and a table out of reach end the goal with the r
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 from action_msgs.msg import GoalStatus
 from action_msgs.srv import CancelGoal
 from nav_msgs.msg import OccupancyGrid
@@ -18,10 +18,7 @@ from cleanbot_msgs.action import CleanTable
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.testing import wait_for
-from helpers import CLEANBOT, CONFIG, ROOT
-
-sys.path.insert(0, str(ROOT / "benchmarks"))
-from table_cleaning import run_policy, table_scenario  # noqa: E402
+from helpers import CLEANBOT, CONFIG
 
 # The head camera at the sim's default 640 x 480, as benchmarks/table_cleaning.py's.
 SIM = {"scenario": "table", "real_time_factor": 4.0, "camera_rate_hz": 4.0}
@@ -37,24 +34,40 @@ def _clean(graph, client, timeout_s=300.0, **goal) -> CleanTable.Result:
     return result.result().result
 
 
-def test_the_cleaner_learns_stops_by_itself_and_leaves_no_more_paint_than_sweeping(ros_graph, tmp_path):
-    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml", params=SIM)
-    ros_graph.start_node("cleanbot_dirt", "table_cleaner", params_file=CONFIG / "table_cleaner.yaml",
-                         params={"transitions_dir": str(tmp_path / "learned")})
-    # The same table without depth: its depth topic is one nobody publishes.
-    ros_graph.start_node("cleanbot_dirt", "table_cleaner", "-r", "__ns:=/blind",
-                         "-r", "camera/rgb/image_color:=/camera/rgb/image_color",
-                         "-r", "camera/rgb/camera_info:=/camera/rgb/camera_info",
-                         "-r", "arm_controller/execute_trajectory:=/arm_controller/execute_trajectory",
-                         name="blind_cleaner", params_file=CONFIG / "table_cleaner.yaml",
-                         params={"view_timeout_s": 3.0, "transitions_dir": str(tmp_path / "blind")})
-    node = ros_graph.context.node("table_probe")
+def _certain_table(tmp_path: Path) -> dict:
+    """The `table` scenario with paint that always comes off, so that the comparison with sweeping is exact
+    (p_remove_paint 0.93 leaves a 1 cm speck now and then, under the stop rule's share of a cell: benchmarks)."""
+    scenario = yaml.safe_load((CONFIG / "scenarios" / "table.yaml").read_text())
+    scenario["table"]["p_remove_paint"] = 1.0
+    (tmp_path / "certain_table.yaml").write_text(yaml.safe_dump(scenario))
+    return {**SIM, "scenario": "certain_table", "scenario_dir": str(tmp_path)}
+
+
+def _paint_seen(graph, name: str) -> list:
+    """The simulator's true paint cells (ground truth, for evaluation only), each time it changes."""
     paint = []
-    node.create_subscription(OccupancyGrid, "/ground_truth/table_paint",
-                             lambda m: paint.append(int((np.array(m.data) == 100).sum())), LATCHED)
+    graph.context.node(name).create_subscription(
+        OccupancyGrid, "/ground_truth/table_paint", lambda m: paint.append(int((np.array(m.data) == 100).sum())),
+        LATCHED)
+    graph.wait_for(lambda: paint, 60, "the simulator's ground truth of the table")
+    return paint
+
+
+def test_the_cleaner_learns_stops_by_itself_and_leaves_no_more_paint_than_sweeping(ros_graph, tmp_path):
+    sim_params = _certain_table(tmp_path)
+    sim = ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml", params=sim_params)
+    cleaner = ros_graph.start_node("cleanbot_dirt", "table_cleaner", params_file=CONFIG / "table_cleaner.yaml",
+                                   params={"transitions_dir": str(tmp_path / "learned")})
+    # The same table without depth: its depth topic is one nobody publishes.
+    blind_cleaner = ros_graph.start_node(
+        "cleanbot_dirt", "table_cleaner", "-r", "__ns:=/blind", "-r", "camera/rgb/image_color:=/camera/rgb/image_color",
+        "-r", "camera/rgb/camera_info:=/camera/rgb/camera_info",
+        "-r", "arm_controller/execute_trajectory:=/arm_controller/execute_trajectory", name="blind_cleaner",
+        params_file=CONFIG / "table_cleaner.yaml", params={"view_timeout_s": 3.0, "transitions_dir": str(tmp_path)})
+    node = ros_graph.context.node("table_probe")
     client = RaceFreeActionClient(node, CleanTable, "/clean_table")
     blind = RaceFreeActionClient(node, CleanTable, "/blind/clean_table")
-    ros_graph.wait_for(lambda: paint, 60, "the simulator's ground truth of the table")
+    paint = _paint_seen(ros_graph, "paint_probe")
     paint_before = paint[-1]
 
     too_many = _clean(ros_graph, client, classes=6)
@@ -69,20 +82,31 @@ def test_the_cleaner_learns_stops_by_itself_and_leaves_no_more_paint_than_sweepi
     assert learned.stop_reason.startswith("the table as seen needs no more wiping"), learned.stop_reason
     assert np.isclose(np.reshape(learned.transition, (2, 2)).sum(axis=1), 1.0).all()
     ros_graph.wait_for(lambda: paint[-1] < paint_before, 30, "the ground truth after the cleaning")
-
-    # The baseline on the same table (the scenario's paint seed, as the sim node draws it), in-process.
-    swept, truth = run_policy(table_scenario("table", seed=None), "sweeping", 2, seed=0)
-    assert truth["paint_cells_before"] == paint_before
-    assert paint[-1] <= truth["paint_cells_after"], (paint[-1], truth)
-    assert learned.cleaning_steps < swept.cleaning_steps / 2, (learned.cleaning_steps, swept.cleaning_steps)
+    learned_left = paint[-1]
 
     saved = Path(learned.transitions_file)
     assert saved.exists() and saved.with_suffix(".png").exists()
     again = _clean(ros_graph, client, classes=2, alpha=-1.0, reuse_learned=True)
     assert again.success and len(again.learning_cells) == 0 and again.converged, again.message
-    assert again.cleaning_steps < swept.cleaning_steps, again.message
+    assert again.cleaning_steps < learned.reachable_cells, again.message
     still_blind = _clean(ros_graph, blind, classes=2)    # the failed node still serves
     assert not still_blind.success and "no depth image" in still_blind.message
+
+    # The sweeping baseline through the node, on the same table anew (a fresh simulator and cleaner).
+    for process in (blind_cleaner, cleaner, sim):
+        process.stop()
+    ros_graph.start_node("cleanbot_sim", "sim", name="sim_again", params_file=CONFIG / "sim.yaml",
+                         params=sim_params)
+    ros_graph.start_node("cleanbot_dirt", "table_cleaner", name="sweeping_cleaner",
+                         params_file=CONFIG / "table_cleaner.yaml", params={"transitions_dir": str(tmp_path)})
+    paint_again = _paint_seen(ros_graph, "paint_probe_again")
+    assert paint_again[-1] == paint_before
+    swept = _clean(ros_graph, RaceFreeActionClient(node, CleanTable, "/clean_table"), classes=2,
+                   policy="sweeping")
+    assert swept.success and swept.cleaning_steps == swept.reachable_cells == 132, swept.message
+    ros_graph.wait_for(lambda: paint_again[-1] < paint_before, 30, "the ground truth after sweeping")
+    assert learned_left <= paint_again[-1], (learned_left, paint_again)
+    assert learned.cleaning_steps < swept.cleaning_steps / 2, (learned.cleaning_steps, swept.cleaning_steps)
 
 
 def test_a_table_out_of_reach_is_refused_with_the_reason(ros_graph, tmp_path):

@@ -118,3 +118,16 @@ def test_learning_takes_the_cell_with_most_pixels_of_each_unlearned_class_and_sw
     assert learning_cells(np.array([[0, 150]]), classes=[0]) == []        # no paint seen: nothing to learn from
     order = sweeping_order(2, 3)
     assert order == [(0, 0), (0, 1), (0, 2), (1, 2), (1, 1), (1, 0)]
+
+
+def test_the_stop_rule_ends_the_greedy_plan_on_any_learned_matrix_and_table():
+    """Random P-hats (rows from a Dirichlet, sparse and dense) and random tables of 5-60 cells: every plan ends by
+    the stop rule (never by its step limit), no cell wiped much more often than a few times."""
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        k, cells = int(rng.integers(2, 5)), int(rng.integers(5, 60))
+        transition = rng.dirichlet(np.full(k, 0.5), size=k)
+        distributions = rng.dirichlet(np.full(k, 0.3), size=cells)
+        plan = greedy_wiping_plan(distributions, transition, rng.uniform(0.0, 0.5, (cells, 3)), np.zeros(3))
+        assert plan.stop_reason.startswith("no wipe lowers"), plan.stop_reason
+        assert len(plan.cells) <= 5 * cells and plan.delta_after <= plan.delta_before + 1e-9
