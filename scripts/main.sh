@@ -27,4 +27,5 @@ export ROS_LOG_DIR=${ROS_LOG_DIR:-$ROOT/results/main/ros_log}
 "$ROOT/cleanbot" run cleanbot_sim scan_object --scenario objects --object chair --output results/main/chair_cloud.npy
 "$ROOT/cleanbot" run cleanbot_coverage compare_coverage_methods --object chair --cloud results/main/chair_cloud.npy \
   --methods euclidean_tsp curvature_gtsp --output results/main/coverage_chair.json
-echo "main job done; results in $ROOT/results/main/"
+"$ROOT/cleanbot" launch "$ROOT/config/graphs/table_cleaning.yaml" --timeout "${CLEANBOT_MAIN_TIMEOUT:-300}"
+echo "main job done; results in $ROOT/results/main/ and $ROOT/results/table_cleaning/"
