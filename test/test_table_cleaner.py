@@ -20,8 +20,9 @@ from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.testing import wait_for
 from helpers import CLEANBOT, CONFIG
 
-# The head camera at the sim's default 640 x 480, as benchmarks/table_cleaning.py's.
-SIM = {"scenario": "table", "real_time_factor": 4.0, "camera_rate_hz": 4.0}
+# The head camera at the sim's default 640 x 480, as benchmarks/table_cleaning.py's. A frame takes about 0.1 s to
+# render: 2 Hz at twice real time keep the simulator within a fifth of a core, beside the other tests' processes.
+SIM = {"scenario": "table", "real_time_factor": 2.0, "camera_rate_hz": 2.0}
 
 
 def _clean(graph, client, timeout_s=300.0, **goal) -> CleanTable.Result:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +62,10 @@ from cleanbot_tools.stamps import stamp_to_s
 from cleanbot_tools.transforms import transform_to_matrix
 
 POLICIES = ("learned", "sweeping")
+# After a failed arm motion the arm counts as stopped once the joint states of this many (simulated) seconds agree;
+# the history kept covers that up to 1000 states a second.
+AT_REST_S = 0.3
+ARM_HISTORY_STATES = 400
 
 
 class ViewUnavailable(RuntimeError):
@@ -142,6 +147,7 @@ class TableCleanerNode(GuardedNode):
         self._camera_transforms: dict[str, np.ndarray] = {}
         self._arm_q: np.ndarray | None = None
         self._arm_stamp = -np.inf
+        self._arm_history: deque[tuple[float, np.ndarray]] = deque(maxlen=ARM_HISTORY_STATES)
         # The stamp of the first joint state heard at the end of the last arm motion: a view must be newer (frames
         # rendered while the arm was still in view may arrive after the arm's result).
         self._settled_stamp = -np.inf
@@ -192,6 +198,7 @@ class TableCleanerNode(GuardedNode):
             with self._lock:
                 self._arm_q = np.array([msg.position[names.index(n)] for n in self._arm.joint_names], float)
                 self._arm_stamp = stamp_to_s(msg.header.stamp)
+                self._arm_history.append((self._arm_stamp, self._arm_q))
                 self._lock.notify_all()
 
     def fresh_view(self) -> tuple[np.ndarray, np.ndarray]:
@@ -261,6 +268,7 @@ class TableCleanerNode(GuardedNode):
         except GoalStopped:
             raise      # the clean_table goal is cancelled or the node stops: the run ends (not an arm failure)
         except GoalNotDone as exc:
+            self._wait_until_settled(None)
             raise ArmMotionFailed(f"the arm's trajectory: {exc}") from None
         if not result.success:
             self._wait_until_settled(None)
@@ -269,17 +277,29 @@ class TableCleanerNode(GuardedNode):
         return trajectory.duration_s
 
     def _wait_until_settled(self, final: np.ndarray | None, tolerance_rad: float = 1e-3) -> None:
-        """Note the stamp of the first joint state heard at `final` (None: the next state heard), up to
-        view_timeout_s; the next view must be newer than it."""
+        """Wait (up to view_timeout_s) until the joint states heard show the arm at `final`, or, with None (a motion
+        that failed: where it stopped is unknown), at rest for AT_REST_S of their stamps; the next view, and
+        arm_positions() for the next trajectory, are then newer than that (the states of a loaded machine arrive
+        late: the recovery after a cancel once started from a stale state and was refused as too fast)."""
         deadline = time.monotonic() + self._view_timeout_s
         with self._lock:
             before = self._arm_stamp
             while time.monotonic() < deadline and not self.stop_requested.is_set():
-                arrived = self._arm_q is not None and self._arm_stamp > before
-                if arrived and (final is None or np.abs(wrapped_difference(self._arm_q, final)).max() < tolerance_rad):
-                    break
+                if self._arm_q is not None and self._arm_stamp > before:
+                    if final is not None and np.abs(wrapped_difference(self._arm_q, final)).max() < tolerance_rad:
+                        break
+                    if final is None and self._at_rest():
+                        break
                 self._lock.wait(0.1)
             self._settled_stamp = self._arm_stamp
+
+    def _at_rest(self, tolerance_rad: float = 1e-4) -> bool:
+        """Whether the states heard over the last AT_REST_S (by their stamps) all equal the newest one."""
+        newest_stamp, newest = self._arm_history[-1]
+        if newest_stamp - self._arm_history[0][0] < AT_REST_S:
+            return False
+        return all(np.abs(wrapped_difference(q, newest)).max() < tolerance_rad
+                   for stamp, q in self._arm_history if stamp >= newest_stamp - AT_REST_S)
 
     # --- goals ---------------------------------------------------------------------------------
     def _on_goal_request(self, _goal) -> GoalResponse:
