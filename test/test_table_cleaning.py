@@ -75,3 +75,22 @@ def test_an_arm_motion_that_aborts_mid_way_is_recovered_from_and_the_run_goes_on
     assert report.arm_failures == ["aborted: the arm controller stopped mid-way"]
     assert report.stop_reason.startswith("the table as seen needs no more wiping"), report.stop_reason
     assert report.converged and len(report.rounds) >= 1 and paint_left <= 0.05 * paint_before, paint_left
+
+
+class _ArmAlwaysFails(SimulatedTable):
+    def execute(self, trajectory):
+        raise ArmMotionFailed("rejected: the arm controller is in a fault state")
+
+
+def test_an_arm_that_keeps_failing_ends_the_run_incomplete_with_the_reason():
+    scenario = table_scenario("table", seed=1)
+    sim = ManipulationSimulation(scenario, ManipulationConfig(camera=CAMERA), seed=1)
+    try:
+        arm = Pr2RightArm(scenario.pr2.base_xy_yaw, scenario.pr2.torso_m)
+        report = clean_table(_ArmAlwaysFails(sim), arm, TableCleaningParameters(classes=2, max_arm_failures=2),
+                             np.random.default_rng(1))
+    finally:
+        sim.close()
+    assert not report.completed and report.cleaning_steps == 0
+    assert report.stop_reason.startswith("stopped: the arm failed (rejected: the arm controller is in a fault state)")
+    assert report.arm_failures == ["rejected: the arm controller is in a fault state"]

@@ -106,6 +106,8 @@ class TableCleaningReport:
     arm_failures: list[str] = field(default_factory=list)
     transitions: TransitionCounts | None = None
     converged: bool = False
+    # False when the run stopped before its stop rule (max_arm_failures arm motions in a row failed).
+    completed: bool = True
     stop_reason: str = ""
     class_colours_lab: np.ndarray | None = None
     first_distributions: np.ndarray | None = None
@@ -227,7 +229,7 @@ def clean_table(robot: TableRobot, arm: Pr2RightArm, parameters: TableCleaningPa
         counts = _learn(session, counts, tell)
         counts = _act(session, counts, tell)
     except ArmMotionFailed as exc:
-        report.stop_reason = f"stopped: {exc}"
+        report.stop_reason, report.completed = f"stopped: {exc}", False
     report.transitions = counts
     report.converged = counts.has_converged(parameters.beta)
     report.final_distributions = session.latest.distributions
@@ -262,7 +264,6 @@ def _act(session: _TableSession, counts: TransitionCounts, tell) -> TransitionCo
     """Step 3 of the module docstring."""
     p, report = session.parameters, session.report
     report.stop_reason = f"{p.max_rounds} rounds of cleaning were planned and executed"
-    reachable = np.flatnonzero(session.reachable)
     for round_number in range(p.max_rounds):
         before = session.latest
         started = time.perf_counter()
@@ -300,6 +301,6 @@ def sweep_table(robot: TableRobot, arm: Pr2RightArm, parameters: TableCleaningPa
         wiped = session.wipe(order)
         report.rounds.append(wiped or [])
     except ArmMotionFailed as exc:
-        report.stop_reason = f"stopped: {exc}"
+        report.stop_reason, report.completed = f"stopped: {exc}", False
     report.final_distributions = session.latest.distributions
     return report

@@ -18,10 +18,12 @@ The arm model is Pr2RightArm with the scenario's torso height (parameter scenari
 A goal the cleaner cannot serve ends with success = false and the reason: no table in view, a table out of the
 arm's reach, K larger than the colours present, no view (no depth image, no camera_info, no transform) within
 view_timeout_s, no arm; an arm motion that aborts is recovered from inside the run (the arm parks again, the table
-is observed again) and only max_arm_failures failures in a row end it, with the reason.
+is observed again) and only max_arm_failures failures in a row end it: success = false, the goal aborted, the
+stop reason saying why, and what was learned up to then in the result and saved.
 """
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections import deque
@@ -336,9 +338,9 @@ class TableCleanerNode(GuardedNode):
         if policy not in POLICIES:
             raise ValueError(f"unknown policy '{policy}' (one of {', '.join(POLICIES)})")
         classes = int(goal.classes) or self._classes
-        parameters = TableCleaningParameters(**{
-            **self._cleaning.__dict__, "classes": classes, "clustering": goal.clustering or self._clustering,
-            "alpha": float(goal.alpha) if goal.alpha >= 0 else self._alpha})
+        parameters = dataclasses.replace(self._cleaning, classes=classes,
+                                         clustering=goal.clustering or self._clustering,
+                                         alpha=float(goal.alpha) if goal.alpha >= 0 else self._alpha)
         transitions = None
         if goal.reuse_learned and self._transitions_path(classes).exists():
             transitions, _ = load_transitions(self._transitions_path(classes))
@@ -360,12 +362,17 @@ class TableCleanerNode(GuardedNode):
                           f"{len(report.learning_cells)} learning cells, {report.cleaning_steps} cleaning steps in "
                           f"{len(report.rounds)} rounds; execution {report.execution_time_s:.1f} s (arm "
                           f"{report.motion_time_s:.1f} s); {report.stop_reason}")
-        self.get_logger().info(result.message)
-        goal_handle.succeed()
+        # A run the arm stopped keeps what it learned (saved above) and says so; the goal ends aborted.
+        if report.completed:
+            self.get_logger().info(result.message)
+            goal_handle.succeed()
+        else:
+            self.get_logger().error(result.message)
+            goal_handle.abort()
         return result
 
     def _result(self, report: TableCleaningReport, classes: int) -> CleanTable.Result:
-        result = CleanTable.Result(success=True, stop_reason=report.stop_reason, cells=report.cell_count,
+        result = CleanTable.Result(success=report.completed, stop_reason=report.stop_reason, cells=report.cell_count,
                                    reachable_cells=report.reachable_cells, classes=classes,
                                    rounds=len(report.rounds), cleaning_steps=report.cleaning_steps,
                                    converged=report.converged, learning_time_s=report.learning_time_s,
