@@ -109,9 +109,13 @@ def test_live_slam_on_the_simulator_tracks_the_camera_and_maps_the_walls(ros_gra
           f"(max {ate.max_m * 100:.2f} cm; odometry alone {odometry_ate.rmse_m * 100:.2f} cm), "
           f"drive and SLAM {drive_wall_s:.1f} s wall")
     assert travelled > 1.5
-    # Every vertex the probe could score (stamped from its first ground-truth message on) has a true pose.
+    # Every vertex the probe could score (stamped from its first ground-truth message on) has a true pose. The
+    # probe subscribes before the simulator starts, but on a loaded machine discovery matched it with the
+    # simulator's publisher only after about a simulated second (twice in CI: truth from 1.08 s, 10-11 of about
+    # 100 vertices before it): allow that second, and no more.
+    assert truth_stamps[0] - stamps[0] < 1.5, (truth_stamps[0], stamps[:5])
     scorable = int(np.count_nonzero(stamps >= truth_stamps[0] - 0.005))
-    assert scorable > 0.9 * len(stamps), (scorable, len(stamps), truth_stamps[0], stamps[:5])
+    assert scorable > 0.8 * len(stamps), (scorable, len(stamps), truth_stamps[0], stamps[:5])
     assert ate.pairs >= 0.95 * scorable and len(stamps) > 0.5 * frames_expected, (ate.pairs, scorable, len(stamps),
                                                                                   frames_expected)
     assert ate.rmse_m < ATE_BOUND_M, ate.rmse_m
