@@ -22,7 +22,7 @@ from cleanbot_slam.evaluation import absolute_trajectory_error
 from cleanbot_slam.nodes.qos import POSE_GRAPH_QOS
 from cleanbot_slam.transform_tree import TransformTree
 from cleanbot_tools.graph import load_graph
-from cleanbot_tools.qos import LATCHED, TF_STATIC_SUBSCRIPTION
+from cleanbot_tools.qos import GROUND_TRUTH_POSE, LATCHED, TF_STATIC_SUBSCRIPTION
 from helpers import CONFIG
 
 GRAPH = CONFIG / "graphs" / "live_slam.yaml"   # the sample bag's route (bags/README.md), camera 320x240
@@ -62,7 +62,8 @@ def test_live_slam_on_the_simulator_tracks_the_camera_and_maps_the_walls(ros_gra
         for t in msg.transforms:
             extrinsics.set(t.header.frame_id, t.child_frame_id, transform_to_matrix(t.transform))
 
-    node.create_subscription(PoseStamped, "/ground_truth/pose", truths.append, 1000)
+    # The simulator keeps its ground truth for a subscriber that asks (discovery took up to 2.3 s here).
+    node.create_subscription(PoseStamped, "/ground_truth/pose", truths.append, GROUND_TRUTH_POSE)
     node.create_subscription(TFMessage, "/tf_static", on_tf_static, TF_STATIC_SUBSCRIPTION)
     node.create_subscription(Path, "/trajectory", paths.append, LATCHED)
     node.create_subscription(OccupancyGrid, "/map/grid", grids.append, LATCHED)
@@ -109,13 +110,9 @@ def test_live_slam_on_the_simulator_tracks_the_camera_and_maps_the_walls(ros_gra
           f"(max {ate.max_m * 100:.2f} cm; odometry alone {odometry_ate.rmse_m * 100:.2f} cm), "
           f"drive and SLAM {drive_wall_s:.1f} s wall")
     assert travelled > 1.5
-    # Every vertex the probe could score (stamped from its first ground-truth message on) has a true pose. The
-    # probe subscribes before the simulator starts, but on a loaded machine discovery matched it with the
-    # simulator's publisher only after about a simulated second (twice in CI: truth from 1.08 s, 10-11 of about
-    # 100 vertices before it): allow that second, and no more.
-    assert truth_stamps[0] - stamps[0] < 1.5, (truth_stamps[0], stamps[:5])
+    # Every vertex the probe could score (stamped from its first ground-truth message on) has a true pose.
     scorable = int(np.count_nonzero(stamps >= truth_stamps[0] - 0.005))
-    assert scorable > 0.8 * len(stamps), (scorable, len(stamps), truth_stamps[0], stamps[:5])
+    assert scorable > 0.9 * len(stamps), (scorable, len(stamps), truth_stamps[0], stamps[:5])
     assert ate.pairs >= 0.95 * scorable and len(stamps) > 0.5 * frames_expected, (ate.pairs, scorable, len(stamps),
                                                                                   frames_expected)
     assert ate.rmse_m < ATE_BOUND_M, ate.rmse_m

@@ -85,7 +85,7 @@ def test_the_run_ends_by_itself_with_every_dirty_cell_below_d_max(ros_graph, tmp
                 "exit_at_end": False, "timeout_s": 1200.0})
     ros_graph.wait_for(lambda: not replanner.is_running(), 480, "the replanning localizer to finish its run")
     output = replanner.output()
-    assert replanner.process.returncode == 0, output
+    assert replanner.stop() == 0, output      # it ended by itself: stopped, not dead, for the waits below
     assert "run started on the prior" in output and "finished:" in output, output
     after = _truth(ctx, node)
     left = {cell: after[cell] for cell in SPOTS}
@@ -165,11 +165,16 @@ def test_bad_input_a_kidnapping_and_ctrl_c(ros_graph, tmp_path):
     assert "Traceback" not in replanner.output()
 
 
+START_POSES = 3
+
+
 @pytest.mark.timeout(300)
 def test_the_same_seed_gives_the_same_path(ros_graph, tmp_path):
     """Two launches of sim and replanning_localizer with the same seeds, the same prior: the same first plan, pose
-    for pose. (Its replans depend on when messages arrive on a live graph; the ROS-free episode runner repeats a
-    whole run exactly: test_cleaning_episodes.)"""
+    for pose, after its first few poses: the route starts at the robot's estimate after its first scan, and which
+    scan comes first on a live graph depends on the machine (a loaded fresh-clone run once gave 21 and 23 poses).
+    (Its replans depend on when messages arrive; the ROS-free episode runner repeats a whole run exactly:
+    test_cleaning_episodes.)"""
     ctx = ros_graph.context
     node = ctx.node("replanning_probe")
     plans = []
@@ -185,8 +190,11 @@ def test_the_same_seed_gives_the_same_path(ros_graph, tmp_path):
         first.append(np.array([(p.pose.position.x, p.pose.position.y) for p in plans[0].poses]))
         assert replanner.stop(timeout_s=20.0) == 0, replanner.output()
         assert sim.stop(timeout_s=20.0) == 0, sim.output()
-    assert len(first[0]) > 10 and first[0].shape == first[1].shape, [len(f) for f in first]
-    np.testing.assert_allclose(first[0], first[1], atol=1e-6)
+    # The same route from at most START_POSES poses in, to the end.
+    a, b = first
+    shared = [(i, j) for i in range(START_POSES + 1) for j in range(START_POSES + 1)
+              if len(a) - i == len(b) - j and np.allclose(a[i:], b[j:], atol=1e-6)]
+    assert shared and len(a) - shared[0][0] > 10, (a.round(2).tolist(), b.round(2).tolist())
 
 
 @pytest.mark.timeout(120)

@@ -39,7 +39,9 @@ def test_maps_from_the_replayed_frames_at_the_slam_poses(ros_graph, shared_data_
                                           "wait_for_subscribers": 2})   # the frontend and the map builder
     frames = read_tum_folder(folder)
     ros_graph.wait_for(lambda: not player.is_running(), 240, "the replay to finish")
-    assert player.process.returncode == 0, player.output()
+    # It ended by itself: stopped, not dead, for the waits below (one of them failed on the finished player when the
+    # map builder's 5-s cloud had not come out before the replay's end).
+    assert player.stop() == 0, player.output()
     # online mode: the trajectory follows every frame, without asking for an optimisation
     ros_graph.wait_for(lambda: paths and len(paths[-1].poses) == len(frames), 30, "the whole online trajectory")
     ros_graph.wait_for(lambda: clouds and clouds[-1].width > 10000, 30, "a point cloud on map/cloud")

@@ -16,6 +16,13 @@ the simulator's camera.
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+# The simulator's ground-truth pose: reliable, and the last GROUND_TRUTH_HISTORY poses kept for an evaluation
+# subscriber that asks for them (transient local): discovery of a probe started before the simulator has taken
+# up to 2.3 s on this machine, and the poses of those seconds were lost to it. Subscribers that do not ask
+# (volatile) get the new poses only, as before.
+GROUND_TRUTH_HISTORY = 5000
+GROUND_TRUTH_POSE = QoSProfile(depth=GROUND_TRUTH_HISTORY, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                               reliability=ReliabilityPolicy.RELIABLE)
 TF_STATIC_SUBSCRIPTION = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                     reliability=ReliabilityPolicy.RELIABLE)
 SENSOR_RELIABILITIES = {"best_effort": ReliabilityPolicy.BEST_EFFORT, "reliable": ReliabilityPolicy.RELIABLE}

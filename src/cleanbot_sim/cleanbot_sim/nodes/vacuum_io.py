@@ -33,7 +33,7 @@ from cleanbot_sim.nodes.sim_common import CameraPublisher, Periodic
 from cleanbot_sim.occupancy import robot_map
 from cleanbot_sim.vacuum import VacuumSimulation
 from cleanbot_tools.grid_messages import dirt_grid_msg, occupancy_grid_msg
-from cleanbot_tools.qos import LATCHED
+from cleanbot_tools.qos import GROUND_TRUTH_POSE, LATCHED
 from cleanbot_tools.stamps import s_to_stamp
 from cleanbot_tools.transforms import matrix_transform, planar_matrix, planar_transform
 
@@ -73,7 +73,7 @@ class VacuumInterface:
         send = node.send
         self._odom_pub = node.create_publisher(Odometry, "odom", LEARNING_QUEUE_DEPTH)
         self._tf_pub = node.create_publisher(TFMessage, "/tf", 50)
-        self._truth_pub = node.create_publisher(PoseStamped, "ground_truth/pose", LEARNING_QUEUE_DEPTH)
+        self._truth_pub = node.create_publisher(PoseStamped, "ground_truth/pose", GROUND_TRUTH_POSE)
         self._bumper_pub = node.create_publisher(Bool, "bumper", 10)
         self._dirt_pub = node.create_publisher(DirtSensorReading, "dirt_sensor", LEARNING_QUEUE_DEPTH)
         self._scan_pub = node.create_publisher(LaserScan, "scan", qos_profile_sensor_data)
