@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from cleanbot_tools.testing import wait_for_action_server
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
 CLEANBOT = Path(sys.prefix) / "bin" / "cleanbot"
@@ -61,7 +63,7 @@ def start_coverage_planner(graph, **params):
 
 def send_coverage_goal(graph, client, goal, feedback: list | None = None):
     """Send a PlanCoverage goal once the action server is there; the goal handle (accepted or not)."""
-    graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the plan_coverage action server")
+    wait_for_action_server(graph.wait_for, client, 60, "the plan_coverage action server")
     sent = client.send_goal_async(goal, feedback_callback=(feedback.append if feedback is not None else None))
     graph.wait_for(sent.done, 10, "the plan_coverage goal to be answered")
     return sent.result()

@@ -12,7 +12,7 @@ from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.table_surface import PAINT
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.images import msg_to_image
-from cleanbot_tools.testing import wait_for
+from cleanbot_tools.testing import wait_for, wait_for_action_server
 from helpers import CONFIG
 
 
@@ -25,7 +25,7 @@ def _trajectory(times, points, names=RIGHT_ARM_JOINTS) -> JointTrajectory:
 
 
 def _execute(client, trajectory, timeout_s=60.0):
-    wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 30, "the arm action server")
+    wait_for_action_server(wait_for, client, 30, "the arm action server")
     goal = client.send_goal_async(ExecuteTrajectory.Goal(trajectory=trajectory))
     wait_for(goal.done, 10, "the goal to be answered")
     result = goal.result().get_result_async()

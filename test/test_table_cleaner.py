@@ -17,7 +17,7 @@ from nav_msgs.msg import OccupancyGrid
 from cleanbot_msgs.action import CleanTable
 from cleanbot_tools.actions import RaceFreeActionClient
 from cleanbot_tools.qos import LATCHED
-from cleanbot_tools.testing import wait_for
+from cleanbot_tools.testing import wait_for, wait_for_action_server
 from helpers import CLEANBOT, CONFIG
 
 # The head camera at the sim's default 640 x 480, as benchmarks/table_cleaning.py's. A frame takes about 0.1 s to
@@ -26,7 +26,7 @@ SIM = {"scenario": "table", "real_time_factor": 2.0, "camera_rate_hz": 2.0}
 
 
 def _clean(graph, client, timeout_s=300.0, **goal) -> CleanTable.Result:
-    graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the clean_table action server")
+    wait_for_action_server(graph.wait_for, client, 60, "the clean_table action server")
     sent = client.send_goal_async(CleanTable.Goal(**goal))
     graph.wait_for(sent.done, 20, "the clean_table goal to be answered")
     assert sent.result().accepted
@@ -145,7 +145,7 @@ def test_an_arm_motion_cancelled_mid_way_is_recovered_from(ros_graph, tmp_path):
     node = ros_graph.context.node("table_probe")
     client = RaceFreeActionClient(node, CleanTable, "/clean_table")
     stages = []
-    ros_graph.wait_for(lambda: client.wait_for_server(timeout_sec=0.1), 60, "the clean_table action server")
+    wait_for_action_server(ros_graph.wait_for, client, 60, "the clean_table action server")
     # A user's cancel of the cleaning itself ends the run (the arm's trajectory with it).
     sent = client.send_goal_async(CleanTable.Goal(classes=2), feedback_callback=lambda f: stages.append(
         f.feedback.stage))

@@ -29,9 +29,19 @@ DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / "cleanbot-ros-domains"
 # ANSWER_RETRY_S without an answer (RosTestContext.call says why).
 CLIENT_SETTLE_S = 0.2
 ANSWER_RETRY_S = 3.0
+# An action server seen by a client may not yet have matched the client's response readers either, and then drops
+# its answer to the goal ("failed to send response (timeout)"; a goal cannot be sent twice): a test waits this
+# long after wait_for_server before it sends one (wait_for_action_server).
+ACTION_CLIENT_SETTLE_S = 1.0
 # Services whose request may be sent twice: the parameter services and the reads of ours.
 REPEATABLE_SERVICES = frozenset({"SetParameters", "GetParameters", "DescribeParameters", "ListParameters",
                                  "GetParameterTypes", "SetParametersAtomically", "GetDirtMap"})
+
+
+def wait_for_action_server(wait, client, timeout_s: float, what: str) -> None:
+    """Wait (with `wait`, this module's wait_for or a RosGraph's) until the action server is there, then settle."""
+    wait(lambda: client.wait_for_server(timeout_sec=0.1), timeout_s, what)
+    time.sleep(ACTION_CLIENT_SETTLE_S)
 
 
 def wait_for(predicate: Callable[[], bool], timeout_s: float, what: str, on_timeout: Callable[[], str] | None = None):

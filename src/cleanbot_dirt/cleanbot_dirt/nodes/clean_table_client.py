@@ -18,6 +18,9 @@ from cleanbot_tools.guarded_node import GuardedNode
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 
+# Seconds between seeing the action server and sending the goal, and the most the goal's answer may take.
+SERVER_SETTLE_S = 1.0
+GOAL_ANSWER_TIMEOUT_S = 30.0
 RESULT_FIELDS = ("success", "message", "stop_reason", "cells", "reachable_cells", "classes", "rounds",
                  "cleaning_steps", "converged", "transitions_file", "learning_time_s", "execution_time_s",
                  "motion_time_s", "perception_time_s", "planning_time_s")
@@ -39,18 +42,30 @@ class CleanTableClientNode(GuardedNode):
         self.finished, self.exit_code = Future(), 1
         self._client = RaceFreeActionClient(self, CleanTable, self._action)
         self._started = time.monotonic()
-        self._sent = False
+        self._seen_at: float | None = None
+        self._sent_at: float | None = None
+        self._answered = False
         self.create_timer(0.2, self._tick)
 
     def _tick(self) -> None:
-        if self._sent or self.finished.done():
+        if self.finished.done():
+            return
+        now = time.monotonic()
+        if self._sent_at is not None:
+            if not self._answered and now - self._sent_at > GOAL_ANSWER_TIMEOUT_S:
+                self.get_logger().error(f"{self._action} did not answer the goal within {GOAL_ANSWER_TIMEOUT_S:g} s")
+                self.finished.set_result(None)
             return
         if self._client.server_is_ready():
-            self._sent = True
+            # A server seen from here may not yet have matched our response reader, and would drop its answer.
+            self._seen_at = self._seen_at or now
+            if now - self._seen_at < SERVER_SETTLE_S:
+                return
+            self._sent_at = now
             self.get_logger().info(f"sending a {self._goal.policy} goal to {self._action}")
             future = self._client.send_goal_async(self._goal, feedback_callback=self._on_feedback)
             future.add_done_callback(self._on_answer)
-        elif time.monotonic() - self._started > self._server_timeout_s:
+        elif now - self._started > self._server_timeout_s:
             self.get_logger().error(f"no {self._action} action server within {self._server_timeout_s:g} s "
                                     "(is table_cleaner running?)")
             self.finished.set_result(None)
@@ -59,6 +74,7 @@ class CleanTableClientNode(GuardedNode):
         self.get_logger().info(f"[{msg.feedback.stage}] {msg.feedback.text}")
 
     def _on_answer(self, future) -> None:
+        self._answered = True
         handle = future.result()
         if not handle.accepted:
             self.get_logger().error("the goal was rejected (the cleaner is busy with another table)")

@@ -41,6 +41,11 @@ from cleanbot_tools.parameters import declare
 from cleanbot_tools.qos import LATCHED
 from cleanbot_tools.stamps import stamp_to_s
 
+# Services whose request may be sent twice (a plan, a read of the true floor), and after how long without an answer
+# (_call); ending a traversal or advancing the simulated day must happen once.
+REPEATABLE_SERVICES = frozenset({"plan", "ground_truth"})
+ANSWER_RETRY_S = 10.0
+
 
 class StepFailed(RuntimeError):
     """A step of the cycle that did not work out, with the reason."""
@@ -226,10 +231,24 @@ class CleaningDaysNode(GuardedNode):
         _, amounts, _, _ = dirt_arrays_from_msg(answer.map)
         return amounts
 
-    def _call(self, key: str, request):
-        future = self._service_clients[key].call_async(request)
-        self._wait(future.done, 600, f"the answer of the {key} service")
-        return future.result()
+    def _call(self, key: str, request, timeout_s: float = 600.0):
+        """The service's answer. A server that has not yet matched our response reader drops its answer (rclpy's
+        "failed to send response (timeout)": the planner, just started, refused a first request so and the cycle
+        waited for ever); requests that are safe to repeat (REPEATABLE_SERVICES) are sent again every
+        ANSWER_RETRY_S without an answer."""
+        client = self._service_clients[key]
+        deadline = time.monotonic() + timeout_s
+        while True:
+            future = client.call_async(request)
+            attempt_s = ANSWER_RETRY_S if key in REPEATABLE_SERVICES else timeout_s
+            try:
+                self._wait(future.done, max(0.1, min(attempt_s, deadline - time.monotonic())),
+                           f"the answer of the {key} service")
+                return future.result()
+            except StepFailed:
+                client.remove_pending_request(future)
+                if key not in REPEATABLE_SERVICES or time.monotonic() >= deadline or self.stop_requested.is_set():
+                    raise
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
