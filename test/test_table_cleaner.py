@@ -110,14 +110,19 @@ def test_the_cleaner_learns_stops_by_itself_and_leaves_no_more_paint_than_sweepi
     assert learned.cleaning_steps < swept.cleaning_steps / 2, (learned.cleaning_steps, swept.cleaning_steps)
 
 
-def test_a_table_out_of_reach_is_refused_with_the_reason(ros_graph, tmp_path):
-    (tmp_path / "far_table.yaml").write_text("base: table\ntable:\n  center: [1.0, -0.3]\n  size: [0.45, 0.49]\n"
-                                             "  height_m: 0.6\n  cell_size_m: 0.02\n")
+def _sim_and_cleaner_on(ros_graph, tmp_path, name: str, scenario_yaml: str) -> RaceFreeActionClient:
+    """The sim on scenario `name` (written to tmp_path) and a table_cleaner; a client of its clean_table."""
+    (tmp_path / f"{name}.yaml").write_text(scenario_yaml)
     ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
-                         params={**SIM, "scenario": "far_table", "scenario_dir": str(tmp_path)})
+                         params={**SIM, "scenario": name, "scenario_dir": str(tmp_path)})
     ros_graph.start_node("cleanbot_dirt", "table_cleaner", params_file=CONFIG / "table_cleaner.yaml",
                          params={"transitions_dir": str(tmp_path / "learned")})
-    client = RaceFreeActionClient(ros_graph.context.node("table_probe"), CleanTable, "/clean_table")
+    return RaceFreeActionClient(ros_graph.context.node("table_probe"), CleanTable, "/clean_table")
+
+
+def test_a_table_out_of_reach_is_refused_with_the_reason(ros_graph, tmp_path):
+    client = _sim_and_cleaner_on(ros_graph, tmp_path, "far_table", "base: table\ntable:\n  center: [1.0, -0.3]\n"
+                                 "  size: [0.45, 0.49]\n  height_m: 0.6\n  cell_size_m: 0.02\n")
     far = _clean(ros_graph, client, classes=2)
     assert not far.success and "out of the arm's reach" in far.message, far.message
     sweep = _clean(ros_graph, client, classes=2, policy="sweeping")
@@ -125,14 +130,9 @@ def test_a_table_out_of_reach_is_refused_with_the_reason(ros_graph, tmp_path):
 
 
 def test_no_table_in_view_is_refused_with_the_reason(ros_graph, tmp_path):
-    (tmp_path / "head_up.yaml").write_text("base: table\nrobot: {type: pr2, base: [0.0, 0.0, 0.0], torso_m: 0.1, "
-                                           "head_pan_tilt: [0.0, -0.4], arm_start: [-2.0, 0.0, -1.5, -1.8, 0.0, "
-                                           "-1.0, 0.0]}\n")
-    ros_graph.start_node("cleanbot_sim", "sim", params_file=CONFIG / "sim.yaml",
-                         params={**SIM, "scenario": "head_up", "scenario_dir": str(tmp_path)})
-    ros_graph.start_node("cleanbot_dirt", "table_cleaner", params_file=CONFIG / "table_cleaner.yaml",
-                         params={"transitions_dir": str(tmp_path / "learned")})
-    client = RaceFreeActionClient(ros_graph.context.node("table_probe"), CleanTable, "/clean_table")
+    client = _sim_and_cleaner_on(ros_graph, tmp_path, "head_up", "base: table\nrobot: {type: pr2, base: [0.0, 0.0, "
+                                 "0.0], torso_m: 0.1, head_pan_tilt: [0.0, -0.4], arm_start: [-2.0, 0.0, -1.5, -1.8, "
+                                 "0.0, -1.0, 0.0]}\n")
     for _ in range(2):      # and the node still serves
         blind = _clean(ros_graph, client, classes=2)
         assert not blind.success and "no table in view" in blind.message, blind.message

@@ -110,8 +110,6 @@ class TableCleaningReport:
     completed: bool = True
     stop_reason: str = ""
     class_colours_lab: np.ndarray | None = None
-    first_distributions: np.ndarray | None = None
-    final_distributions: np.ndarray | None = None
 
     @property
     def execution_time_s(self) -> float:
@@ -140,7 +138,6 @@ class _TableSession:
         self.latest: TableObservation = observe_table(points, rgb, self.grid, self.classes)
         report.perception_time_s += time.perf_counter() - started
         report.cell_count, report.class_colours_lab = self.grid.cell_count, self.classes.mean_lab
-        report.first_distributions = self.latest.distributions
 
         started = time.perf_counter()
         self.park = arm.normalise(np.asarray(robot.arm_positions(), float))
@@ -232,7 +229,6 @@ def clean_table(robot: TableRobot, arm: Pr2RightArm, parameters: TableCleaningPa
         report.stop_reason, report.completed = f"stopped: {exc}", False
     report.transitions = counts
     report.converged = counts.has_converged(parameters.beta)
-    report.final_distributions = session.latest.distributions
     tell("verify", report.stop_reason)
     return report
 
@@ -302,5 +298,4 @@ def sweep_table(robot: TableRobot, arm: Pr2RightArm, parameters: TableCleaningPa
         report.rounds.append(wiped or [])
     except ArmMotionFailed as exc:
         report.stop_reason, report.completed = f"stopped: {exc}", False
-    report.final_distributions = session.latest.distributions
     return report
