@@ -4,15 +4,17 @@
         [--generated 500 750 1000] [--data ../shared/data]
 
 TSP rows: `lkh` (the default) and `ortools` (guided local search for --ortools-time-limit seconds). GTSP rows:
-`default` (the g-tour improver alone from a greedy tour, tsp.DEFAULT_GTSP_RESTARTS runs), `lkh + improver (before)`
-(the default until issue 16: LKH on the same-size transformation, then four runs of 25 iterations per cluster),
+`default` (the g-tour improver alone from a greedy tour: tsp.DEFAULT_GTSP_RESTARTS runs, tsp.LARGE_GTSP_RESTARTS
+warm runs above gtsp.NEAR_FROM_CLUSTERS clusters), `lkh + improver (before)` (the pipeline of the default until
+issue 16, on today's improver: LKH on the same-size transformation, then four runs of 25 iterations per cluster),
 `lkh transform only` (the thesis's method, Sec. 4.1.3: LKH on the transformation and the exact node choice, no
 improver) and `ortools` (the transformation with OR-Tools, then the improver, --ortools-time-limit seconds in all).
 Reference values (optima / best known) are read from the data folders' README.md. Beside the shared files, GTSP
 instances generated here (--generated sizes; random uniform points, EUC_2D, the GTSPLIB clustering rule of
 cleanbot_coverage.tsplib.gtsplib_clusters, seeded): their reference is the best tour of this run, a `long run`
-(eight runs of the improver at 25 per cluster) among the rows. Every figure is computed here; the jitted code is
-compiled (or loaded from its cache) before the clock starts. Writes results/benchmarks/tsp_solvers.json.
+(eight runs of the improver at 500 iterations per cluster, ten times the default's effort per run) among the rows.
+Every figure is computed here; the jitted code (both local searches) is compiled (or loaded from its cache) before
+the clock starts. Writes results/benchmarks/tsp_solvers.json.
 """
 from __future__ import annotations
 
@@ -49,7 +51,7 @@ def configurations(ortools_time_limit_s: float):
     return tsp, gtsp
 
 
-LONG_RUN = ("long run", {"backend": "lns", "restarts": 8, "iterations_per_cluster": 25})
+LONG_RUN = ("long run", {"backend": "lns", "restarts": 8, "iterations_per_cluster": 500})
 
 
 def gtsp_options(options: dict, clusters: int) -> dict:
@@ -104,6 +106,8 @@ def main() -> int:
     # Compile (or load) the jitted improver before any clock runs.
     rng = np.random.default_rng(args.seed)
     warm_up = solve_gtsp(rng.uniform(1, 10, (24, 24)), [list(range(k, k + 2)) for k in range(0, 24, 2)])
+    large = random_euclidean_gtsp(500, rng)     # above gtsp.NEAR_FROM_CLUSTERS: the near-cluster search
+    solve_gtsp(large.costs, large.clusters, improvement_iterations=500, restarts=1)
 
     rows = []
     for problem, path, references, label, options in tqdm(jobs, desc="instances x backends", file=sys.stderr):

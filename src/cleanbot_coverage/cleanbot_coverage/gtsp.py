@@ -8,6 +8,9 @@ Two tools, used by `cleanbot_coverage.tsp.solve_gtsp`:
   local search (re-insert each cluster, 2-opt on symmetric costs, and the exact node selection for the cluster
   order), accepted by simulated annealing. The transformation alone leaves LKH 1-1.5% above the best-known
   values on 53gil262/64lin318 after 1000 trials (about 3 s); the improver closes that gap in about a second.
+  Above NEAR_FROM_CLUSTERS clusters its moves look only beside each cluster's nearest clusters, with don't-look
+  bits, so that an iteration costs about what it moves and a 1000-node instance gets its tens of thousands of
+  iterations in about 10 s.
 """
 from __future__ import annotations
 
@@ -23,11 +26,18 @@ from cleanbot_coverage.interruption import check_interrupted
 HOT, COLD = 0.1, 0.001
 NOISE = 1.0
 # Above this many clusters the local search re-inserts a cluster only next to its NEAR_CLUSTERS nearest clusters
-# (by the shortest arc between their nodes, either way) instead of at every position: the full scan made one
-# improver iteration cost O(m^2) and the whole search about n^3 (issue 16, item 7). The coverage GTSPs (at most a
-# few dozen patches a component) keep the full scan.
-NEAR_FROM_CLUSTERS = 100
-NEAR_CLUSTERS = 16
+# (by the shortest arc between their nodes, either way) instead of at every position, and looks again only at the
+# clusters a step touched (don't-look bits): the full scan made one improver iteration cost O(m^2) and the whole
+# search about n^3 (issue 16, item 7). Every shared GTSPLIB instance (89pcb442 the largest) and the coverage GTSPs
+# (a few dozen patches a component) keep the full scan, which reaches the best-known values there.
+NEAR_FROM_CLUSTERS = 90
+NEAR_CLUSTERS = 8
+# Above NEAR_FROM_CLUSTERS a step's worsening is about one mean edge (median, 200rand1000) and 60 % of the steps
+# rebuild the tour they started from: at HOT 0.1 the annealing froze in its first local optimum. Hotter, and up to
+# 60 clusters removed a step (below 93 clusters the cap of a third decides); 8 nearest clusters matched 16 in half
+# the time (measured on 200rand1000, 4 seeds each: docs/results.md#gtsp-at-scale).
+LARGE_HOT, LARGE_COLD = 1.0, 0.003
+MAX_REMOVED = 60
 
 
 @dataclass(frozen=True)
@@ -170,7 +180,8 @@ def improve_g_tour(costs: np.ndarray, g_tour, clusters: Clusters, *, iterations:
     best = tour.copy()
     cost = g_tour_cost(costs, tour)
     mean_edge = max(cost / m, 1e-12)
-    hot, cold = HOT * mean_edge, COLD * mean_edge
+    hot, cold = (LARGE_HOT, LARGE_COLD) if near.shape[1] > 0 else (HOT, COLD)
+    hot, cold = hot * mean_edge, cold * mean_edge
     done = 0
     while done < iterations:
         check_interrupted()
@@ -184,7 +195,7 @@ def improve_g_tour(costs: np.ndarray, g_tour, clusters: Clusters, *, iterations:
         temperature_from = hot * (cold / hot) ** progress
         temperature_to = hot * (cold / hot) ** min(1.0, progress + step_fraction)
         _lns_chunk(costs, tour, best, clusters.nodes, clusters.offsets, clusters.cluster_of, symmetric, steps,
-                   temperature_from, temperature_to, near)
+                   temperature_from, temperature_to, near, MAX_REMOVED)
         done += steps
     return best
 
@@ -260,29 +271,10 @@ def _nearest_clusters(d, nodes, offsets, k):
 
 
 @njit(cache=True)
-def _best_insertion_near(d, tour, length, nodes, offsets, cluster, near, where_is):
-    """_best_insertion restricted to the arcs on either side of the cluster's nearest clusters in the tour
-    (where_is[c]: the position of cluster c)."""
-    best_delta, best_position, best_node = np.inf, -1, -1
-    for r in range(near.shape[1]):
-        q = where_is[near[cluster, r]]
-        for i in ((q - 1) % length, q):
-            a, b = tour[i], tour[(i + 1) % length]
-            for k in range(offsets[cluster], offsets[cluster + 1]):
-                v = nodes[k]
-                delta = d[a, v] + d[v, b] - d[a, b]
-                if delta < best_delta:
-                    best_delta, best_position, best_node = delta, i, v
-    return best_position, best_node, best_delta
-
-
-@njit(cache=True)
-def _reinsert_each(d, tour, length, nodes, offsets, cluster_of, near):
-    """Take each cluster out and put it back at its best position with its best node, while that gains; with a
-    non-empty `near`, the best position next to one of its nearest clusters."""
+def _reinsert_each(d, tour, length, nodes, offsets, cluster_of):
+    """Take each cluster out and put it back at its best position with its best node, while that gains."""
     improved_any = False
     improved = True
-    where_is = np.empty(len(offsets) - 1, dtype=np.int64)
     while improved:
         improved = False
         for position in range(length):
@@ -290,13 +282,7 @@ def _reinsert_each(d, tour, length, nodes, offsets, cluster_of, near):
             before, after = tour[(position - 1) % length], tour[(position + 1) % length]
             saving = d[before, v] + d[v, after] - d[before, after]
             length = _remove_at(tour, length, position)
-            if near.shape[1] > 0 and length > 1:
-                for i in range(length):
-                    where_is[cluster_of[tour[i]]] = i
-                where, node, delta = _best_insertion_near(d, tour, length, nodes, offsets, cluster_of[v], near,
-                                                          where_is)
-            else:
-                where, node, delta = _best_insertion(d, tour, length, nodes, offsets, cluster_of[v], 0.0)
+            where, node, delta = _best_insertion(d, tour, length, nodes, offsets, cluster_of[v], 0.0)
             if delta < saving - 1e-9 * (abs(saving) + 1.0):
                 length = _insert_after(tour, length, where, node)
                 improved = improved_any = True
@@ -394,31 +380,45 @@ def _cluster_optimise(d, tour, length, nodes, offsets, cluster_of):
 
 @njit(cache=True)
 def _local_search(d, tour, length, nodes, offsets, cluster_of, symmetric, near):
+    if near.shape[1] > 0:
+        everything = np.ones(len(offsets) - 1, dtype=np.bool_)
+        _local_search_near(d, tour, length, nodes, offsets, cluster_of, symmetric, near, everything)
+        return
+    optimised = False    # the tour is the node choice's own result, unchanged since: a second call finds nothing
     while True:
-        changed = _reinsert_each(d, tour, length, nodes, offsets, cluster_of, near)
+        changed = _reinsert_each(d, tour, length, nodes, offsets, cluster_of)
         if symmetric:
             changed = _two_opt(d, tour, length) or changed
+        if optimised and not changed:
+            return
         changed = _cluster_optimise(d, tour, length, nodes, offsets, cluster_of) or changed
+        optimised = True
         if not changed:
             return
 
 
 @njit(cache=True)
 def _lns_chunk(d, current, best, nodes, offsets, cluster_of, symmetric, steps, temperature_from, temperature_to,
-               near):
+               near, max_removed):
     m = len(current)
     current_cost = _cost(d, current, m)
     best_cost = _cost(d, best, m)
     candidate = np.empty(m, dtype=np.int64)
     removed = np.empty(m, dtype=np.int64)
     mean_edge = current_cost / m
+    # Above NEAR_FROM_CLUSTERS: a fifth kind of removal (a cluster and its nearest clusters, which a tour may pass
+    # at different times), insertion beside near clusters, and the local search from the clusters the step touched.
+    near_mode = near.shape[1] > 0
+    marked = np.zeros(len(offsets) - 1, dtype=np.bool_)
+    where_is = np.empty(len(offsets) - 1, dtype=np.int64)
     for step in range(steps):
         temperature = temperature_from * (temperature_to / temperature_from) ** (step / max(steps, 1))
         candidate[:] = current
         length = m
-        # up to a third of the clusters (at most 30): small instances need a wide enough neighbourhood too
-        count = 1 + np.random.randint(0, max(3, min(m // 3, 30)))
-        kind = np.random.randint(0, 4)
+        marked[:] = False
+        # up to a third of the clusters (at most MAX_REMOVED): small instances need a wide enough neighbourhood too
+        count = 1 + np.random.randint(0, max(3, min(m // 3, max_removed)))
+        kind = np.random.randint(0, 5 if near_mode else 4)
         if kind == 3:        # reverse a run: on asymmetric costs no other move turns a stretch round
             start = np.random.randint(0, m)
             for r in range(count // 2 + 1):
@@ -426,18 +426,35 @@ def _lns_chunk(d, current, best, nodes, offsets, cluster_of, symmetric, steps, t
                 if r >= count - r:
                     break
                 candidate[a], candidate[b] = candidate[b], candidate[a]
+            if near_mode:
+                for r in range(count + 1):
+                    _mark(candidate, m, (start + r) % m, cluster_of, marked, marked)
             count = 0
+        elif kind == 4:      # a cluster and its nearest clusters
+            count = min(count, near.shape[1] + 1)
+            first = cluster_of[candidate[np.random.randint(0, m)]]
+            for r in range(count):
+                removed[r] = first if r == 0 else near[first, r - 1]
+                position = 0
+                while cluster_of[candidate[position]] != removed[r]:
+                    position += 1
+                length = _remove_at(candidate, length, position)
+                _mark(candidate, length, position % length, cluster_of, marked, marked)
         elif kind == 0:        # a run of consecutive clusters
             start = np.random.randint(0, length)
             for r in range(count):
                 position = start % length
                 removed[r] = cluster_of[candidate[position]]
                 length = _remove_at(candidate, length, position)
+                if near_mode:
+                    _mark(candidate, length, position % length, cluster_of, marked, marked)
         elif kind == 1:      # random clusters
             for r in range(count):
                 position = np.random.randint(0, length)
                 removed[r] = cluster_of[candidate[position]]
                 length = _remove_at(candidate, length, position)
+                if near_mode:
+                    _mark(candidate, length, position % length, cluster_of, marked, marked)
         else:                # the clusters whose removal saves most, with noise
             for r in range(count):
                 worst, worst_position = -np.inf, 0
@@ -449,16 +466,30 @@ def _lns_chunk(d, current, best, nodes, offsets, cluster_of, symmetric, steps, t
                         worst, worst_position = saving, position
                 removed[r] = cluster_of[candidate[worst_position]]
                 length = _remove_at(candidate, length, worst_position)
+                if near_mode:
+                    _mark(candidate, length, worst_position % length, cluster_of, marked, marked)
         # Half the repairs rank insertions with noise of up to NOISE edges, or a greedy repair would mostly rebuild
         # the tour it started from (measured: the search then never leaves its first local optimum).
         noise = mean_edge * (0.0 if np.random.random() < 0.5 else NOISE * np.random.random())
         for r in range(count - 1, 0, -1):    # insert in random order
             k = np.random.randint(0, r + 1)
             removed[r], removed[k] = removed[k], removed[r]
+        if near_mode:
+            _fill_positions(candidate, length, cluster_of, where_is)
         for r in range(count):
-            where, node, delta = _best_insertion(d, candidate, length, nodes, offsets, removed[r], noise)
+            if near_mode:
+                where, node, delta = _best_insertion_near(d, candidate, length, nodes, offsets, removed[r], near,
+                                                          where_is, noise)
+            else:
+                where, node, delta = _best_insertion(d, candidate, length, nodes, offsets, removed[r], noise)
             length = _insert_after(candidate, length, where, node)
-        _local_search(d, candidate, m, nodes, offsets, cluster_of, symmetric, near)
+            if near_mode:
+                _fill_positions(candidate, length, cluster_of, where_is)
+                _mark(candidate, length, where_is[removed[r]], cluster_of, marked, marked)
+        if near_mode:
+            _local_search_near(d, candidate, m, nodes, offsets, cluster_of, symmetric, near, marked)
+        else:
+            _local_search(d, candidate, m, nodes, offsets, cluster_of, symmetric, near)
         candidate_cost = _cost(d, candidate, m)
         if candidate_cost < current_cost or np.random.random() < np.exp(-(candidate_cost - current_cost) / temperature):
             current[:] = candidate
@@ -466,3 +497,173 @@ def _lns_chunk(d, current, best, nodes, offsets, cluster_of, symmetric, steps, t
             if candidate_cost < best_cost - 1e-9 * (abs(best_cost) + 1.0):
                 best[:] = candidate
                 best_cost = candidate_cost
+
+
+# ------------------------------------------------------------------ the local search above NEAR_FROM_CLUSTERS
+# Don't-look bits (Bentley 1992) on top of the nearest-cluster lists: after an LNS step only the clusters whose tour
+# neighbours changed are looked at again, and a look costs O(NEAR_CLUSTERS x cluster size), not O(m); one iteration
+# of the improver then costs about the number of clusters the step moved, which is what lets it run the many
+# iterations a 200-cluster instance needs within the layer's 10 s (issue 16, item 7). Two bit arrays: one for the
+# re-insertion, one for 2-opt; a change marks the clusters it touched in both.
+
+@njit(cache=True)
+def _fill_positions(tour, length, cluster_of, where_is):
+    where_is[:] = -1
+    for i in range(length):
+        where_is[cluster_of[tour[i]]] = i
+
+
+@njit(cache=True)
+def _mark(tour, length, position, cluster_of, look_a, look_b):
+    """Mark the cluster at `position` and its two tour neighbours for another look by both searches."""
+    for r in range(position - 1, position + 2):
+        c = cluster_of[tour[r % length]]
+        look_a[c] = True
+        look_b[c] = True
+
+
+@njit(cache=True)
+def _reinsert_near_marked(d, tour, length, nodes, offsets, cluster_of, near, where_is, look, look_other):
+    """Re-insert each marked cluster at its best place: beside one of its nearest clusters, or where it is with
+    another of its nodes. where_is is kept current."""
+    improved_any = False
+    improved = True
+    while improved:
+        improved = False
+        for p in range(length):
+            v = tour[p]
+            c = cluster_of[v]
+            if not look[c]:
+                continue
+            look[c] = False
+            before, after = tour[(p - 1) % length], tour[(p + 1) % length]
+            saving = d[before, v] + d[v, after] - d[before, after]
+            best_delta, best_edge, best_node = saving - 1e-9 * (abs(saving) + 1.0), -2, -1
+            for k in range(offsets[c], offsets[c + 1]):     # where it is, with another node
+                u = nodes[k]
+                delta = d[before, u] + d[u, after] - d[before, after]
+                if delta < best_delta:
+                    best_delta, best_edge, best_node = delta, -1, u
+            for r in range(near.shape[1]):
+                q = where_is[near[c, r]]
+                for i in ((q - 1) % length, q):
+                    if i == p or i == (p - 1) % length:    # the arcs at v itself: its own place, above
+                        continue
+                    a, b = tour[i], tour[(i + 1) % length]
+                    for k in range(offsets[c], offsets[c + 1]):
+                        u = nodes[k]
+                        delta = d[a, u] + d[u, b] - d[a, b]
+                        if delta < best_delta:
+                            best_delta, best_edge, best_node = delta, i, u
+            if best_edge == -2:
+                continue
+            if best_edge == -1:
+                tour[p] = best_node
+                _mark(tour, length, p, cluster_of, look, look_other)
+            else:
+                _mark(tour, length, p, cluster_of, look, look_other)
+                length = _remove_at(tour, length, p)
+                length = _insert_after(tour, length, best_edge if best_edge < p else best_edge - 1, best_node)
+                _fill_positions(tour, length, cluster_of, where_is)
+                _mark(tour, length, where_is[c], cluster_of, look, look_other)
+            improved = improved_any = True
+    return improved_any
+
+
+@njit(cache=True)
+def _two_opt_near_marked(d, tour, length, cluster_of, near, where_is, look, look_other):
+    """2-opt (symmetric costs) whose new arc joins a marked cluster's node to the node of one of its nearest
+    clusters, on either side. where_is is kept current."""
+    improved_any = False
+    improved = True
+    while improved:
+        improved = False
+        for p in range(length):
+            c = cluster_of[tour[p]]
+            if not look[c]:
+                continue
+            look[c] = False
+            moved = False
+            for r in range(near.shape[1]):
+                q = where_is[near[c, r]]
+                for side in range(2):
+                    # side 0: arcs p and q become (tour[p], tour[q]) and their successors'; side 1: arcs p - 1 and
+                    # q - 1 become their tails' and (tour[p], tour[q])
+                    i, j = (p, q) if side == 0 else ((p - 1) % length, (q - 1) % length)
+                    if i == j or (i + 1) % length == j or (j + 1) % length == i:
+                        continue
+                    a, b = tour[i], tour[(i + 1) % length]
+                    x, y = tour[j], tour[(j + 1) % length]
+                    delta = d[a, x] + d[b, y] - d[a, b] - d[x, y]
+                    if delta < -1e-9 * (d[a, b] + 1.0):
+                        lo, hi = min(i, j) + 1, max(i, j)
+                        while lo < hi:
+                            tour[lo], tour[hi] = tour[hi], tour[lo]
+                            where_is[cluster_of[tour[lo]]] = lo
+                            where_is[cluster_of[tour[hi]]] = hi
+                            lo += 1
+                            hi -= 1
+                        for position in (i, (i + 1) % length, j, (j + 1) % length):
+                            _mark(tour, length, position, cluster_of, look, look_other)
+                        moved = True
+                        break
+                if moved:
+                    break
+            if moved:
+                improved = improved_any = True
+    return improved_any
+
+
+@njit(cache=True)
+def _local_search_near(d, tour, length, nodes, offsets, cluster_of, symmetric, near, marked):
+    """The local search of `_local_search` with nearest-cluster lists and don't-look bits, starting from the
+    clusters `marked` (consumed). It ends with the best nodes for its cluster order. As with any don't-look bits, it
+    misses a gain that opens beside a cluster whose own arcs did not change (a near cluster moved next to a better
+    place for it): a last pass over every cluster finds some, but took the improver 2.4 times as long for no
+    better tours (200rand1000, 4 seeds)."""
+    where_is = np.empty(len(offsets) - 1, dtype=np.int64)
+    look_two_opt = marked.copy()
+    previous = np.empty(length, dtype=np.int64)
+    optimised = False    # as in _local_search
+    while True:
+        _fill_positions(tour, length, cluster_of, where_is)
+        changed = _reinsert_near_marked(d, tour, length, nodes, offsets, cluster_of, near, where_is, marked,
+                                        look_two_opt)
+        if symmetric:
+            changed = _two_opt_near_marked(d, tour, length, cluster_of, near, where_is, look_two_opt,
+                                           marked) or changed
+        if optimised and not changed:
+            return
+        previous[:] = tour[:length]
+        if _cluster_optimise(d, tour, length, nodes, offsets, cluster_of):
+            for i in range(length):
+                if tour[i] != previous[i]:
+                    _mark(tour, length, i, cluster_of, marked, look_two_opt)
+            changed = True
+        optimised = True
+        if not changed:
+            return
+
+
+@njit(cache=True)
+def _best_insertion_near(d, tour, length, nodes, offsets, cluster, near, where_is, noise):
+    """_best_insertion restricted to the arcs beside the cluster's nearest clusters in the tour (where_is[c]: the
+    position of cluster c, -1 while it is out); the full scan when none of them is in."""
+    best_delta, best_score, best_position, best_node = np.inf, np.inf, -1, -1
+    for r in range(near.shape[1]):
+        q = where_is[near[cluster, r]]
+        if q < 0:
+            continue
+        for i in ((q - 1) % length, q):
+            a, b = tour[i], tour[(i + 1) % length]
+            for k in range(offsets[cluster], offsets[cluster + 1]):
+                v = nodes[k]
+                delta = d[a, v] + d[v, b] - d[a, b]
+                score = delta
+                if noise > 0.0:
+                    score = delta + noise * np.random.random()
+                if score < best_score:
+                    best_score, best_delta, best_position, best_node = score, delta, i, v
+    if best_position < 0:
+        return _best_insertion(d, tour, length, nodes, offsets, cluster, noise)
+    return best_position, best_node, best_delta

@@ -42,6 +42,11 @@ GTSP_BACKENDS = BACKENDS + ("lns",)      # lns: no TSP solver, the g-tour improv
 DEFAULT_GTSP_BACKEND = "lns"
 DEFAULT_GTSP_RESTARTS = 2
 DEFAULT_GTSP_ITERATIONS_PER_CLUSTER = 10
+# Above gtsp.NEAR_FROM_CLUSTERS an iteration costs about the clusters it moves, not O(m^2), and a run needs many
+# more of them; every run after the first starts from the best tour so far (independent runs scattered by about
+# 1 % there; four warm runs of 10000 iterations beat two independent of 20000 on 200rand1000: docs/results.md).
+LARGE_GTSP_RESTARTS = 4
+LARGE_GTSP_ITERATIONS_PER_CLUSTER = 50
 BRUTE_FORCE_MAX_NODES = 8
 
 
@@ -121,7 +126,7 @@ def solve_tsp(costs, closed: bool = True, start: int | None = None, runs: int = 
 
 def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *, initial_tour=None,
                time_limit_s: float | None = None, max_trials: int | None = None,
-               improvement_iterations: int | None = None, restarts: int = DEFAULT_GTSP_RESTARTS,
+               improvement_iterations: int | None = None, restarts: int | None = None,
                backend: str = DEFAULT_GTSP_BACKEND,
                seed: int = 0) -> Tour:
     """A short tour through exactly one node of every cluster (E-GTSP, thesis Sec. 2.4, 4.1.3).
@@ -130,7 +135,9 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
     begins at (its cluster is then visited there). backend `lkh`/`ortools`: that solver on the same-size
     GTSP -> ATSP transformation (Behzad and Modarres [8]), then the g-tour improver; `lns`: the improver alone.
     max_trials: LKH trials (default: the node count); improvement_iterations: of each of `restarts` runs of the
-    improver (default DEFAULT_GTSP_ITERATIONS_PER_CLUSTER per cluster, at least 500; 0 switches it off);
+    improver (default `improvement_iterations_for` the cluster count; 0 switches it off); restarts: default
+    DEFAULT_GTSP_RESTARTS independent runs, LARGE_GTSP_RESTARTS above gtsp.NEAR_FROM_CLUSTERS clusters, where each
+    run after the first starts from the best tour so far;
     time_limit_s bounds the whole call; initial_tour: a previous g-tour (it seeds the backend and the first run of
     the improver).
     """
@@ -174,15 +181,20 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
         used = backend
     iterations = (improvement_iterations_for(sub.count) if improvement_iterations is None
                   else int(improvement_iterations))
+    large = sub.count > gtsp.NEAR_FROM_CLUSTERS
+    if restarts is None:
+        restarts = LARGE_GTSP_RESTARTS if large else DEFAULT_GTSP_RESTARTS
     if sub.count > 7 and iterations > 0:
         # Independent restarts beat one long search: on 89pcb442 single searches end in distinct local optima
         # 0.4-1% above the best-known value whatever their length; the first restart starts at the backend's tour.
+        # Large instances restart warm (LARGE_GTSP_RESTARTS).
         best, best_cost = g_tour, gtsp.g_tour_cost(work, g_tour)
         for restart in range(max(1, int(restarts))):
             remaining = None if deadline is None else deadline - time.perf_counter()
             if remaining is not None and remaining <= 0:
                 break
-            start_tour = g_tour if restart == 0 else _greedy_g_tour(work, sub, None, rng)
+            start_tour = (g_tour if restart == 0 else best if large
+                          else _greedy_g_tour(work, sub, None, rng))
             found = gtsp.improve_g_tour(work, start_tour, sub, iterations=iterations, seed=seed + restart,
                                         time_limit_s=remaining)
             if gtsp.g_tour_cost(work, found) < best_cost:
@@ -198,8 +210,13 @@ def solve_gtsp(costs, clusters, closed: bool = True, start: int | None = None, *
     return Tour(tuple(order), tour_cost(costs, order, closed), closed, time.perf_counter() - begin, used)
 
 
-def improvement_iterations_for(clusters: int, per_cluster: int = DEFAULT_GTSP_ITERATIONS_PER_CLUSTER) -> int:
-    """The improver's iterations per run for a GTSP of `clusters` clusters: per_cluster each, at least 500."""
+def improvement_iterations_for(clusters: int, per_cluster: int | None = None) -> int:
+    """The improver's iterations per run for a GTSP of `clusters` clusters: per_cluster each (default
+    DEFAULT_GTSP_ITERATIONS_PER_CLUSTER, LARGE_GTSP_ITERATIONS_PER_CLUSTER above gtsp.NEAR_FROM_CLUSTERS), at least
+    500."""
+    if per_cluster is None:
+        per_cluster = (LARGE_GTSP_ITERATIONS_PER_CLUSTER if clusters > gtsp.NEAR_FROM_CLUSTERS
+                       else DEFAULT_GTSP_ITERATIONS_PER_CLUSTER)
     return max(500, int(per_cluster) * int(clusters))
 
 

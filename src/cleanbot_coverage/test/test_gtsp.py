@@ -170,7 +170,7 @@ def test_each_clusters_nearest_clusters_are_those_of_the_shortest_arcs_either_wa
         assert c not in near[c]
 
 
-def test_above_a_hundred_clusters_the_improver_searches_near_clusters_and_stays_as_good():
+def test_large_instances_search_near_clusters_and_stay_as_good_as_the_full_scan():
     # A GTSPLIB-style instance of 130 clusters: the improver's local search re-inserts a cluster only beside its
     # nearest clusters there (gtsp.NEAR_FROM_CLUSTERS); its tours are valid and as short as the full scan's.
     from cleanbot_coverage.tsplib import random_euclidean_gtsp
@@ -190,3 +190,29 @@ def test_above_a_hundred_clusters_the_improver_searches_near_clusters_and_stays_
         gtsp.NEAR_FROM_CLUSTERS = limit
     assert gtsp.g_tour_cost(costs, near) <= 1.01 * gtsp.g_tour_cost(costs, full)
     assert gtsp.g_tour_cost(costs, near) < 0.5 * gtsp.g_tour_cost(costs, start)
+
+
+def test_the_near_local_search_ends_with_the_best_nodes_and_as_short_as_the_full_scan():
+    # From a shuffled tour of 120 clusters: the don't-look local search (every cluster marked at the start) gives
+    # a valid g-tour, keeps no node choice that the exact cluster optimisation would change, and comes within 3 %
+    # of the full-scan local search from the same tour.
+    from cleanbot_coverage.tsplib import random_euclidean_gtsp
+
+    instance = random_euclidean_gtsp(600, np.random.default_rng(5))
+    costs = instance.costs.astype(float)
+    index = gtsp.Clusters.from_lists(instance.clusters, len(costs))
+    assert index.count > gtsp.NEAR_FROM_CLUSTERS
+    near = gtsp._nearest_clusters(costs, index.nodes, index.offsets, gtsp.NEAR_CLUSTERS)
+    start = np.array([int(members[0]) for members in instance.clusters])
+    np.random.default_rng(0).shuffle(start)
+    tour = start.copy()
+    gtsp._local_search_near(costs, tour, len(tour), index.nodes, index.offsets, index.cluster_of, True, near,
+                            np.ones(index.count, dtype=bool))
+    assert _g_tour_is_valid(tour, instance.clusters)
+    searched = gtsp.g_tour_cost(costs, tour)
+    assert gtsp.g_tour_cost(costs, gtsp.best_nodes_for_cluster_order(costs, tour, index)) == pytest.approx(searched)
+    full = start.copy()
+    gtsp._local_search(costs, full, len(full), index.nodes, index.offsets, index.cluster_of, True,
+                       np.zeros((0, 0), dtype=np.int64))
+    assert searched <= 1.03 * gtsp.g_tour_cost(costs, full)
+    assert searched < 0.5 * gtsp.g_tour_cost(costs, start)
