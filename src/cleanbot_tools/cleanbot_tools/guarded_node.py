@@ -18,9 +18,10 @@ reaches the executor is logged the same way and the node goes on spinning.
 
 Stopping: on SIGINT or SIGTERM run_node stops dispatching callbacks, sets stop_requested and gives the node
 wait_until_idle(STOP_GRACE_S) before it destroys it: the guarded callbacks still running in the executor's threads
-end first, so destroy_node never pulls a resource (the simulator's physics world) from under one. A callback that
-runs long (a coverage plan) checks stop_requested and ends early; a node with callbacks created another way (an
-action server) extends wait_until_idle to wait for them too.
+end first, so destroy_node never pulls a resource (the simulator's physics world) from under one; a callback that
+starts after the stop request does nothing (a service answers that the node is stopping). A callback that runs
+long (a coverage plan) checks stop_requested and ends early; a node with callbacks created another way (an action
+server) extends wait_until_idle to wait for them too.
 """
 from __future__ import annotations
 
@@ -49,6 +50,10 @@ class GuardedNode(Node):
             return self._running_changed.wait_for(lambda: self._running == 0, timeout=timeout_s)
 
     def _enter(self) -> None:
+        # A multi-threaded executor hands a callback to a worker thread that may start it only after run_node
+        # has set stop_requested and found the node idle; counted first, then checking the stop, such a late
+        # callback either is waited for or skips its work, and never runs after destroy_node (the simulator's
+        # step on a closed physics world: pybullet's "Not connected").
         with self._running_changed:
             self._running += 1
 
@@ -73,6 +78,8 @@ class GuardedNode(Node):
         def run(*args, **kwargs):
             self._enter()
             try:
+                if self.stop_requested.is_set():   # dispatched before the stop, started after it: see _enter
+                    return None
                 return callback(*args, **kwargs)
             except Exception as exc:   # the point of the guard: nothing else may end the node
                 self.report_unexpected_error(exc, what)
@@ -86,6 +93,12 @@ class GuardedNode(Node):
         def run(request, response):
             self._enter()
             try:
+                if self.stop_requested.is_set():
+                    if hasattr(response, "success"):
+                        response.success = False
+                    if hasattr(response, "message"):
+                        response.message = "the node is stopping"
+                    return response
                 return callback(request, response)
             except Exception as exc:   # as above: the client gets an answer, the node goes on
                 reason = self.report_unexpected_error(exc, f"a request to '{service}'")

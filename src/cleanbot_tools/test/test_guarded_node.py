@@ -65,3 +65,18 @@ def test_wait_until_idle_waits_for_a_running_callback(ros_context):
     ros_context.executor.remove_node(slow)   # no new ticks, as run_node stops spinning before it waits
     assert slow.wait_until_idle(5.0)
     assert slow.ticks_started == slow.ticks_ended
+
+
+def test_a_callback_that_starts_after_the_stop_request_does_nothing(ros_context):
+    # A worker thread may start a dispatched tick after run_node found the node idle and went on to destroy it.
+    fragile = ros_context.add(_Fragile(ros_context.context))
+    fragile.stop_requested.set()
+    heard = []
+    late_tick = fragile.guarded(lambda: heard.append("tick"), "a timer tick")
+    assert late_tick() is None
+    assert heard == []
+    serve = fragile._guarded_service(lambda request, response: Trigger.Response(success=True, message="served"),
+                                     "~/explode")
+    response = serve(Trigger.Request(), Trigger.Response())
+    assert not response.success and response.message == "the node is stopping"
+    assert fragile.wait_until_idle(0.0)
