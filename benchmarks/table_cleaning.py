@@ -41,14 +41,13 @@ from cleanbot_dirt.table_cleaning import (  # noqa: E402
     sweep_table,
 )
 from cleanbot_dirt.table_perception import rgb_to_lab  # noqa: E402
+from cleanbot_models.pinhole import PinholeIntrinsics, frame_points  # noqa: E402
 from cleanbot_models.pr2 import RIGHT_ARM_JOINTS  # noqa: E402
 from cleanbot_models.scenario import Scenario, load_scenario  # noqa: E402
 from cleanbot_sim.camera import CameraIntrinsics  # noqa: E402
 from cleanbot_sim.manipulation import ManipulationConfig, ManipulationSimulation  # noqa: E402
 from cleanbot_sim.pr2 import TrajectoryRejected  # noqa: E402
 from cleanbot_sim.table_surface import PAINT  # noqa: E402
-from cleanbot_slam.frontend import PinholeIntrinsics  # noqa: E402
-from cleanbot_slam.maps import frame_points  # noqa: E402
 from cleanbot_tools.files import atomic_write, save_figure_png  # noqa: E402
 
 SCENARIOS = ROOT / "config" / "scenarios"

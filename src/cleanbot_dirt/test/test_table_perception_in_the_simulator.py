@@ -14,11 +14,10 @@ from cleanbot_dirt.table_perception import (
     rgb_to_lab,
     table_grid,
 )
+from cleanbot_models.pinhole import PinholeIntrinsics, frame_points
 from cleanbot_models.scenario import load_scenario
 from cleanbot_sim.manipulation import ManipulationSimulation
 from cleanbot_sim.table_surface import PAINT
-from cleanbot_slam.frontend import PinholeIntrinsics
-from cleanbot_slam.maps import frame_points
 
 CONFIG = Path(__file__).resolve().parents[3] / "config" / "scenarios"
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cleanbot_models.odometry_motion_model import OdometryMotionModel
+from cleanbot_models.pinhole import PinholeIntrinsics
 from cleanbot_slam.candidates import CandidatePolicy, select_candidates
 from cleanbot_slam.features import ORB_PYRAMID_LEVELS, Features, Matcher, extract, make_detector
 from cleanbot_slam.odometry_edges import odometry_edge
@@ -19,25 +20,6 @@ from cleanbot_slam.rigid import (
     point_covariances,
     squared_mahalanobis,
 )
-
-
-@dataclass(frozen=True)
-class PinholeIntrinsics:
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-    def __post_init__(self):
-        # A NaN focal length made every later frame take seconds and fail (issue 13): refused where it is made.
-        for name in ("fx", "fy"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"focal length {name} must be finite and positive, got {value}")
-        for name in ("cx", "cy"):
-            if not np.isfinite(getattr(self, name)):
-                raise ValueError(f"principal point {name} must be finite, got {getattr(self, name)}")
-
 
 # The random streams of one run, each derived from (seed, what it is for, frame indices) by numpy's SeedSequence:
 # a frame's candidates, a pair's RANSAC samples and a frame's matcher index depend on the seed and the frames

@@ -10,19 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from cleanbot_models.occupancy_map_file import FREE, OCCUPIED, UNKNOWN
-from cleanbot_slam.frontend import PinholeIntrinsics
+from cleanbot_models.pinhole import PinholeIntrinsics, frame_points
 from cleanbot_tools.files import atomic_path
-
-
-def frame_points(depth_m: np.ndarray, rgb: np.ndarray, k: PinholeIntrinsics, max_depth_m: float = 4.0,
-                 stride: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """3D points (optical frame) and their colours (0..1) of every stride-th pixel with a valid depth."""
-    v, u = np.mgrid[0:depth_m.shape[0]:stride, 0:depth_m.shape[1]:stride]
-    z = depth_m[v, u]
-    valid = np.isfinite(z) & (z > 0) & (z <= max_depth_m)
-    u, v, z = u[valid], v[valid], z[valid]
-    points = np.stack([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z], axis=1)
-    return points, rgb[v, u].astype(np.float64) / 255.0
 
 
 def _transform(points: np.ndarray, pose: np.ndarray) -> np.ndarray:

@@ -50,6 +50,7 @@ from cleanbot_dirt.table_perception import TableNotFound, TableParameters
 from cleanbot_dirt.wiping_motion import WipingMotionParameters
 from cleanbot_dirt.wiping_policy import DEFAULT_ALPHA, THESIS_STOP_CHANGE
 from cleanbot_dirt.wiping_transitions import THESIS_BETA, load_transitions, save_transitions
+from cleanbot_models.pinhole import PinholeIntrinsics, frame_points
 from cleanbot_models.scenario import find_scenario
 from cleanbot_msgs.action import CleanTable, ExecuteTrajectory
 from cleanbot_tools.actions import GoalNotDone, GoalStopped, RaceFreeActionClient, run_goal
@@ -222,13 +223,13 @@ class TableCleanerNode(GuardedNode):
         if rgb.shape[:2] != depth.shape[:2]:
             raise ViewUnavailable(f"the colour image is {rgb.shape[1]}x{rgb.shape[0]}, the depth image "
                                   f"{depth.shape[1]}x{depth.shape[0]}")
-        fx, fy, cx, cy = info.k[0], info.k[4], info.k[2], info.k[5]
-        v, u = np.mgrid[0:depth.shape[0], 0:depth.shape[1]]
-        valid = np.isfinite(depth) & (depth > 0)
-        z = depth[valid]
-        optical = np.stack([(u[valid] - cx) * z / fx, (v[valid] - cy) * z / fy, z], axis=1)
+        try:
+            intrinsics = PinholeIntrinsics(info.k[0], info.k[4], info.k[2], info.k[5])
+        except ValueError as exc:
+            raise ViewUnavailable(f"the camera_info is unusable: {exc}") from exc
+        optical, colours = frame_points(depth, rgb, intrinsics, max_depth_m=np.inf, stride=1)
         model_from_camera = self._model_from_arm_frame @ camera
-        return optical @ model_from_camera[:3, :3].T + model_from_camera[:3, 3], rgb[valid].astype(float) / 255.0
+        return optical @ model_from_camera[:3, :3].T + model_from_camera[:3, 3], colours
 
     def _missing(self, after: float) -> str:
         new_rgb = sum(s > after for s in self._rgb)
