@@ -94,19 +94,11 @@ class GuardedNode(Node):
             self._enter()
             try:
                 if self.stop_requested.is_set():
-                    if hasattr(response, "success"):
-                        response.success = False
-                    if hasattr(response, "message"):
-                        response.message = "the node is stopping"
-                    return response
+                    return _failed(response, "the node is stopping")
                 return callback(request, response)
             except Exception as exc:   # as above: the client gets an answer, the node goes on
                 reason = self.report_unexpected_error(exc, f"a request to '{service}'")
-                if hasattr(response, "success"):
-                    response.success = False
-                if hasattr(response, "message"):
-                    response.message = f"internal error: {reason}"
-                return response
+                return _failed(response, f"internal error: {reason}")
             finally:
                 self._leave()
         return run
@@ -124,6 +116,15 @@ class GuardedNode(Node):
         else:
             self.get_logger().error(f"unexpected error while handling {what} ({count} so far), dropped it: {reason}")
         return reason
+
+
+def _failed(response, message: str):
+    """The response with success = false and the reason in message, where its type has those fields."""
+    if hasattr(response, "success"):
+        response.success = False
+    if hasattr(response, "message"):
+        response.message = message
+    return response
 
 
 def _first_line(exc: BaseException) -> str:
