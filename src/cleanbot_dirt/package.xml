@@ -11,6 +11,7 @@
   <exec_depend>cleanbot_tools</exec_depend>
   <exec_depend>cleanbot_models</exec_depend>
   <exec_depend>cleanbot_coverage</exec_depend>
+  <exec_depend>cleanbot_slam</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

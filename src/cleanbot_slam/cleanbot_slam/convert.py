@@ -7,7 +7,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 
-from cleanbot_slam.frontend import PinholeIntrinsics
+from cleanbot_models.pinhole import PinholeIntrinsics
 from cleanbot_slam.pose_graph import Edge
 from cleanbot_tools.stamps import s_to_stamp, stamp_to_s
 from cleanbot_tools.transforms import matrix_to_pose, pose_to_matrix, transform_to_matrix

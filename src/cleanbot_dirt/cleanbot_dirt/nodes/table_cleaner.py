@@ -7,8 +7,8 @@ times and the stop reason. The learned counts are saved atomically to transition
 
 What the cleaner sees and moves (nothing else; it never reads the arm action's cells_wiped / cells_changed, which
 are the simulator's ground truth):
-- the head RGB-D camera: camera/rgb/image_color (rgb8), camera/depth/image (32FC1 metres), camera/rgb/camera_info,
-  sensor-data QoS; a view is the first colour and depth pair with equal stamps received after the request;
+- the head RGB-D camera: camera/rgb/image_color (rgb8 or bgr8), camera/depth/image (32FC1 metres or 16UC1
+  millimetres, REP-118), camera/rgb/camera_info, sensor-data QoS; a view is the first colour and depth pair with equal stamps received after the request;
 - /tf: the transform arm_frame -> the images' frame, as a direct parent -> child pair (the simulator's base_link ->
   head_camera_optical_frame; a robot with a longer chain needs it flattened by a tf relay);
 - /joint_states for the right arm, and arm_controller/execute_trajectory (cleanbot_msgs/ExecuteTrajectory) to wipe.
@@ -50,14 +50,14 @@ from cleanbot_dirt.table_perception import TableNotFound, TableParameters
 from cleanbot_dirt.wiping_motion import WipingMotionParameters
 from cleanbot_dirt.wiping_policy import DEFAULT_ALPHA, THESIS_STOP_CHANGE
 from cleanbot_dirt.wiping_transitions import THESIS_BETA, load_transitions, save_transitions
-from cleanbot_models.pinhole import PinholeIntrinsics, frame_points
+from cleanbot_models.pinhole import frame_points
 from cleanbot_models.scenario import find_scenario
 from cleanbot_msgs.action import CleanTable, ExecuteTrajectory
+from cleanbot_slam.convert import camera_from_info, rgbd_from_msgs
 from cleanbot_tools.actions import GoalNotDone, GoalStopped, RaceFreeActionClient, run_goal
 from cleanbot_tools.errors import UserError
 from cleanbot_tools.files import save_figure_png
 from cleanbot_tools.guarded_node import GuardedNode
-from cleanbot_tools.images import msg_to_image
 from cleanbot_tools.node_main import run_node
 from cleanbot_tools.parameters import declare
 from cleanbot_tools.qos import sensor_subscription
@@ -219,12 +219,14 @@ class TableCleanerNode(GuardedNode):
                         break
                 if self.stop_requested.is_set() or not self._lock.wait(max(0.0, deadline - time.monotonic())):
                     raise ViewUnavailable(self._missing(after))
-        rgb, depth = msg_to_image(rgb_msg), msg_to_image(depth_msg).astype(float)
-        if rgb.shape[:2] != depth.shape[:2]:
-            raise ViewUnavailable(f"the colour image is {rgb.shape[1]}x{rgb.shape[0]}, the depth image "
-                                  f"{depth.shape[1]}x{depth.shape[0]}")
+        # The SLAM package's converters, the one decoding of an RGB-D pair and a CameraInfo (REP-118 depth in
+        # 32FC1 metres or 16UC1 millimetres; bgr8 turned to rgb; sizes and intrinsics checked).
         try:
-            intrinsics = PinholeIntrinsics(info.k[0], info.k[4], info.k[2], info.k[5])
+            rgb, depth = rgbd_from_msgs(rgb_msg, depth_msg)
+        except ValueError as exc:
+            raise ViewUnavailable(str(exc)) from exc
+        try:
+            intrinsics = camera_from_info(info).intrinsics
         except ValueError as exc:
             raise ViewUnavailable(f"the camera_info is unusable: {exc}") from exc
         optical, colours = frame_points(depth, rgb, intrinsics, max_depth_m=np.inf, stride=1)
