@@ -8,7 +8,8 @@ times and the stop reason. The learned counts are saved atomically to transition
 What the cleaner sees and moves (nothing else; it never reads the arm action's cells_wiped / cells_changed, which
 are the simulator's ground truth):
 - the head RGB-D camera: camera/rgb/image_color (rgb8 or bgr8), camera/depth/image (32FC1 metres or 16UC1
-  millimetres, REP-118), camera/rgb/camera_info, sensor-data QoS; a view is the first colour and depth pair with equal stamps received after the request;
+  millimetres, REP-118), camera/rgb/camera_info, sensor-data QoS; a view is the first colour and depth pair with
+  equal stamps received after the request;
 - /tf: the transform arm_frame -> the images' frame, as a direct parent -> child pair (the simulator's base_link ->
   head_camera_optical_frame; a robot with a longer chain needs it flattened by a tf relay);
 - /joint_states for the right arm, and arm_controller/execute_trajectory (cleanbot_msgs/ExecuteTrajectory) to wipe.
